@@ -1,0 +1,112 @@
+//! The joint tree shared by every format: names, parents and rest offsets.
+//!
+//! Conventions, the same for BVH and ASF/AMC: metres, Y up, right-handed. Each joint
+//! sits at the start of its bone; its rest offset is measured from its parent's
+//! position in the parent's rest frame, and every rest orientation is the identity
+//! (both formats describe the rest pose that way once ASF axes are folded into the
+//! local rotations, see `formats::asf_amc`).
+
+use glam::Vec3;
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Joint {
+    pub name: String,
+    /// Index of the parent joint; always smaller than the joint's own index.
+    pub parent: Option<usize>,
+    /// Rest offset from the parent, metres.
+    pub offset: Vec3,
+    /// A BVH `End Site` (or an ASF leaf bone's tip) below this joint, metres.
+    pub end_site: Option<Vec3>,
+}
+
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Skeleton {
+    pub joints: Vec<Joint>,
+}
+
+/// Which side of the body a joint is on, read from its name (for colouring and for
+/// mirroring).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Side {
+    Left,
+    Right,
+    Centre,
+}
+
+impl Skeleton {
+    pub fn len(&self) -> usize {
+        self.joints.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.joints.is_empty()
+    }
+
+    pub fn index_of(&self, name: &str) -> Option<usize> {
+        self.joints.iter().position(|j| j.name == name)
+    }
+
+    pub fn names(&self) -> Vec<String> {
+        self.joints.iter().map(|j| j.name.clone()).collect()
+    }
+
+    /// Parents as the clip JSON stores them: an index, or -1 for a root.
+    pub fn parent_indices(&self) -> Vec<i32> {
+        self.joints
+            .iter()
+            .map(|j| j.parent.map_or(-1, |p| p as i32))
+            .collect()
+    }
+
+    pub fn children(&self, joint: usize) -> impl Iterator<Item = usize> + '_ {
+        self.joints
+            .iter()
+            .enumerate()
+            .filter(move |(_, j)| j.parent == Some(joint))
+            .map(|(i, _)| i)
+    }
+}
+
+/// Reads the body side from a joint name: `Hand_L`, `LeftArm`, `lhumerus`, `l_knee`...
+pub fn side_of(name: &str) -> Side {
+    let lower = name.to_ascii_lowercase();
+    let has = |s: &str| lower.contains(s);
+    if has("left") || lower.ends_with("_l") || lower.ends_with(".l") || lower.starts_with("l_") {
+        return Side::Left;
+    }
+    if has("right") || lower.ends_with("_r") || lower.ends_with(".r") || lower.starts_with("r_") {
+        return Side::Right;
+    }
+    // CMU / HDM05 bone names: a leading `l` or `r` before a known body part.
+    const PARTS: [&str; 12] = [
+        "hipjoint", "femur", "tibia", "foot", "toes", "clavicle", "humerus", "radius", "wrist",
+        "hand", "fingers", "thumb",
+    ];
+    for part in PARTS {
+        if lower.len() == part.len() + 1 && lower.ends_with(part) {
+            match lower.as_bytes()[0] {
+                b'l' => return Side::Left,
+                b'r' => return Side::Right,
+                _ => {}
+            }
+        }
+    }
+    Side::Centre
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sides_from_names() {
+        assert_eq!(side_of("Hand_L"), Side::Left);
+        assert_eq!(side_of("UpperLeg_R"), Side::Right);
+        assert_eq!(side_of("lhumerus"), Side::Left);
+        assert_eq!(side_of("rfoot"), Side::Right);
+        assert_eq!(side_of("LeftArm"), Side::Left);
+        assert_eq!(side_of("root"), Side::Centre);
+        assert_eq!(side_of("lowerback"), Side::Centre);
+        assert_eq!(side_of("Head"), Side::Centre);
+    }
+}
