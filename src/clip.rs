@@ -47,7 +47,10 @@ impl Clip {
     }
 
     pub fn frames(&self) -> usize {
-        self.positions.len().checked_div(self.joints.len()).unwrap_or(0)
+        self.positions
+            .len()
+            .checked_div(self.joints.len())
+            .unwrap_or(0)
     }
 
     pub fn frame(&self, f: usize) -> &[Vec3] {
@@ -66,7 +69,9 @@ impl Clip {
         }
         for (j, &p) in self.parents.iter().enumerate() {
             if p < -1 || p >= j as i32 {
-                return Err(format!("joint {j} has parent {p}; parents must come before their children"));
+                return Err(format!(
+                    "joint {j} has parent {p}; parents must come before their children"
+                ));
             }
         }
         if !(self.fps.is_finite() && self.fps > 0.0) {
@@ -99,10 +104,19 @@ impl Clip {
 
     pub fn from_json(text: &str, path: &Path) -> Result<Self> {
         let json: ClipJson = serde_json::from_str(text).map_err(|e| {
-            Error::Parse(crate::ParseError::new(path, Some(e.line()), format!("clip JSON: {e}")))
+            Error::Parse(crate::ParseError::new(
+                path,
+                Some(e.line()),
+                format!("clip JSON: {e}"),
+            ))
         })?;
         let n = json.joints.len();
-        if let Some((f, frame)) = json.positions.iter().enumerate().find(|(_, f)| f.len() != n) {
+        if let Some((f, frame)) = json
+            .positions
+            .iter()
+            .enumerate()
+            .find(|(_, f)| f.len() != n)
+        {
             return Err(Error::Invalid(format!(
                 "{}: frame {f} has {} positions for {n} joints",
                 path.display(),
@@ -113,10 +127,16 @@ impl Clip {
             fps: json.fps,
             joints: json.joints,
             parents: json.parents,
-            positions: json.positions.iter().flatten().map(|&p| Vec3::from_array(p)).collect(),
+            positions: json
+                .positions
+                .iter()
+                .flatten()
+                .map(|&p| Vec3::from_array(p))
+                .collect(),
             extra: json.extra,
         };
-        clip.validate().map_err(|m| Error::Invalid(format!("{}: {m}", path.display())))?;
+        clip.validate()
+            .map_err(|m| Error::Invalid(format!("{}: {m}", path.display())))?;
         Ok(clip)
     }
 
@@ -129,7 +149,8 @@ impl Clip {
 
     /// Writes the clip JSON atomically.
     pub fn write(&self, path: &Path) -> Result<()> {
-        self.validate().map_err(|m| Error::Invalid(format!("{}: {m}", path.display())))?;
+        self.validate()
+            .map_err(|m| Error::Invalid(format!("{}: {m}", path.display())))?;
         crate::error::write_atomic(path, self.to_json().as_bytes())
     }
 }

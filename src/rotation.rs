@@ -60,7 +60,9 @@ pub fn compose(order: &[Axis], degrees: &[f64]) -> DQuat {
     order
         .iter()
         .zip(degrees)
-        .fold(DQuat::IDENTITY, |q, (&axis, &deg)| q * axis_rotation(axis, deg))
+        .fold(DQuat::IDENTITY, |q, (&axis, &deg)| {
+            q * axis_rotation(axis, deg)
+        })
 }
 
 /// Checks that three axes are all different (a Tait-Bryan order, the only kind a
@@ -104,7 +106,12 @@ pub fn decompose_continuous(q: DQuat, order: [Axis; 3], previous: Option<[f64; 3
         angles
     };
     let (u1, u2) = (unwrap(first), unwrap(second));
-    let dist = |u: &[f64; 3]| u.iter().zip(prev).map(|(a, p)| (a - p).powi(2)).sum::<f64>();
+    let dist = |u: &[f64; 3]| {
+        u.iter()
+            .zip(prev)
+            .map(|(a, p)| (a - p).powi(2))
+            .sum::<f64>()
+    };
     if dist(&u1) <= dist(&u2) { u1 } else { u2 }
 }
 
@@ -141,7 +148,9 @@ mod tests {
     fn decompose_inverts_compose_in_every_order() {
         let mut seed = 12345u64;
         let mut rand = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
         };
         for order in ORDERS {
@@ -167,7 +176,11 @@ mod tests {
             let q = compose(&order, &[z, 10.0, 5.0]);
             let angles = decompose_continuous(q, order, prev);
             if let Some(p) = prev {
-                let jump: f64 = angles.iter().zip(p).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+                let jump: f64 = angles
+                    .iter()
+                    .zip(p)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
                 assert!(jump < 2.0, "step {step}: {p:?} -> {angles:?}");
             }
             let back = compose(&order, &angles);

@@ -1,1 +1,354 @@
-//! placeholder
+//! Data sets of real motion capture, turned into training data.
+//!
+//! `Dataset::load(folder, &DataConfig)` finds the clips (`layout`), reads them with
+//! their skeletons (`formats`), runs FK, keeps a fixed joint subset, resamples to
+//! the target rate and encodes pose features (`features`), and computes
+//! normalisation statistics on the train split only. The result is cached
+//! (`cache`), so the second load of the same files with the same options is fast.
+
+pub mod cache;
+pub mod features;
+pub mod inspect;
+pub mod layout;
+
+use crate::error::{Error, Result};
+use crate::formats;
+use crate::kinematics;
+use features::JointSubset;
+pub use layout::{LayoutKind, Split};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// Options of preprocessing. Every field is part of the cache key.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct DataConfig {
+    /// Frames per second the clips are resampled to.
+    pub fps: f32,
+    /// Take id held out for test in flat take folders (Bandai: `005`).
+    pub test_take: String,
+    /// Joints to keep, by name, root first; empty: the fixed subset of the skeleton.
+    pub joints: Vec<String>,
+    /// Clips shorter than this many frames (after resampling) are skipped.
+    pub min_frames: usize,
+}
+
+impl Default for DataConfig {
+    fn default() -> Self {
+        Self {
+            fps: 30.0,
+            test_take: "005".into(),
+            joints: Vec::new(),
+            min_frames: 8,
+        }
+    }
+}
+
+/// One preprocessed clip: un-normalised pose features at the data set's rate.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Sample {
+    pub class: usize,
+    pub split: Split,
+    /// Path relative to the data set folder.
+    pub source: PathBuf,
+    pub frames: usize,
+    /// `frames * dim` features (see `features`).
+    pub features: Vec<f32>,
+}
+
+/// Per-dimension mean and standard deviation of the train split's frames.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NormStats {
+    pub mean: Vec<f32>,
+    /// Never below `MIN_STD`: a dimension that never moves is left unscaled.
+    pub std: Vec<f32>,
+}
+
+impl NormStats {
+    pub const MIN_STD: f32 = 1e-4;
+
+    pub fn normalise(&self, features: &mut [f32]) {
+        let d = self.mean.len();
+        for (i, v) in features.iter_mut().enumerate() {
+            *v = (*v - self.mean[i % d]) / self.std[i % d];
+        }
+    }
+
+    pub fn denormalise(&self, features: &mut [f32]) {
+        let d = self.mean.len();
+        for (i, v) in features.iter_mut().enumerate() {
+            *v = *v * self.std[i % d] + self.mean[i % d];
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Dataset {
+    pub root: PathBuf,
+    pub layout: LayoutKind,
+    pub classes: Vec<String>,
+    pub config: DataConfig,
+    /// The skeleton the features describe: the kept joints, root first.
+    pub joints: Vec<String>,
+    pub parents: Vec<i32>,
+    /// Frame rates of the source files, as found.
+    pub source_fps: Vec<f32>,
+    pub samples: Vec<Sample>,
+    pub stats: NormStats,
+    /// Clips left out, with the reason (too short).
+    pub skipped: Vec<(PathBuf, String)>,
+}
+
+impl Dataset {
+    /// Loads a data set folder, from the cache when nothing changed.
+    pub fn load(root: &Path, config: &DataConfig) -> Result<Self> {
+        Self::load_with_cache(root, config, Some(&cache::default_dir()))
+    }
+
+    /// `cache_dir: None` always parses and writes no cache.
+    pub fn load_with_cache(
+        root: &Path,
+        config: &DataConfig,
+        cache_dir: Option<&Path>,
+    ) -> Result<Self> {
+        let layout = layout::discover(root, &config.test_take)?;
+        let skeletons = skeleton_files(&layout)?;
+        let cache_path = match cache_dir {
+            Some(dir) => {
+                let mut files: Vec<PathBuf> = layout.clips.iter().map(|c| c.path.clone()).collect();
+                files.extend(skeletons.values().cloned());
+                files.sort();
+                files.dedup();
+                let options = serde_json::to_string(config).expect("config serialises");
+                let key = cache::key(&files, &options)?;
+                let path = cache::path_for(dir, &key);
+                if let Some(ds) = cache::load(&path) {
+                    return Ok(ds);
+                }
+                Some(path)
+            }
+            None => None,
+        };
+        let dataset = Self::build(root, &layout, &skeletons, config)?;
+        if let Some(path) = cache_path {
+            // A cache that cannot be written only costs time next run.
+            if let Err(e) = cache::store(&path, &dataset) {
+                eprintln!("warning: dataset cache not written: {e}");
+            }
+        }
+        Ok(dataset)
+    }
+
+    fn build(
+        root: &Path,
+        layout: &layout::Layout,
+        skeletons: &HashMap<PathBuf, PathBuf>,
+        config: &DataConfig,
+    ) -> Result<Self> {
+        if !(config.fps.is_finite() && config.fps > 0.0) {
+            return Err(Error::Invalid(format!(
+                "target fps must be positive, found {}",
+                config.fps
+            )));
+        }
+        // Parse ASF files once each, not once per clip.
+        let mut asfs = HashMap::new();
+        for asf_path in skeletons.values() {
+            if !asfs.contains_key(asf_path) {
+                asfs.insert(asf_path.clone(), formats::asf_amc::read_asf(asf_path)?);
+            }
+        }
+        let processed: Vec<Result<(Vec<String>, Vec<i32>, f32, Sample)>> = layout
+            .clips
+            .par_iter()
+            .map(|clip| {
+                let (skeleton, motion) = match skeletons.get(&clip.path) {
+                    Some(asf_path) => {
+                        let asf = &asfs[asf_path];
+                        (asf.skeleton(), formats::asf_amc::read_amc(&clip.path, asf)?)
+                    }
+                    None => {
+                        let bvh =
+                            formats::bvh::read_file(&clip.path, formats::bvh::BvhUnits::Auto)?;
+                        (bvh.skeleton, bvh.motion)
+                    }
+                };
+                let subset = if config.joints.is_empty() {
+                    JointSubset::for_skeleton(&skeleton)
+                } else {
+                    JointSubset::from_names(&skeleton, &config.joints)
+                }
+                .map_err(|m| Error::Invalid(format!("{}: {m}", clip.path.display())))?;
+                let world = kinematics::forward(&skeleton, &motion);
+                let kept = subset.select(&world, skeleton.len());
+                let resampled = features::resample(&kept, subset.len(), motion.fps, config.fps);
+                let feats = features::encode(&resampled, subset.len());
+                let source = clip
+                    .path
+                    .strip_prefix(root)
+                    .unwrap_or(&clip.path)
+                    .to_path_buf();
+                Ok((
+                    subset.names.clone(),
+                    subset.parents.clone(),
+                    motion.fps,
+                    Sample {
+                        class: clip.class,
+                        split: clip.split,
+                        source,
+                        frames: resampled.len() / subset.len(),
+                        features: feats,
+                    },
+                ))
+            })
+            .collect();
+
+        let mut joints: Option<(Vec<String>, Vec<i32>, PathBuf)> = None;
+        let mut samples = Vec::new();
+        let mut skipped = Vec::new();
+        let mut source_fps: Vec<f32> = Vec::new();
+        for item in processed {
+            let (names, parents, fps, sample) = item?;
+            match &joints {
+                None => joints = Some((names, parents, sample.source.clone())),
+                Some((n, _, first)) if *n != names => {
+                    return Err(Error::Invalid(format!(
+                        "{}: mixed skeletons: {} has joints {:?}, {} has {:?}",
+                        root.display(),
+                        first.display(),
+                        n,
+                        sample.source.display(),
+                        names
+                    )));
+                }
+                Some(_) => {}
+            }
+            if !source_fps.iter().any(|f| (f - fps).abs() < 1e-3) {
+                source_fps.push(fps);
+            }
+            if sample.frames < config.min_frames {
+                skipped.push((
+                    sample.source.clone(),
+                    format!("{} frames, fewer than {}", sample.frames, config.min_frames),
+                ));
+                continue;
+            }
+            samples.push(sample);
+        }
+        let (joints, parents, _) = joints.expect("discover found clips");
+        let dim = 3 * joints.len();
+        let stats = norm_stats(samples.iter().filter(|s| s.split == Split::Train), dim)
+            .ok_or_else(|| {
+                Error::Invalid(format!(
+                    "{}: no train clips to compute normalisation from",
+                    root.display()
+                ))
+            })?;
+        Ok(Dataset {
+            root: root.to_path_buf(),
+            layout: layout.kind,
+            classes: layout.classes.clone(),
+            config: config.clone(),
+            joints,
+            parents,
+            source_fps,
+            samples,
+            stats,
+            skipped,
+        })
+    }
+
+    /// Feature size of one frame.
+    pub fn dim(&self) -> usize {
+        3 * self.joints.len()
+    }
+
+    pub fn split(&self, split: Split) -> impl Iterator<Item = &Sample> {
+        self.samples.iter().filter(move |s| s.split == split)
+    }
+
+    /// Normalised features of a sample.
+    pub fn normalised(&self, sample: &Sample) -> Vec<f32> {
+        let mut f = sample.features.clone();
+        self.stats.normalise(&mut f);
+        f
+    }
+
+    /// Every window of `frames` frames of a split, normalised, starting every
+    /// `stride` frames and always including the clip's end; clips shorter than
+    /// `frames` give one window, padded by holding their last pose.
+    /// Returns `(windows * frames * dim values, class of each window)`.
+    pub fn windows(&self, split: Split, frames: usize, stride: usize) -> (Vec<f32>, Vec<usize>) {
+        let dim = self.dim();
+        let stride = stride.max(1);
+        let mut data = Vec::new();
+        let mut labels = Vec::new();
+        for s in self.split(split) {
+            let padded = features::pad_by_holding(&s.features, dim, frames);
+            let have = padded.len() / dim;
+            let mut starts: Vec<usize> = (0..=have - frames).step_by(stride).collect();
+            if *starts.last().expect("at least one start") != have - frames {
+                starts.push(have - frames);
+            }
+            for start in starts {
+                let mut w = padded[start * dim..(start + frames) * dim].to_vec();
+                self.stats.normalise(&mut w);
+                data.extend(w);
+                labels.push(s.class);
+            }
+        }
+        (data, labels)
+    }
+
+    /// World positions (metres, Y up) of the kept joints from un-normalised features.
+    pub fn decode(&self, features: &[f32]) -> Vec<glam::Vec3> {
+        features::decode(features, self.joints.len())
+    }
+}
+
+/// The ASF file of every AMC clip of a layout.
+fn skeleton_files(layout: &layout::Layout) -> Result<HashMap<PathBuf, PathBuf>> {
+    let mut out = HashMap::new();
+    for clip in &layout.clips {
+        if formats::extension(&clip.path).as_deref() == Some("amc") {
+            let asf = formats::asf_amc::find_skeleton(&clip.path).ok_or_else(|| {
+                Error::Invalid(format!(
+                    "{}: no ASF skeleton found for this AMC file (looked for HDM_<actor>.asf or <subject>.asf beside it and in skeletons/ folders above it)",
+                    clip.path.display()
+                ))
+            })?;
+            out.insert(clip.path.clone(), asf);
+        }
+    }
+    Ok(out)
+}
+
+fn norm_stats<'a>(samples: impl Iterator<Item = &'a Sample>, dim: usize) -> Option<NormStats> {
+    let mut sum = vec![0.0f64; dim];
+    let mut sq = vec![0.0f64; dim];
+    let mut n = 0usize;
+    for s in samples {
+        for frame in s.features.chunks(dim) {
+            for (d, &v) in frame.iter().enumerate() {
+                sum[d] += v as f64;
+                sq[d] += (v as f64) * (v as f64);
+            }
+            n += 1;
+        }
+    }
+    if n == 0 {
+        return None;
+    }
+    let mean: Vec<f64> = sum.iter().map(|s| s / n as f64).collect();
+    let std = sq
+        .iter()
+        .zip(&mean)
+        .map(|(q, m)| ((q / n as f64 - m * m).max(0.0).sqrt() as f32).max(NormStats::MIN_STD))
+        .collect();
+    Some(NormStats {
+        mean: mean.iter().map(|&m| m as f32).collect(),
+        std,
+    })
+}

@@ -82,7 +82,9 @@ impl Asf {
     }
 
     pub fn bone_index(&self, name: &str) -> Option<usize> {
-        self.bones.iter().position(|b| b.name.eq_ignore_ascii_case(name))
+        self.bones
+            .iter()
+            .position(|b| b.name.eq_ignore_ascii_case(name))
     }
 }
 
@@ -116,17 +118,26 @@ pub fn parse_asf(bytes: &[u8], path: &Path) -> Result<Asf, ParseError> {
     let mut in_hierarchy_block = false;
     let mut last_line = 1;
 
-    let numbers = |words: &[&[u8]], n: usize, line: usize, what: &str| -> Result<Vec<f64>, ParseError> {
-        if words.len() < n {
-            return Err(err(line, format!("{what} needs {n} numbers, found {}", words.len())));
-        }
-        words[..n].iter().map(|w| text::number(w, path, line)).collect()
-    };
+    let numbers =
+        |words: &[&[u8]], n: usize, line: usize, what: &str| -> Result<Vec<f64>, ParseError> {
+            if words.len() < n {
+                return Err(err(
+                    line,
+                    format!("{what} needs {n} numbers, found {}", words.len()),
+                ));
+            }
+            words[..n]
+                .iter()
+                .map(|w| text::number(w, path, line))
+                .collect()
+        };
 
     for (line, bytes) in text::lines(bytes) {
         last_line = line;
         let words: Vec<&[u8]> = text::words(bytes).collect();
-        let Some(&first) = words.first() else { continue };
+        let Some(&first) = words.first() else {
+            continue;
+        };
         if first.starts_with(b"#") {
             continue;
         }
@@ -142,7 +153,10 @@ pub fn parse_asf(bytes: &[u8], path: &Path) -> Result<Asf, ParseError> {
                 "length" => {
                     let s = numbers(args, 1, line, "length")?[0];
                     if s <= 0.0 {
-                        return Err(err(line, format!("length unit must be positive, found {s}")));
+                        return Err(err(
+                            line,
+                            format!("length unit must be positive, found {s}"),
+                        ));
                     }
                     length_unit = s;
                 }
@@ -160,12 +174,19 @@ pub fn parse_asf(bytes: &[u8], path: &Path) -> Result<Asf, ParseError> {
                 "order" => {
                     root_order = args
                         .iter()
-                        .map(|w| parse_dof(w).ok_or_else(|| err(line, format!("unknown root order entry `{}`", show(w)))))
+                        .map(|w| {
+                            parse_dof(w).ok_or_else(|| {
+                                err(line, format!("unknown root order entry `{}`", show(w)))
+                            })
+                        })
                         .collect::<Result<_, _>>()?;
                 }
                 "axis" => {
-                    let w = args.first().ok_or_else(|| err(line, "root axis needs an order like XYZ".into()))?;
-                    root_axis = parse_axis_order(w).ok_or_else(|| err(line, format!("bad axis order `{}`", show(w))))?;
+                    let w = args
+                        .first()
+                        .ok_or_else(|| err(line, "root axis needs an order like XYZ".into()))?;
+                    root_axis = parse_axis_order(w)
+                        .ok_or_else(|| err(line, format!("bad axis order `{}`", show(w))))?;
                 }
                 "position" => {
                     let v = numbers(args, 3, line, "position")?;
@@ -188,7 +209,9 @@ pub fn parse_asf(bytes: &[u8], path: &Path) -> Result<Asf, ParseError> {
                     });
                 }
                 "end" => {
-                    let bone = current.take().ok_or_else(|| err(line, "`end` without `begin`".into()))?;
+                    let bone = current
+                        .take()
+                        .ok_or_else(|| err(line, "`end` without `begin`".into()))?;
                     raw.push(bone);
                 }
                 _ => {
@@ -204,16 +227,25 @@ pub fn parse_asf(bytes: &[u8], path: &Path) -> Result<Asf, ParseError> {
                         "length" => bone.length = Some(numbers(args, 1, line, "length")?[0]),
                         "axis" => {
                             let v = numbers(args, 3, line, "axis")?;
-                            let order = args
-                                .get(3)
-                                .and_then(|w| parse_axis_order(w))
-                                .ok_or_else(|| err(line, "axis needs 3 angles and an order like XYZ".into()))?;
+                            let order =
+                                args.get(3)
+                                    .and_then(|w| parse_axis_order(w))
+                                    .ok_or_else(|| {
+                                        err(
+                                            line,
+                                            "axis needs 3 angles and an order like XYZ".into(),
+                                        )
+                                    })?;
                             bone.axis = Some((DVec3::new(v[0], v[1], v[2]), order));
                         }
                         "dof" => {
                             bone.dofs = args
                                 .iter()
-                                .map(|w| parse_dof(w).ok_or_else(|| err(line, format!("unknown dof `{}`", show(w)))))
+                                .map(|w| {
+                                    parse_dof(w).ok_or_else(|| {
+                                        err(line, format!("unknown dof `{}`", show(w)))
+                                    })
+                                })
                                 .collect::<Result<_, _>>()?;
                         }
                         // id, bodymass, cofmass, limits and their continuation lines.
@@ -233,7 +265,10 @@ pub fn parse_asf(bytes: &[u8], path: &Path) -> Result<Asf, ParseError> {
         }
     }
     if current.is_some() {
-        return Err(err(last_line, "file ends inside a bone (truncated?)".into()));
+        return Err(err(
+            last_line,
+            "file ends inside a bone (truncated?)".into(),
+        ));
     }
     if root_order.is_empty() {
         root_order = vec![
@@ -256,10 +291,20 @@ pub fn parse_asf(bytes: &[u8], path: &Path) -> Result<Asf, ParseError> {
         dofs: root_order.clone(),
     }];
     for rb in raw {
-        let name = rb.name.ok_or_else(|| err(rb.line, "bone without a name".into()))?;
-        let dir = rb.direction.ok_or_else(|| err(rb.line, format!("bone `{name}` has no direction")))?;
-        let length = rb.length.ok_or_else(|| err(rb.line, format!("bone `{name}` has no length")))?;
-        let dir = if dir.length() > 0.0 { dir.normalize() } else { dir };
+        let name = rb
+            .name
+            .ok_or_else(|| err(rb.line, "bone without a name".into()))?;
+        let dir = rb
+            .direction
+            .ok_or_else(|| err(rb.line, format!("bone `{name}` has no direction")))?;
+        let length = rb
+            .length
+            .ok_or_else(|| err(rb.line, format!("bone `{name}` has no length")))?;
+        let dir = if dir.length() > 0.0 {
+            dir.normalize()
+        } else {
+            dir
+        };
         let axis = match rb.axis {
             Some((angles, order)) => extrinsic(&order, angles.to_array().map(to_deg)),
             None => DQuat::IDENTITY,
@@ -276,22 +321,36 @@ pub fn parse_asf(bytes: &[u8], path: &Path) -> Result<Asf, ParseError> {
         });
     }
     if bones.len() == 1 {
-        return Err(ParseError::new(path, None, "no bones: the skeleton has no `:bonedata`"));
+        return Err(ParseError::new(
+            path,
+            None,
+            "no bones: the skeleton has no `:bonedata`",
+        ));
     }
 
     // Parents from the hierarchy, then reorder depth first from the root.
-    let index: HashMap<String, usize> = bones.iter().enumerate().map(|(i, b)| (b.name.clone(), i)).collect();
+    let index: HashMap<String, usize> = bones
+        .iter()
+        .enumerate()
+        .map(|(i, b)| (b.name.clone(), i))
+        .collect();
     let mut parent_of: Vec<Option<usize>> = vec![None; bones.len()];
     for (line, names) in &hierarchy {
-        let p = *index
-            .get(&names[0])
-            .ok_or_else(|| err(*line, format!("hierarchy names unknown bone `{}`", names[0])))?;
+        let p = *index.get(&names[0]).ok_or_else(|| {
+            err(
+                *line,
+                format!("hierarchy names unknown bone `{}`", names[0]),
+            )
+        })?;
         for child in &names[1..] {
             let c = *index
                 .get(child)
                 .ok_or_else(|| err(*line, format!("hierarchy names unknown bone `{child}`")))?;
             if c == 0 || parent_of[c].is_some() {
-                return Err(err(*line, format!("bone `{child}` is given a second parent")));
+                return Err(err(
+                    *line,
+                    format!("bone `{child}` is given a second parent"),
+                ));
             }
             parent_of[c] = Some(p);
         }
@@ -300,7 +359,9 @@ pub fn parse_asf(bytes: &[u8], path: &Path) -> Result<Asf, ParseError> {
     let mut stack = vec![0usize];
     while let Some(b) = stack.pop() {
         order.push(b);
-        let kids: Vec<usize> = (0..bones.len()).filter(|&c| parent_of[c] == Some(b)).collect();
+        let kids: Vec<usize> = (0..bones.len())
+            .filter(|&c| parent_of[c] == Some(b))
+            .collect();
         stack.extend(kids.into_iter().rev());
     }
     if order.len() != bones.len() {
@@ -308,11 +369,21 @@ pub fn parse_asf(bytes: &[u8], path: &Path) -> Result<Asf, ParseError> {
         return Err(ParseError::new(
             path,
             None,
-            format!("bone `{}` is not connected to the root in `:hierarchy`", bones[orphan].name),
+            format!(
+                "bone `{}` is not connected to the root in `:hierarchy`",
+                bones[orphan].name
+            ),
         ));
     }
-    let new_index: HashMap<usize, usize> = order.iter().enumerate().map(|(new, &old)| (old, new)).collect();
-    let parents = order.iter().map(|&old| parent_of[old].map(|p| new_index[&p])).collect();
+    let new_index: HashMap<usize, usize> = order
+        .iter()
+        .enumerate()
+        .map(|(new, &old)| (old, new))
+        .collect();
+    let parents = order
+        .iter()
+        .map(|&old| parent_of[old].map(|p| new_index[&p]))
+        .collect();
     let bones = order.iter().map(|&old| bones[old].clone()).collect();
     Ok(Asf {
         path: path.to_path_buf(),
@@ -332,7 +403,9 @@ fn extrinsic(order: &[Axis], degrees: [f64; 3]) -> DQuat {
     order
         .iter()
         .zip(degrees)
-        .fold(DQuat::IDENTITY, |q, (&axis, deg)| rotation::axis_rotation(axis, deg) * q)
+        .fold(DQuat::IDENTITY, |q, (&axis, deg)| {
+            rotation::axis_rotation(axis, deg) * q
+        })
 }
 
 fn parse_axis_order(word: &[u8]) -> Option<Vec<Axis>> {
@@ -415,13 +488,23 @@ pub fn parse_amc(bytes: &[u8], path: &Path, asf: &Asf, fps: f32) -> Result<Motio
     let mut rotations = Vec::new();
     let mut translations = Vec::new();
 
-    let mut finish = |frame: &mut Vec<Option<Vec<f64>>>, number: usize, line: usize, degrees: bool| -> Result<(), ParseError> {
+    let mut finish = |frame: &mut Vec<Option<Vec<f64>>>,
+                      number: usize,
+                      line: usize,
+                      degrees: bool|
+     -> Result<(), ParseError> {
         for (b, bone) in asf.bones.iter().enumerate() {
             let values = match frame[b].take() {
                 Some(v) => v,
                 None if bone.dofs.is_empty() => Vec::new(),
                 None => {
-                    return Err(err(line, format!("frame {number} has no values for bone `{}` (truncated?)", bone.name)));
+                    return Err(err(
+                        line,
+                        format!(
+                            "frame {number} has no values for bone `{}` (truncated?)",
+                            bone.name
+                        ),
+                    ));
                 }
             };
             let (m, t) = if b == 0 {
@@ -472,18 +555,38 @@ pub fn parse_amc(bytes: &[u8], path: &Path, asf: &Asf, fps: f32) -> Result<Motio
         }
         let name = show(first);
         let Some((number, _)) = frame_start else {
-            return Err(err(line, format!("bone line `{name}` before the first frame number")));
+            return Err(err(
+                line,
+                format!("bone line `{name}` before the first frame number"),
+            ));
         };
-        let b = asf
-            .bone_index(&name)
-            .ok_or_else(|| err(line, format!("unknown bone `{name}` in frame {number}; the skeleton {} has no such bone", asf.path.display())))?;
-        let values = words.map(|w| text::number(w, path, line)).collect::<Result<Vec<f64>, _>>()?;
+        let b = asf.bone_index(&name).ok_or_else(|| {
+            err(
+                line,
+                format!(
+                    "unknown bone `{name}` in frame {number}; the skeleton {} has no such bone",
+                    asf.path.display()
+                ),
+            )
+        })?;
+        let values = words
+            .map(|w| text::number(w, path, line))
+            .collect::<Result<Vec<f64>, _>>()?;
         let expected = asf.bones[b].dofs.len();
         if values.len() != expected {
-            return Err(err(line, format!("bone `{name}` has {} values, its dof list has {expected}", values.len())));
+            return Err(err(
+                line,
+                format!(
+                    "bone `{name}` has {} values, its dof list has {expected}",
+                    values.len()
+                ),
+            ));
         }
         if frame[b].is_some() {
-            return Err(err(line, format!("bone `{name}` appears twice in frame {number}")));
+            return Err(err(
+                line,
+                format!("bone `{name}` appears twice in frame {number}"),
+            ));
         }
         frame[b] = Some(values);
     }
@@ -531,4 +634,3 @@ pub fn find_skeleton(amc: &Path) -> Option<PathBuf> {
         .collect();
     (asfs.len() == 1).then(|| asfs[0].clone())
 }
-

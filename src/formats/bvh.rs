@@ -75,9 +75,18 @@ pub fn parse(bytes: &[u8], path: &Path, units: BvhUnits) -> Result<Bvh, ParseErr
     match tokens.next_token() {
         Some((w, _)) if w.eq_ignore_ascii_case(b"HIERARCHY") => {}
         Some((w, line)) => {
-            return Err(err(line, format!("expected `HIERARCHY`, found `{}`", text::show(w))));
+            return Err(err(
+                line,
+                format!("expected `HIERARCHY`, found `{}`", text::show(w)),
+            ));
         }
-        None => return Err(ParseError::new(path, None, "empty file, expected `HIERARCHY`")),
+        None => {
+            return Err(ParseError::new(
+                path,
+                None,
+                "empty file, expected `HIERARCHY`",
+            ));
+        }
     }
 
     let mut joints: Vec<Joint> = Vec::new();
@@ -87,7 +96,10 @@ pub fn parse(bytes: &[u8], path: &Path, units: BvhUnits) -> Result<Bvh, ParseErr
     let mut pending: Option<PendingBlock> = None;
     loop {
         let Some((word, line)) = tokens.next_token() else {
-            return Err(err(tokens.line(), "file ends inside the hierarchy (truncated?)".into()));
+            return Err(err(
+                tokens.line(),
+                "file ends inside the hierarchy (truncated?)".into(),
+            ));
         };
         let upper = word.to_ascii_uppercase();
         if let Some(block) = &pending {
@@ -96,7 +108,10 @@ pub fn parse(bytes: &[u8], path: &Path, units: BvhUnits) -> Result<Bvh, ParseErr
                     PendingBlock::Joint(j, at) => (format!("joint `{}`", joints[*j].name), *at),
                     PendingBlock::EndSite(at) => ("End Site".to_string(), *at),
                 };
-                return Err(err(line, format!("expected `{{` to open the {what} of line {at}")));
+                return Err(err(
+                    line,
+                    format!("expected `{{` to open the {what} of line {at}"),
+                ));
             }
         }
         match upper.as_slice() {
@@ -145,7 +160,10 @@ pub fn parse(bytes: &[u8], path: &Path, units: BvhUnits) -> Result<Bvh, ParseErr
                     .next_token()
                     .ok_or_else(|| err(line, "`End` without `Site`".into()))?;
                 if !site.eq_ignore_ascii_case(b"Site") {
-                    return Err(err(line, format!("expected `End Site`, found `End {}`", text::show(site))));
+                    return Err(err(
+                        line,
+                        format!("expected `End Site`, found `End {}`", text::show(site)),
+                    ));
                 }
                 if !matches!(stack.last(), Some(Some(_))) {
                     return Err(err(line, "End Site outside a joint".into()));
@@ -155,7 +173,12 @@ pub fn parse(bytes: &[u8], path: &Path, units: BvhUnits) -> Result<Bvh, ParseErr
             b"{" => match pending.take() {
                 Some(PendingBlock::Joint(j, _)) => stack.push(Some(j)),
                 Some(PendingBlock::EndSite(_)) => stack.push(None),
-                None => return Err(err(line, "`{` without a joint or End Site before it".into())),
+                None => {
+                    return Err(err(
+                        line,
+                        "`{` without a joint or End Site before it".into(),
+                    ));
+                }
             },
             b"}" => {
                 if stack.pop().is_none() {
@@ -174,7 +197,11 @@ pub fn parse(bytes: &[u8], path: &Path, units: BvhUnits) -> Result<Bvh, ParseErr
                 match stack.last() {
                     Some(Some(j)) => joints[*j].offset = v,
                     Some(None) => {
-                        let owner = stack.iter().rev().find_map(|s| *s).expect("End Site has an owner");
+                        let owner = stack
+                            .iter()
+                            .rev()
+                            .find_map(|s| *s)
+                            .expect("End Site has an owner");
                         joints[owner].end_site = Some(v);
                     }
                     None => return Err(err(line, "OFFSET outside a joint".into())),
@@ -194,7 +221,10 @@ pub fn parse(bytes: &[u8], path: &Path, units: BvhUnits) -> Result<Bvh, ParseErr
                 let mut list = Vec::with_capacity(count as usize);
                 for k in 0..count as usize {
                     let (w, l) = tokens.next_token().ok_or_else(|| {
-                        err(line, format!("CHANNELS declares {count} channels, the file ends after {k}"))
+                        err(
+                            line,
+                            format!("CHANNELS declares {count} channels, the file ends after {k}"),
+                        )
                     })?;
                     let ch = Channel::parse(w).ok_or_else(|| {
                         err(
@@ -214,12 +244,18 @@ pub fn parse(bytes: &[u8], path: &Path, units: BvhUnits) -> Result<Bvh, ParseErr
             }
             b"MOTION" => {
                 if !stack.is_empty() {
-                    return Err(err(line, "`MOTION` before every `{` of the hierarchy is closed".into()));
+                    return Err(err(
+                        line,
+                        "`MOTION` before every `{` of the hierarchy is closed".into(),
+                    ));
                 }
                 break;
             }
             _ => {
-                return Err(err(line, format!("unexpected `{}` in the hierarchy", text::show(word))));
+                return Err(err(
+                    line,
+                    format!("unexpected `{}` in the hierarchy", text::show(word)),
+                ));
             }
         }
     }
@@ -238,19 +274,28 @@ pub fn parse(bytes: &[u8], path: &Path, units: BvhUnits) -> Result<Bvh, ParseErr
     ];
     let word = |i: usize| header[i].map(|(w, _)| w).unwrap_or(b"");
     if !word(0).eq_ignore_ascii_case(b"Frames:") {
-        return Err(err(frames_line, format!("expected `Frames:`, found `{}`", text::show(word(0)))));
+        return Err(err(
+            frames_line,
+            format!("expected `Frames:`, found `{}`", text::show(word(0))),
+        ));
     }
     let line_of = |i: usize| header[i].map_or(frames_line, |(_, l)| l);
     let declared = text::number(word(1), path, line_of(1))?;
     if declared < 0.0 || declared.fract() != 0.0 {
-        return Err(err(line_of(1), format!("bad frame count `{}`", text::show(word(1)))));
+        return Err(err(
+            line_of(1),
+            format!("bad frame count `{}`", text::show(word(1))),
+        ));
     }
     if !(word(2).eq_ignore_ascii_case(b"Frame") && word(3).eq_ignore_ascii_case(b"Time:")) {
         return Err(err(line_of(2), "expected `Frame Time:`".into()));
     }
     let frame_time = text::number(word(4), path, line_of(4))?;
     if frame_time <= 0.0 {
-        return Err(err(line_of(4), format!("frame time must be positive, found {frame_time}")));
+        return Err(err(
+            line_of(4),
+            format!("frame time must be positive, found {frame_time}"),
+        ));
     }
     let declared = declared as usize;
 
@@ -272,12 +317,18 @@ pub fn parse(bytes: &[u8], path: &Path, units: BvhUnits) -> Result<Bvh, ParseErr
             continue;
         }
         if frames == declared {
-            return Err(err(line, format!("more frame lines than the {declared} that `Frames:` declares")));
+            return Err(err(
+                line,
+                format!("more frame lines than the {declared} that `Frames:` declares"),
+            ));
         }
         if got != total {
             return Err(err(
                 line,
-                format!("frame {} has {got} values, the hierarchy declares {total} channels", frames + 1),
+                format!(
+                    "frame {} has {got} values, the hierarchy declares {total} channels",
+                    frames + 1
+                ),
             ));
         }
         frames += 1;
@@ -293,7 +344,11 @@ pub fn parse(bytes: &[u8], path: &Path, units: BvhUnits) -> Result<Bvh, ParseErr
     let scale = match units {
         BvhUnits::Scale(s) => s,
         BvhUnits::Auto => {
-            if rest_extent(&joints) > 10.0 { 0.01 } else { 1.0 }
+            if rest_extent(&joints) > 10.0 {
+                0.01
+            } else {
+                1.0
+            }
         }
     };
     for j in &mut joints {
@@ -301,7 +356,14 @@ pub fn parse(bytes: &[u8], path: &Path, units: BvhUnits) -> Result<Bvh, ParseErr
         j.end_site = j.end_site.map(|e| e * scale);
     }
     let skeleton = Skeleton { joints };
-    let motion = build_motion(&skeleton, &channels, &values, frames, 1.0 / frame_time, scale as f64);
+    let motion = build_motion(
+        &skeleton,
+        &channels,
+        &values,
+        frames,
+        1.0 / frame_time,
+        scale as f64,
+    );
     Ok(Bvh {
         skeleton,
         channels,
@@ -327,9 +389,10 @@ fn rest_extent(joints: &[Joint]) -> f32 {
         .zip(&pos)
         .filter_map(|(j, p)| j.end_site.map(|e| *p + e));
     let all: Vec<Vec3> = pos.iter().copied().chain(ends).collect();
-    let (min, max) = all
-        .iter()
-        .fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+    let (min, max) = all.iter().fold(
+        (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
+        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    );
     (max - min).max_element()
 }
 
@@ -374,14 +437,22 @@ fn build_motion(
 /// which Blender and MotionBuilder read).
 pub fn standard_channels(skeleton: &Skeleton) -> Vec<Vec<Channel>> {
     use Axis::*;
-    let rot = [Channel::Rotation(Z), Channel::Rotation(Y), Channel::Rotation(X)];
+    let rot = [
+        Channel::Rotation(Z),
+        Channel::Rotation(Y),
+        Channel::Rotation(X),
+    ];
     skeleton
         .joints
         .iter()
         .map(|j| {
             let mut c = Vec::new();
             if j.parent.is_none() {
-                c.extend([Channel::Position(X), Channel::Position(Y), Channel::Position(Z)]);
+                c.extend([
+                    Channel::Position(X),
+                    Channel::Position(Y),
+                    Channel::Position(Z),
+                ]);
             }
             c.extend(rot);
             c
@@ -405,7 +476,9 @@ pub fn write(
         return Err(invalid("cannot write a BVH file without joints".into()));
     }
     if channels.len() != skeleton.len() || motion.joints != skeleton.len() {
-        return Err(invalid("skeleton, channels and motion disagree on the joint count".into()));
+        return Err(invalid(
+            "skeleton, channels and motion disagree on the joint count".into(),
+        ));
     }
     let mut orders: Vec<Option<[Axis; 3]>> = Vec::with_capacity(skeleton.len());
     for (joint, chans) in skeleton.joints.iter().zip(channels) {
@@ -442,7 +515,8 @@ pub fn write(
         let mut first = true;
         for &j in &order {
             let angles = orders[j].map(|order| {
-                let a = rotation::decompose_continuous(rotation::to_f64(rots[j]), order, previous[j]);
+                let a =
+                    rotation::decompose_continuous(rotation::to_f64(rots[j]), order, previous[j]);
                 previous[j] = Some(a);
                 a
             });
@@ -481,12 +555,29 @@ impl std::fmt::Display for Fixed {
 fn write_joint_tree(skeleton: &Skeleton, channels: &[Vec<Channel>], out: &mut String, cm: f32) {
     fn offset(out: &mut String, indent: &str, v: Vec3) {
         let v = v.as_dvec3();
-        let _ = writeln!(out, "{indent}OFFSET {} {} {}", Fixed(v.x), Fixed(v.y), Fixed(v.z));
+        let _ = writeln!(
+            out,
+            "{indent}OFFSET {} {} {}",
+            Fixed(v.x),
+            Fixed(v.y),
+            Fixed(v.z)
+        );
     }
-    fn recurse(s: &Skeleton, ch: &[Vec<Channel>], j: usize, depth: usize, out: &mut String, cm: f32) {
+    fn recurse(
+        s: &Skeleton,
+        ch: &[Vec<Channel>],
+        j: usize,
+        depth: usize,
+        out: &mut String,
+        cm: f32,
+    ) {
         let indent = "\t".repeat(depth);
         let joint = &s.joints[j];
-        let kind = if joint.parent.is_none() { "ROOT" } else { "JOINT" };
+        let kind = if joint.parent.is_none() {
+            "ROOT"
+        } else {
+            "JOINT"
+        };
         let _ = writeln!(out, "{indent}{kind} {}\n{indent}{{", joint.name);
         let inner = format!("{indent}\t");
         offset(out, &inner, joint.offset * cm);
@@ -498,7 +589,11 @@ fn write_joint_tree(skeleton: &Skeleton, channels: &[Vec<Channel>], out: &mut St
         }
         if children.is_empty() {
             let _ = writeln!(out, "{inner}End Site\n{inner}{{");
-            offset(out, &format!("{inner}\t"), joint.end_site.unwrap_or(Vec3::ZERO) * cm);
+            offset(
+                out,
+                &format!("{inner}\t"),
+                joint.end_site.unwrap_or(Vec3::ZERO) * cm,
+            );
             let _ = writeln!(out, "{inner}}}");
         }
         let _ = writeln!(out, "{indent}}}");

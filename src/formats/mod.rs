@@ -57,5 +57,6 @@ pub fn load_motion(path: &Path, skeleton: Option<&Path>) -> Result<LoadedMotion>
 
 /// Lower-case file extension.
 pub fn extension(path: &Path) -> Option<String> {
-    path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase())
+    path.extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
 }
