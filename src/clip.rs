@@ -77,7 +77,7 @@ impl Clip {
         if !(self.fps.is_finite() && self.fps > 0.0) {
             return Err(format!("fps must be positive, found {}", self.fps));
         }
-        if self.positions.len() % n != 0 {
+        if !self.positions.len().is_multiple_of(n) {
             return Err("positions do not fill whole frames".into());
         }
         if let Some(i) = self.positions.iter().position(|p| !p.is_finite()) {

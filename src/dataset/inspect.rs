@@ -53,7 +53,15 @@ pub fn inspect(path: &Path, test_take: &str) -> Result<Summary> {
         });
     }
     let layout = layout::discover(path, test_take)?;
-    let loaded: Vec<Result<(usize, Split, usize, f32, Vec<String>, Vec<String>)>> = layout
+    struct Facts {
+        class: usize,
+        split: Split,
+        frames: usize,
+        fps: f32,
+        joints: Vec<String>,
+        learning: Vec<String>,
+    }
+    let loaded: Vec<Result<Facts>> = layout
         .clips
         .par_iter()
         .map(|c| {
@@ -61,14 +69,14 @@ pub fn inspect(path: &Path, test_take: &str) -> Result<Summary> {
             let subset = JointSubset::for_skeleton(&m.skeleton)
                 .map(|s| s.names)
                 .unwrap_or_default();
-            Ok((
-                c.class,
-                c.split,
-                m.motion.frames(),
-                m.motion.fps,
-                m.skeleton.names(),
-                subset,
-            ))
+            Ok(Facts {
+                class: c.class,
+                split: c.split,
+                frames: m.motion.frames(),
+                fps: m.motion.fps,
+                joints: m.skeleton.names(),
+                learning: subset,
+            })
         })
         .collect();
     let mut classes: Vec<ClassSummary> = layout
@@ -87,7 +95,14 @@ pub fn inspect(path: &Path, test_take: &str) -> Result<Summary> {
     let mut joints = Vec::new();
     let mut learning = Vec::new();
     for item in loaded {
-        let (class, split, frames, rate, names, subset) = item?;
+        let Facts {
+            class,
+            split,
+            frames,
+            fps: rate,
+            joints: names,
+            learning: subset,
+        } = item?;
         let c = &mut classes[class];
         c.clips += 1;
         match split {

@@ -160,7 +160,7 @@ impl Dataset {
                 asfs.insert(asf_path.clone(), formats::asf_amc::read_asf(asf_path)?);
             }
         }
-        let processed: Vec<Result<(Vec<String>, Vec<i32>, f32, Sample)>> = layout
+        let processed: Vec<Result<Processed>> = layout
             .clips
             .par_iter()
             .map(|clip| {
@@ -190,18 +190,18 @@ impl Dataset {
                     .strip_prefix(root)
                     .unwrap_or(&clip.path)
                     .to_path_buf();
-                Ok((
-                    subset.names.clone(),
-                    subset.parents.clone(),
-                    motion.fps,
-                    Sample {
+                Ok(Processed {
+                    joints: subset.names.clone(),
+                    parents: subset.parents.clone(),
+                    fps: motion.fps,
+                    sample: Sample {
                         class: clip.class,
                         split: clip.split,
                         source,
                         frames: resampled.len() / subset.len(),
                         features: feats,
                     },
-                ))
+                })
             })
             .collect();
 
@@ -210,7 +210,12 @@ impl Dataset {
         let mut skipped = Vec::new();
         let mut source_fps: Vec<f32> = Vec::new();
         for item in processed {
-            let (names, parents, fps, sample) = item?;
+            let Processed {
+                joints: names,
+                parents,
+                fps,
+                sample,
+            } = item?;
             match &joints {
                 None => joints = Some((names, parents, sample.source.clone())),
                 Some((n, _, first)) if *n != names => {
@@ -306,6 +311,14 @@ impl Dataset {
     pub fn decode(&self, features: &[f32]) -> Vec<glam::Vec3> {
         features::decode(features, self.joints.len())
     }
+}
+
+/// One clip after preprocessing, with the skeleton it was kept on.
+struct Processed {
+    joints: Vec<String>,
+    parents: Vec<i32>,
+    fps: f32,
+    sample: Sample,
 }
 
 /// The ASF file of every AMC clip of a layout.

@@ -102,8 +102,10 @@ pub fn parse(bytes: &[u8], path: &Path, units: BvhUnits) -> Result<Bvh, ParseErr
             ));
         };
         let upper = word.to_ascii_uppercase();
-        if let Some(block) = &pending {
-            if upper != b"{" {
+        if let Some(block) = &pending
+            && upper != b"{"
+        {
+            {
                 let (what, at) = match block {
                     PendingBlock::Joint(j, at) => (format!("joint `{}`", joints[*j].name), *at),
                     PendingBlock::EndSite(at) => ("End Site".to_string(), *at),
@@ -504,7 +506,7 @@ pub fn write(
     let mut out = String::from("HIERARCHY\n");
     write_joint_tree(skeleton, channels, &mut out, CM);
     let _ = writeln!(out, "MOTION\nFrames: {}", motion.frames());
-    let _ = writeln!(out, "Frame Time: {:.7}", 1.0 / motion.fps as f64);
+    let _ = writeln!(out, "Frame Time: {:.10}", 1.0 / motion.fps as f64);
 
     // Values follow the hierarchy as written: depth first.
     let order = depth_first(skeleton);

@@ -1,0 +1,127 @@
+//! The command line as a user runs it.
+
+mod common;
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_motion-studio"))
+        .args(args)
+        .env(
+            "MOTION_STUDIO_CACHE",
+            std::env::temp_dir().join("motion-studio-cli-test"),
+        )
+        .output()
+        .unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn inspect_counts_the_classes_of_both_data_sets() {
+    let o = run(&[
+        "data",
+        "inspect",
+        common::hdm05().to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let classes = v["classes"].as_array().unwrap();
+    assert_eq!(classes.len(), 11);
+    assert_eq!(v["clips"], 287);
+    let squat = classes.iter().find(|c| c["name"] == "squat").unwrap();
+    assert_eq!(
+        (squat["train_clips"].as_u64(), squat["test_clips"].as_u64()),
+        (Some(36), Some(16))
+    );
+    assert_eq!(v["fps"][0], 120.0);
+    assert_eq!(v["joints"].as_array().unwrap().len(), 31);
+
+    let o = run(&["data", "inspect", common::bandai2().to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("10 classes, 350 clips"), "{text}");
+    assert!(text.contains("wave-right-hand"), "{text}");
+}
+
+#[test]
+fn convert_amc_to_bvh_to_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let amc = common::hdm05().join("test/kickLFront");
+    let amc = std::fs::read_dir(amc)
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
+    let bvh = dir.path().join("kick.bvh");
+    let json = dir.path().join("kick.json");
+    let o = run(&["convert", amc.to_str().unwrap(), bvh.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = run(&["convert", bvh.to_str().unwrap(), json.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let clip = motion_studio::clip::Clip::read(&json).unwrap();
+    assert_eq!(clip.joints.len(), 31);
+    assert_eq!(clip.fps, 120.0);
+    assert!(clip.frames() > 50);
+    // Y up, metres: the head is above 1.2 m on the first frame.
+    let head = clip.joints.iter().position(|j| j == "head").unwrap();
+    assert!(clip.frame(0)[head].y > 1.2);
+}
+
+#[test]
+fn bad_input_exits_non_zero_with_one_line_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.bvh");
+    let good = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/tiny.bvh"),
+    )
+    .unwrap();
+    std::fs::write(&bad, good.replace("2.0 90.0", "2.0 oops")).unwrap();
+    let out = dir.path().join("out.json");
+    let o = run(&["convert", bad.to_str().unwrap(), out.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert_eq!(e.trim().lines().count(), 1, "{e}");
+    assert!(e.contains("bad.bvh:30:") && e.contains("oops"), "{e}");
+    assert!(!out.exists(), "nothing partial is written");
+
+    // An existing output survives a failed conversion untouched.
+    std::fs::write(&out, "keep me").unwrap();
+    let o = run(&["convert", bad.to_str().unwrap(), out.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), "keep me");
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        2,
+        "no temp files left"
+    );
+
+    for args in [
+        vec!["convert", "/no/such.bvh", "x.json"],
+        vec!["convert", dir.path().to_str().unwrap(), "x.json"],
+        vec!["convert", bad.to_str().unwrap(), "x.txt"],
+        vec!["data", "inspect", "/no/such/folder"],
+    ] {
+        let o = run(&args);
+        assert!(!o.status.success(), "{args:?}");
+        let e = stderr(&o);
+        assert_eq!(e.trim().lines().count(), 1, "{args:?}: {e}");
+        assert!(e.starts_with("error: "), "{e}");
+    }
+    // An unwritable destination is an error, not a panic.
+    let o = run(&[
+        "convert",
+        common::bandai2()
+            .join("dataset-2_run_normal_001.bvh")
+            .to_str()
+            .unwrap(),
+        "/proc/nope/out.json",
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("/proc/nope/out.json"), "{}", stderr(&o));
+}
