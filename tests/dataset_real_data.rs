@@ -83,11 +83,8 @@ fn hdm05_preprocesses_with_train_only_statistics() {
     };
     let train_mean = mean_of(Some(Split::Train));
     let all_mean = mean_of(None);
-    for k in 0..d {
-        assert!(
-            (ds.stats.mean[k] as f64 - train_mean[k]).abs() < 1e-4,
-            "dim {k}"
-        );
+    for (k, (stat, direct)) in ds.stats.mean.iter().zip(&train_mean).enumerate() {
+        assert!((*stat as f64 - direct).abs() < 1e-4, "dim {k}");
     }
     assert!(
         train_mean
