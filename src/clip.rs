@@ -1,6 +1,6 @@
 //! The clip: world-space joint positions over time, and its JSON file format.
 //!
-//! ```json
+//! ```text
 //! {"fps": 30.0, "joints": ["root", ...], "parents": [-1, 0, ...],
 //!  "positions": [[[x, y, z], ...per joint], ...per frame]}
 //! ```
