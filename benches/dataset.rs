@@ -19,7 +19,9 @@ fn bench(c: &mut Criterion) {
     let cache = tempfile::tempdir().unwrap();
     let config = DataConfig::default();
     let mut group = c.benchmark_group("dataset");
-    group.sample_size(10).measurement_time(Duration::from_secs(20));
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(20));
     for name in ["hdm05", "bandai2"] {
         let root = data_dir().join(name);
         group.bench_function(format!("{name}/cold"), |b| {

@@ -154,3 +154,64 @@ impl Clip {
         crate::error::write_atomic(path, self.to_json().as_bytes())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn two_joint_clip() -> Clip {
+        Clip {
+            fps: 30.0,
+            joints: vec!["root".into(), "head".into()],
+            parents: vec![-1, 0],
+            positions: vec![Vec3::new(0.0, 1.0, 0.0), Vec3::new(0.0, 1.7, 0.0)],
+            extra: BTreeMap::new(),
+        }
+    }
+
+    #[test]
+    fn json_round_trip_keeps_extra_keys() {
+        let mut clip = two_joint_clip();
+        clip.extra.insert("seed".into(), serde_json::json!(7));
+        clip.extra
+            .insert("mix".into(), serde_json::json!({"walk": 0.5, "wave": 0.5}));
+        let text = clip.to_json();
+        assert!(text.starts_with(r#"{"fps":30.0,"joints":["root","head"],"parents":[-1,0],"positions":[[[0.0,1.0,0.0],[0.0,1.7,0.0]]]"#), "{text}");
+        let back = Clip::from_json(&text, Path::new("c.json")).unwrap();
+        assert_eq!(back, clip);
+    }
+
+    #[test]
+    fn invalid_clips_are_rejected_with_the_file_name() {
+        let p = Path::new("c.json");
+        let e = Clip::from_json(
+            r#"{"fps": 30, "joints": ["a"], "parents": [0], "positions": []}"#,
+            p,
+        )
+        .unwrap_err();
+        assert!(
+            e.to_string().contains("c.json: joint 0 has parent 0"),
+            "{e}"
+        );
+        let e = Clip::from_json(
+            r#"{"fps": 30, "joints": ["a"], "parents": [-1], "positions": [[[1, 2]]]}"#,
+            p,
+        )
+        .unwrap_err();
+        assert!(e.to_string().starts_with("c.json:1:"), "{e}");
+        let e = Clip::from_json(
+            r#"{"fps": 30, "joints": ["a", "b"], "parents": [-1, 0], "positions": [[[1, 2, 3]]]}"#,
+            p,
+        )
+        .unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("frame 0 has 1 positions for 2 joints"),
+            "{e}"
+        );
+        let mut clip = two_joint_clip();
+        clip.positions[1].y = f32::NAN;
+        assert!(clip.write(Path::new("/tmp/never-written.json")).is_err());
+        assert!(!Path::new("/tmp/never-written.json").exists());
+    }
+}
