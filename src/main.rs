@@ -2,7 +2,7 @@
 
 use anyhow::{Result, bail};
 use clap::{Parser, Subcommand};
-use motion_studio::{clip::Clip, dataset, formats, kinematics};
+use motion_studio::{clip::Clip, dataset, export, formats, kinematics};
 use std::path::{Path, PathBuf};
 
 #[derive(Parser)]
@@ -23,7 +23,8 @@ enum Command {
         #[command(subcommand)]
         command: DataCommand,
     },
-    /// Convert a clip: .amc or .bvh in; .bvh or .json (clip JSON, world positions) out.
+    /// Convert a clip: .amc, .bvh or clip .json in; .json, .bvh, .npy, .csv, .gif or
+    /// .png (contact sheet) out, picked by the extension.
     Convert {
         input: PathBuf,
         output: PathBuf,
@@ -31,6 +32,9 @@ enum Command {
         /// a skeletons/ folder above it).
         #[arg(long)]
         skeleton: Option<PathBuf>,
+        /// Contact sheet (.png): show every k-th frame (default: eight cells).
+        #[arg(long)]
+        every: Option<usize>,
     },
 }
 
@@ -79,30 +83,53 @@ fn run(cli: Cli) -> Result<()> {
             input,
             output,
             skeleton,
-        } => convert(&input, &output, skeleton.as_deref())?,
+            every,
+        } => convert(&input, &output, skeleton.as_deref(), every)?,
     }
     Ok(())
 }
 
-fn convert(input: &Path, output: &Path, skeleton: Option<&Path>) -> Result<()> {
-    let loaded = formats::load_motion(input, skeleton)?;
-    match formats::extension(output).as_deref() {
-        Some("bvh") => {
+fn convert(
+    input: &Path,
+    output: &Path,
+    skeleton: Option<&Path>,
+    every: Option<usize>,
+) -> Result<()> {
+    let out_ext = formats::extension(output).unwrap_or_default();
+    if !export::EXTENSIONS.contains(&out_ext.as_str()) {
+        bail!(
+            "{}: unknown output format (expected .{})",
+            output.display(),
+            export::EXTENSIONS.join(", .")
+        );
+    }
+    let frames = if formats::extension(input).as_deref() == Some("json") {
+        // Positions only: BVH output fits rotations to them.
+        let clip = Clip::read(input)?;
+        let options = export::ExportOptions {
+            sheet_every: every,
+            ..Default::default()
+        };
+        export::write_clip(output, &clip, &options)?;
+        clip.frames()
+    } else {
+        let loaded = formats::load_motion(input, skeleton)?;
+        if out_ext == "bvh" {
+            // Rotations are known: write them as they are, no fitting.
             let channels = formats::bvh::standard_channels(&loaded.skeleton);
             let text = formats::bvh::write(&loaded.skeleton, &channels, &loaded.motion)?;
             motion_studio::error::write_atomic(output, text.as_bytes())?;
-        }
-        Some("json") => {
+        } else {
             let positions = kinematics::forward(&loaded.skeleton, &loaded.motion);
             let clip = Clip::new(loaded.motion.fps, &loaded.skeleton, positions);
-            clip.write(output)?;
+            let options = export::ExportOptions {
+                sheet_every: every,
+                ..Default::default()
+            };
+            export::write_clip(output, &clip, &options)?;
         }
-        _ => bail!(
-            "{}: unknown output format (expected .bvh or .json)",
-            output.display()
-        ),
-    }
-    let frames = loaded.motion.frames();
+        loaded.motion.frames()
+    };
     eprintln!("wrote {} ({frames} frames)", output.display());
     Ok(())
 }
