@@ -1,0 +1,97 @@
+//! Draw data for the skeleton view, built on the CPU from joint positions.
+
+use crate::skeleton::{Side, side_of};
+use bytemuck::{Pod, Zeroable};
+use glam::Vec3;
+
+/// One bone (a prism from `a` to `b`) or one joint (a sphere, `a == b`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct Instance {
+    /// xyz start, w radius.
+    pub a: [f32; 4],
+    pub b: [f32; 4],
+    pub colour: [f32; 4],
+}
+
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct LineVertex {
+    pub position: [f32; 3],
+    pub colour: [f32; 4],
+}
+
+/// Everything one picture of the view needs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scene {
+    pub view_proj: glam::Mat4,
+    pub eye: Vec3,
+    pub bones: Vec<Instance>,
+    pub joints: Vec<Instance>,
+    pub lines: Vec<LineVertex>,
+    pub background: [f32; 4],
+}
+
+pub const LEFT: [f32; 4] = [0.15, 0.39, 0.92, 1.0];
+pub const RIGHT: [f32; 4] = [0.92, 0.35, 0.05, 1.0];
+pub const CENTRE: [f32; 4] = [0.78, 0.80, 0.84, 1.0];
+
+pub fn side_colour(name: &str) -> [f32; 4] {
+    match side_of(name) {
+        Side::Left => LEFT,
+        Side::Right => RIGHT,
+        Side::Centre => CENTRE,
+    }
+}
+
+/// Bones and joints of one pose. `tint` scales the colours (a dimmer figure for the
+/// real clip shown for comparison).
+pub fn skeleton_instances(
+    joints: &[String],
+    parents: &[i32],
+    pose: &[Vec3],
+    offset: Vec3,
+    tint: f32,
+    bones: &mut Vec<Instance>,
+    joints_out: &mut Vec<Instance>,
+) {
+    let dim = |c: [f32; 4]| [c[0] * tint, c[1] * tint, c[2] * tint, c[3]];
+    for (j, &p) in parents.iter().enumerate() {
+        let colour = dim(side_colour(&joints[j]));
+        let at = pose[j] + offset;
+        if p >= 0 {
+            let from = pose[p as usize] + offset;
+            bones.push(Instance {
+                a: [from.x, from.y, from.z, 0.022],
+                b: [at.x, at.y, at.z, 0.0],
+                colour,
+            });
+        }
+        joints_out.push(Instance {
+            a: [at.x, at.y, at.z, 0.034],
+            b: [at.x, at.y, at.z, 0.0],
+            colour,
+        });
+    }
+}
+
+/// A ground grid of 1 m squares (every 5th line stronger) around `centre`.
+pub fn ground_grid(centre: Vec3, half_extent: i32) -> Vec<LineVertex> {
+    let cx = centre.x.round() as i32;
+    let cz = centre.z.round() as i32;
+    let mut out = Vec::new();
+    let (lo, hi) = (-half_extent, half_extent);
+    for k in lo..=hi {
+        let strong = (k + cx).rem_euclid(5) == 0;
+        let colour = if strong { [0.55, 0.58, 0.64, 1.0] } else { [0.36, 0.38, 0.42, 1.0] };
+        let x = (cx + k) as f32;
+        out.push(LineVertex { position: [x, 0.0, (cz + lo) as f32], colour });
+        out.push(LineVertex { position: [x, 0.0, (cz + hi) as f32], colour });
+        let strong = (k + cz).rem_euclid(5) == 0;
+        let colour = if strong { [0.55, 0.58, 0.64, 1.0] } else { [0.36, 0.38, 0.42, 1.0] };
+        let z = (cz + k) as f32;
+        out.push(LineVertex { position: [(cx + lo) as f32, 0.0, z], colour });
+        out.push(LineVertex { position: [(cx + hi) as f32, 0.0, z], colour });
+    }
+    out
+}

@@ -1,0 +1,181 @@
+//! The studio's door to a model: open a checkpoint, list its classes, generate a clip
+//! with its latent path in 2-D. The panels see only this, never the networks.
+
+use crate::clip::Clip;
+use crate::sample::Sampler;
+use std::path::{Path, PathBuf};
+
+/// A generated clip, and its latent path projected to the model's fixed 2-D plane.
+#[derive(Debug, Clone)]
+pub struct Generated {
+    pub clip: Clip,
+    pub latent_2d: Vec<[f64; 2]>,
+}
+
+pub struct Model {
+    pub name: String,
+    pub path: PathBuf,
+    sampler: Sampler,
+    pca: Pca,
+}
+
+impl Model {
+    pub fn open(path: &Path) -> Result<Self, String> {
+        let sampler = Sampler::from_checkpoint(path).map_err(|e| e.to_string())?;
+        let pca = Pca::fit(&sampler);
+        let name = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "model".into());
+        Ok(Self {
+            name,
+            path: path.to_path_buf(),
+            sampler,
+            pca,
+        })
+    }
+
+    pub fn classes(&self) -> &[String] {
+        self.sampler.classes()
+    }
+
+    pub fn fps(&self) -> f32 {
+        self.sampler.data.fps
+    }
+
+    /// Rest offsets of the data set's skeleton, for BVH export.
+    pub fn rest_offsets(&self) -> Option<Vec<glam::Vec3>> {
+        self.sampler.rest_offsets()
+    }
+
+    pub fn generate(&self, mix: &[f32], frames: usize, seed: u64) -> Result<Generated, String> {
+        let out = self.sampler.sample(mix, frames, seed).map_err(|e| e.to_string())?;
+        let latent_2d = self.pca.project_path(&out.latent);
+        Ok(Generated {
+            clip: self.sampler.to_clip(&out),
+            latent_2d,
+        })
+    }
+
+    /// Latent paths of other seeds, for context in the plot.
+    pub fn other_paths(&self, mix: &[f32], frames: usize, seeds: &[u64]) -> Vec<Vec<[f64; 2]>> {
+        seeds
+            .iter()
+            .filter_map(|&s| self.sampler.sample(mix, frames, s).ok())
+            .map(|out| self.pca.project_path(&out.latent))
+            .collect()
+    }
+}
+
+/// Two principal axes of the model's latent trajectories, fitted once per model on
+/// one-hot clips of every class over a few seeds, so paths of any mix and seed are
+/// drawn in the same plane and can be compared. With L <= 2 the axes are the
+/// latent's own.
+pub struct Pca {
+    dim: usize,
+    mean: Vec<f64>,
+    axes: [Vec<f64>; 2],
+}
+
+impl Pca {
+    fn fit(sampler: &Sampler) -> Self {
+        let classes = sampler.classes().len();
+        let mut points: Vec<Vec<f64>> = Vec::new();
+        let mut dim = 0;
+        for c in 0..classes {
+            let mut mix = vec![0.0f32; classes];
+            mix[c] = 1.0;
+            for seed in 0..4u64 {
+                if let Ok(out) = sampler.sample(&mix, 64, 1_000 + seed) {
+                    dim = out.latent.len() / out.frames.max(1);
+                    points.extend(out.latent.chunks(dim.max(1)).map(|p| p.iter().map(|&v| v as f64).collect()));
+                }
+            }
+        }
+        Self::from_points(&points, dim)
+    }
+
+    pub fn from_points(points: &[Vec<f64>], dim: usize) -> Self {
+        let unit = |k: usize| (0..dim).map(|i| if i == k { 1.0 } else { 0.0 }).collect::<Vec<f64>>();
+        if dim <= 2 || points.len() < 3 {
+            return Self {
+                dim,
+                mean: vec![0.0; dim],
+                axes: [unit(0), unit(1.min(dim.saturating_sub(1)))],
+            };
+        }
+        let n = points.len() as f64;
+        let mean: Vec<f64> = (0..dim).map(|i| points.iter().map(|p| p[i]).sum::<f64>() / n).collect();
+        let mut cov = vec![vec![0.0; dim]; dim];
+        for p in points {
+            for i in 0..dim {
+                for j in 0..dim {
+                    cov[i][j] += (p[i] - mean[i]) * (p[j] - mean[j]) / n;
+                }
+            }
+        }
+        // Power iteration with deflation: two axes of a small (L x L) matrix.
+        let mut axes = [unit(0), unit(1)];
+        for k in 0..2 {
+            let mut v: Vec<f64> = (0..dim).map(|i| 1.0 + i as f64 * 0.01).collect();
+            for _ in 0..200 {
+                let mut w: Vec<f64> = (0..dim).map(|i| (0..dim).map(|j| cov[i][j] * v[j]).sum()).collect();
+                if k == 1 {
+                    let d: f64 = w.iter().zip(&axes[0]).map(|(a, b)| a * b).sum();
+                    for (wi, ai) in w.iter_mut().zip(&axes[0]) {
+                        *wi -= d * ai;
+                    }
+                }
+                let norm = w.iter().map(|x| x * x).sum::<f64>().sqrt();
+                if norm < 1e-12 {
+                    break;
+                }
+                v = w.iter().map(|x| x / norm).collect();
+            }
+            axes[k] = v;
+        }
+        Self { dim, mean, axes }
+    }
+
+    pub fn project_path(&self, latent: &[f32]) -> Vec<[f64; 2]> {
+        if self.dim == 0 {
+            return Vec::new();
+        }
+        latent
+            .chunks(self.dim)
+            .map(|p| {
+                let c = |axis: &Vec<f64>| {
+                    p.iter()
+                        .zip(&self.mean)
+                        .zip(axis)
+                        .map(|((&x, m), a)| (x as f64 - m) * a)
+                        .sum::<f64>()
+                };
+                [c(&self.axes[0]), c(&self.axes[1])]
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pca_finds_the_spread_directions() {
+        // Points spread along (1, 1, 0) strongly and (0, 0, 1) weakly.
+        let points: Vec<Vec<f64>> = (0..100)
+            .map(|i| {
+                let t = i as f64 / 10.0 - 5.0;
+                let s = ((i * 7) % 11) as f64 / 11.0 - 0.5;
+                vec![t, t, s]
+            })
+            .collect();
+        let pca = Pca::from_points(&points, 3);
+        let a = &pca.axes[0];
+        assert!((a[0].abs() - 0.7071).abs() < 1e-3 && (a[1].abs() - 0.7071).abs() < 1e-3, "{a:?}");
+        assert!(pca.axes[1][2].abs() > 0.99, "{:?}", pca.axes[1]);
+        let p = pca.project_path(&[1.0, 1.0, 0.0]);
+        assert_eq!(p.len(), 1);
+    }
+}

@@ -1,0 +1,38 @@
+//! The latent trajectory plot: the current clip's path through the model's latent
+//! space in its fixed 2-D plane, a few other seeds faintly, the current frame marked.
+
+use eframe::egui;
+use egui_plot::{Line, Plot, PlotPoints, Points};
+
+pub fn ui(ui: &mut egui::Ui, path: &[[f64; 2]], others: &[Vec<[f64; 2]>], frame: usize) {
+    ui.heading("Latent path");
+    Plot::new("latent_path")
+        .data_aspect(1.0)
+        .allow_scroll(false)
+        .show_axes([false, false])
+        .height(ui.available_height().max(120.0))
+        .show(ui, |plot| {
+            for (k, other) in others.iter().enumerate() {
+                plot.line(
+                    Line::new(format!("seed {k}"), PlotPoints::from(other.clone()))
+                        .color(egui::Color32::from_rgba_unmultiplied(150, 160, 175, 60))
+                        .width(1.0),
+                );
+            }
+            plot.line(
+                Line::new("this clip", PlotPoints::from(path.to_vec()))
+                    .color(egui::Color32::from_rgb(250, 204, 21))
+                    .width(2.0),
+            );
+            if let Some(p) = path.first() {
+                plot.points(Points::new("start", vec![*p]).radius(3.0).color(egui::Color32::from_gray(200)));
+            }
+            if let Some(p) = path.get(frame) {
+                plot.points(
+                    Points::new("current frame", vec![*p])
+                        .radius(5.0)
+                        .color(egui::Color32::from_rgb(239, 68, 68)),
+                );
+            }
+        });
+}

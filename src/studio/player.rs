@@ -1,0 +1,178 @@
+//! The 3-D skeleton player and its timeline: play, pause, scrub, speed, loop, follow
+//! the root, orbit / pan / zoom with the mouse.
+
+use crate::clip::Clip;
+use crate::render::scene::{ground_grid, skeleton_instances};
+use crate::render::skeleton_pass::SkeletonCallback;
+use crate::render::{OrbitCamera, Scene};
+use eframe::egui;
+use eframe::egui_wgpu;
+use glam::Vec3;
+use serde::{Deserialize, Serialize};
+
+pub const SPEEDS: [f32; 7] = [0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 4.0];
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Player {
+    /// Seconds into the clip.
+    pub time: f32,
+    pub playing: bool,
+    pub speed: f32,
+    pub looping: bool,
+    pub follow: bool,
+    pub camera: OrbitCamera,
+    /// Show a real clip of the main class beside the generated one.
+    pub show_real: bool,
+}
+
+impl Default for Player {
+    fn default() -> Self {
+        Self {
+            time: 0.0,
+            playing: true,
+            speed: 1.0,
+            looping: true,
+            follow: true,
+            camera: OrbitCamera::default(),
+            show_real: false,
+        }
+    }
+}
+
+impl Player {
+    pub fn frame(&self, clip: &Clip) -> usize {
+        let last = clip.frames().saturating_sub(1);
+        ((self.time * clip.fps).floor().max(0.0) as usize).min(last)
+    }
+
+    pub fn set_frame(&mut self, clip: &Clip, frame: usize) {
+        let last = clip.frames().saturating_sub(1);
+        // Half a frame in, so rounding never lands on the previous frame.
+        self.time = (frame.min(last) as f32 + 0.5) / clip.fps;
+    }
+
+    /// Moves one frame forward or back (pausing playback, as editors do).
+    pub fn step(&mut self, clip: &Clip, delta: i64) {
+        self.playing = false;
+        let f = self.frame(clip) as i64 + delta;
+        self.set_frame(clip, f.clamp(0, clip.frames() as i64 - 1) as usize);
+    }
+
+    /// Advances playback by `dt` seconds of wall time.
+    pub fn advance(&mut self, clip: &Clip, dt: f32) {
+        if !self.playing || clip.frames() == 0 {
+            return;
+        }
+        let duration = clip.frames() as f32 / clip.fps;
+        self.time += dt * self.speed;
+        if self.time >= duration {
+            if self.looping {
+                self.time %= duration;
+            } else {
+                self.time = duration - 0.5 / clip.fps;
+                self.playing = false;
+            }
+        }
+    }
+
+    /// The timeline row: play/pause, the scrub slider, frame counter, speed, loop,
+    /// follow, comparison.
+    pub fn timeline_ui(&mut self, ui: &mut egui::Ui, clip: &Clip, has_real: bool) {
+        ui.horizontal(|ui| {
+            let label = if self.playing { "⏸ Pause" } else { "▶ Play" };
+            if ui.button(label).on_hover_text("Space").clicked() {
+                self.playing = !self.playing;
+            }
+            let last = clip.frames().saturating_sub(1);
+            let mut frame = self.frame(clip);
+            let slider = egui::Slider::new(&mut frame, 0..=last).show_value(false);
+            let width = (ui.available_width() - 420.0).max(120.0);
+            ui.spacing_mut().slider_width = width;
+            if ui.add(slider).on_hover_text("Scrub; ← → step a frame").changed() {
+                self.set_frame(clip, frame);
+                self.playing = false;
+            }
+            ui.monospace(format!("{:>3}/{:<3}", frame + 1, clip.frames()));
+            egui::ComboBox::from_id_salt("speed")
+                .selected_text(format!("{}x", self.speed))
+                .width(60.0)
+                .show_ui(ui, |ui| {
+                    for s in SPEEDS {
+                        ui.selectable_value(&mut self.speed, s, format!("{s}x"));
+                    }
+                });
+            ui.checkbox(&mut self.looping, "Loop");
+            ui.checkbox(&mut self.follow, "Follow");
+            ui.add_enabled(has_real, egui::Checkbox::new(&mut self.show_real, "Real clip"))
+                .on_disabled_hover_text("Pick a data set folder in the Train tab to compare with real clips");
+        });
+    }
+
+    /// The 3-D view of the current frame (and of `real` beside it).
+    pub fn view_ui(&mut self, ui: &mut egui::Ui, clip: &Clip, real: Option<&Clip>) {
+        let size = ui.available_size().max(egui::vec2(64.0, 64.0));
+        let (rect, response) = ui.allocate_exact_size(size, egui::Sense::click_and_drag());
+        if response.dragged_by(egui::PointerButton::Primary) {
+            let d = response.drag_delta();
+            self.camera.orbit(d.x, d.y);
+        }
+        if response.dragged_by(egui::PointerButton::Secondary) || response.dragged_by(egui::PointerButton::Middle) {
+            let d = response.drag_delta();
+            self.follow = false;
+            self.camera.pan(d.x, d.y);
+        }
+        if response.hovered() {
+            let scroll = ui.input(|i| i.smooth_scroll_delta.y);
+            if scroll != 0.0 {
+                self.camera.zoom(scroll / 50.0);
+            }
+        }
+        let frame = self.frame(clip);
+        let pose = clip.frame(frame);
+        if self.follow && !pose.is_empty() {
+            self.camera.target = Vec3::new(pose[0].x, 0.9, pose[0].z);
+        }
+        let eye = self.camera.eye();
+        let right = (self.camera.target - eye).cross(Vec3::Y).normalize_or_zero();
+        let mut scene = Scene {
+            view_proj: self.camera.view_proj(rect.width() / rect.height()),
+            eye,
+            bones: Vec::new(),
+            joints: Vec::new(),
+            lines: ground_grid(self.camera.target, 12),
+            background: [0.09, 0.10, 0.12, 1.0],
+        };
+        skeleton_instances(&clip.joints, &clip.parents, pose, Vec3::ZERO, 1.0, &mut scene.bones, &mut scene.joints);
+        if let (true, Some(real)) = (self.show_real, real)
+            && real.frames() > 0
+        {
+            // Side by side: the real clip stands 1.2 m to the right, dimmer, on the
+            // same clock (looping over its own length).
+            let f = ((self.time * real.fps) as usize) % real.frames();
+            let real_pose = real.frame(f);
+            let shift = pose.first().copied().unwrap_or_default() - real_pose[0] + right * 1.2;
+            let shift = Vec3::new(shift.x, 0.0, shift.z);
+            skeleton_instances(&real.joints, &real.parents, real_pose, shift, 0.6, &mut scene.bones, &mut scene.joints);
+        }
+        let ppp = ui.ctx().pixels_per_point();
+        let px = [(rect.width() * ppp).round() as u32, (rect.height() * ppp).round() as u32];
+        ui.painter().add(egui_wgpu::Callback::new_paint_callback(rect, SkeletonCallback { scene, size: px }));
+        ui.painter().text(
+            rect.left_top() + egui::vec2(8.0, 6.0),
+            egui::Align2::LEFT_TOP,
+            format!("frame {} / {}   {:.2} s", frame + 1, clip.frames(), frame as f32 / clip.fps),
+            egui::FontId::monospace(12.0),
+            egui::Color32::from_gray(200),
+        );
+        if self.show_real && real.is_some() {
+            ui.painter().text(
+                rect.right_top() + egui::vec2(-8.0, 6.0),
+                egui::Align2::RIGHT_TOP,
+                "generated (bright) · real (dim)",
+                egui::FontId::proportional(12.0),
+                egui::Color32::from_gray(170),
+            );
+        }
+    }
+}

@@ -1,0 +1,206 @@
+//! The Train tab: pick a data set folder and a config, start, pause, stop; live
+//! charts of every loss; progress and ETA; swap the player's model for the latest
+//! checkpoint while training goes on. Training runs on the training API's own
+//! thread; a failure shows here and the studio carries on.
+
+use crate::train::session::{TrainEvent, TrainRequest, TrainingSession};
+use eframe::egui;
+use egui_plot::{Legend, Line, Plot, PlotPoints};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+#[derive(Default)]
+pub struct TrainingPanel {
+    pub config: Option<PathBuf>,
+    pub steps: usize,
+    pub out_dir: Option<PathBuf>,
+    session: Option<TrainingSession>,
+    /// Loss name -> (step, value) points.
+    pub history: BTreeMap<String, Vec<[f64; 2]>>,
+    pub progress: Option<(usize, usize, f64)>,
+    pub stage: String,
+    pub latest_checkpoint: Option<PathBuf>,
+    pub status: Option<Result<String, String>>,
+    use_latest: bool,
+}
+
+impl TrainingPanel {
+    pub fn is_running(&self) -> bool {
+        self.session.as_ref().is_some_and(|s| !s.is_finished())
+    }
+
+    /// Starts a run (also what the Start button does).
+    pub fn start(&mut self, data: &Path) {
+        let out = self
+            .out_dir
+            .clone()
+            .unwrap_or_else(|| std::env::temp_dir().join("motion-studio-runs").join(run_name()));
+        let request = TrainRequest {
+            data: data.to_path_buf(),
+            out,
+            config: self.config.clone(),
+            steps: (self.steps > 0).then_some(self.steps),
+            seed: 0,
+            resume: false,
+        };
+        self.history.clear();
+        self.progress = None;
+        self.latest_checkpoint = None;
+        self.status = Some(Ok(format!("Training into {}", request.out.display())));
+        self.session = Some(TrainingSession::start(request));
+    }
+
+    pub fn stop(&mut self) {
+        if let Some(s) = &self.session {
+            s.cancel();
+        }
+    }
+
+    pub fn toggle_pause(&mut self) {
+        if let Some(s) = &self.session {
+            if s.is_paused() { s.resume() } else { s.pause() }
+        }
+    }
+
+    /// Reads the run's events. Returns a checkpoint to open when the user asked for
+    /// the latest one.
+    pub fn poll(&mut self, ctx: &egui::Context) -> Option<PathBuf> {
+        let session = self.session.as_ref()?;
+        let mut any = false;
+        for event in session.events() {
+            any = true;
+            match event {
+                TrainEvent::Progress {
+                    step,
+                    total,
+                    stage,
+                    losses,
+                    elapsed,
+                } => {
+                    for (name, value) in losses {
+                        self.history
+                            .entry(format!("{stage}/{name}"))
+                            .or_default()
+                            .push([step as f64, value as f64]);
+                    }
+                    self.stage = stage;
+                    self.progress = Some((step, total, elapsed));
+                }
+                TrainEvent::Checkpoint { path, step } => {
+                    self.status = Some(Ok(format!("Checkpoint at step {step}: {}", path.display())));
+                    self.latest_checkpoint = Some(path);
+                }
+                TrainEvent::Finished { checkpoint } => {
+                    self.status = Some(Ok(format!("Finished: {}", checkpoint.display())));
+                    self.latest_checkpoint = Some(checkpoint);
+                }
+                TrainEvent::Cancelled => self.status = Some(Ok("Stopped.".into())),
+                TrainEvent::Failed(e) => self.status = Some(Err(format!("Training failed: {e}"))),
+                TrainEvent::Started { .. } | TrainEvent::Sample { .. } => {}
+            }
+        }
+        if any {
+            ctx.request_repaint();
+        }
+        if self.use_latest {
+            self.use_latest = false;
+            return self.latest_checkpoint.clone();
+        }
+        None
+    }
+
+    /// Draws the tab. Returns a newly picked data set folder.
+    pub fn ui(&mut self, ui: &mut egui::Ui, folder: Option<&Path>) -> Option<PathBuf> {
+        let mut picked = None;
+        ui.heading("Train a model");
+        egui::Grid::new("train_form").num_columns(2).show(ui, |ui| {
+            ui.label("Data set folder");
+            ui.horizontal(|ui| {
+                ui.label(folder.map_or("none".into(), |f| f.display().to_string()));
+                if ui.button("Choose…").clicked()
+                    && let Some(f) = rfd::FileDialog::new().pick_folder()
+                {
+                    picked = Some(f);
+                }
+            });
+            ui.end_row();
+            ui.label("Config (TOML)");
+            ui.horizontal(|ui| {
+                ui.label(self.config.as_ref().map_or("defaults".into(), |f| f.display().to_string()));
+                if ui.button("Choose…").clicked()
+                    && let Some(f) = rfd::FileDialog::new().add_filter("toml", &["toml"]).pick_file()
+                {
+                    self.config = Some(f);
+                }
+                if self.config.is_some() && ui.small_button("clear").clicked() {
+                    self.config = None;
+                }
+            });
+            ui.end_row();
+            ui.label("Steps (0: the config's)");
+            ui.add(egui::DragValue::new(&mut self.steps).range(0..=1_000_000));
+            ui.end_row();
+        });
+        ui.horizontal(|ui| {
+            let running = self.is_running();
+            let data = picked.as_deref().or(folder);
+            if ui.add_enabled(!running && data.is_some(), egui::Button::new("▶ Start")).clicked()
+                && let Some(d) = data
+            {
+                self.start(d);
+            }
+            let paused = self.session.as_ref().is_some_and(|s| s.is_paused());
+            if ui
+                .add_enabled(running, egui::Button::new(if paused { "Resume" } else { "⏸ Pause" }))
+                .clicked()
+            {
+                self.toggle_pause();
+            }
+            if ui.add_enabled(running, egui::Button::new("⏹ Stop")).clicked() {
+                self.stop();
+            }
+            if ui
+                .add_enabled(self.latest_checkpoint.is_some(), egui::Button::new("Use latest checkpoint"))
+                .on_hover_text("Open it in the player; training goes on")
+                .clicked()
+            {
+                self.use_latest = true;
+            }
+        });
+        if let Some((step, total, elapsed)) = self.progress {
+            let fraction = step as f32 / total.max(1) as f32;
+            let eta = if step > 0 { elapsed / step as f64 * (total - step) as f64 } else { 0.0 };
+            ui.add(
+                egui::ProgressBar::new(fraction)
+                    .text(format!("{} step {step}/{total} · {:.0} s elapsed · ETA {:.0} s", self.stage, elapsed, eta)),
+            );
+        }
+        match &self.status {
+            Some(Ok(s)) => {
+                ui.label(s);
+            }
+            Some(Err(e)) => {
+                ui.colored_label(egui::Color32::from_rgb(248, 113, 113), e);
+            }
+            None => {}
+        }
+        ui.separator();
+        Plot::new("losses")
+            .legend(Legend::default())
+            .height(ui.available_height().max(150.0))
+            .show(ui, |plot| {
+                for (name, points) in &self.history {
+                    plot.line(Line::new(name.clone(), PlotPoints::from(points.clone())));
+                }
+            });
+        picked
+    }
+}
+
+fn run_name() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0);
+    format!("run-{secs}")
+}
