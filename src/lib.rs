@@ -14,3 +14,7 @@ pub mod rotation;
 pub mod skeleton;
 
 pub use error::{Error, ParseError, Result};
+pub mod device;
+pub mod model;
+pub mod sample;
+pub mod train;

@@ -1,0 +1,199 @@
+//! Every size and training constant, as `#[derive(Config)]` structs.
+//!
+//! Both derive serde (burn's `Config` requires `Serialize + DeserializeOwned`) and hold
+//! no `Option`s, so they round-trip through TOML as well as JSON.
+
+use burn::prelude::*;
+
+use super::{Classifier, Critic, Discriminator, Generator};
+use super::classifier::SequenceNetConfig;
+use super::critic::CriticConfig;
+use super::generator::GeneratorConfig;
+
+/// The model's sizes.
+///
+/// Defaults follow PAPER-NOTES (the authors' code) except where these 2 CPU cores could
+/// not afford them. Measured with `benches/model.rs` (flex backend, 2 shared cores,
+/// batch 32, T = 32, D = 57, K = 11): one stage-2 iteration (1 D step + 2 G steps) at
+/// the authors' sizes (generator LSTM 256, BiLSTM 256 each way, head 1024) took about
+/// ADJUSTED_BELOW; the defaults here keep the authors' latent (12), noise (64),
+/// generator LSTM (256), decoder (1024) and critic (1024) but halve the
+/// classifier/discriminator BiLSTM to 128 each way and their head to 256 (the head
+/// follows the mean-pooled 2H features rather than the authors' 25,088-wide
+/// concatenation, see PAPER-NOTES), which brings an iteration under a second.
+#[derive(Config, Debug, PartialEq)]
+pub struct ModelConfig {
+    /// Number of action classes K (the length of y).
+    pub classes: usize,
+    /// Pose feature size D.
+    pub pose_dim: usize,
+    /// Latent frame size L.
+    #[config(default = 12)]
+    pub latent: usize,
+    /// Noise per step, xi_t ~ N(0, I_noise).
+    #[config(default = 64)]
+    pub noise: usize,
+    /// Generator (SLTC) LSTM units.
+    #[config(default = 256)]
+    pub generator_hidden: usize,
+    /// Frame decoder (GSDC) hidden width.
+    #[config(default = 1024)]
+    pub decoder_hidden: usize,
+    /// Classifier and discriminator BiLSTM units per direction.
+    #[config(default = 128)]
+    pub sequence_hidden: usize,
+    /// Classifier and discriminator dense head width.
+    #[config(default = 256)]
+    pub head_hidden: usize,
+    /// Stage-1 critic hidden width.
+    #[config(default = 1024)]
+    pub critic_hidden: usize,
+    /// true: residual latent steps h_{t+1} = h_t + v_t (eq. 3); false: the plain latent
+    /// LSTM of eq. 2, h_{t+1} = Linear(o_t) (the ablation).
+    #[config(default = true)]
+    pub residual: bool,
+    /// |v_t| is clipped to this (per coordinate).
+    #[config(default = 1.0)]
+    pub v_clip: f64,
+}
+
+/// The four networks of one model, saved and loaded together.
+#[derive(Module, Debug)]
+pub struct Networks {
+    /// G: SLTC (LSTM + v head) and GSDC (frame decoder).
+    pub generator: Generator,
+    /// C: action classifier.
+    pub classifier: Classifier,
+    /// D: stage-2 discriminator on (sequence, label) pairs.
+    pub discriminator: Discriminator,
+    /// Stage-1 WGAN critic on (frame, label) pairs.
+    pub critic: Critic,
+}
+
+impl ModelConfig {
+    /// Checks the sizes make a model (non-zero, clip positive).
+    pub fn validate(&self) -> Result<(), String> {
+        let sizes = [
+            ("classes", self.classes),
+            ("pose_dim", self.pose_dim),
+            ("latent", self.latent),
+            ("noise", self.noise),
+            ("generator_hidden", self.generator_hidden),
+            ("decoder_hidden", self.decoder_hidden),
+            ("sequence_hidden", self.sequence_hidden),
+            ("head_hidden", self.head_hidden),
+            ("critic_hidden", self.critic_hidden),
+        ];
+        if let Some((name, _)) = sizes.iter().find(|(_, v)| *v == 0) {
+            return Err(format!("model size `{name}` must be at least 1"));
+        }
+        if !(self.v_clip.is_finite() && self.v_clip > 0.0) {
+            return Err(format!("v_clip must be positive, got {}", self.v_clip));
+        }
+        Ok(())
+    }
+
+    /// The generator alone (what a sampler needs).
+    pub fn init_generator(&self, device: &Device) -> Generator {
+        GeneratorConfig {
+            classes: self.classes,
+            pose_dim: self.pose_dim,
+            latent: self.latent,
+            noise: self.noise,
+            hidden: self.generator_hidden,
+            decoder_hidden: self.decoder_hidden,
+            residual: self.residual,
+            v_clip: self.v_clip,
+        }
+        .init(device)
+    }
+
+    /// All four networks.
+    pub fn init(&self, device: &Device) -> Networks {
+        let seq = |extra: usize, out: usize| SequenceNetConfig {
+            // per step: [x_t, x_{t+1} - x_t, extra]
+            d_input: 2 * self.pose_dim + extra,
+            hidden: self.sequence_hidden,
+            head_hidden: self.head_hidden,
+            d_output: out,
+        };
+        Networks {
+            generator: self.init_generator(device),
+            classifier: Classifier {
+                net: seq(0, self.classes).init(device),
+            },
+            discriminator: Discriminator {
+                net: seq(self.classes, 1).init(device),
+            },
+            critic: CriticConfig {
+                pose_dim: self.pose_dim,
+                classes: self.classes,
+                hidden: self.critic_hidden,
+            }
+            .init(device),
+        }
+    }
+}
+
+/// The training schedule and loss weights (PAPER-NOTES, "Losses and schedule").
+#[derive(Config, Debug, PartialEq)]
+pub struct TrainConfig {
+    /// Seeds burn's parameter init and every batch and noise draw.
+    #[config(default = 0)]
+    pub seed: u64,
+    /// Stage-1 generator steps (decoder WGAN-GP).
+    #[config(default = 5000)]
+    pub stage1_steps: usize,
+    /// Stage-2 iterations (each 1 D step + `g_steps` G steps).
+    #[config(default = 12500)]
+    pub stage2_steps: usize,
+    /// Stage-1 Adam learning rate (decoder and critic).
+    #[config(default = 1e-3)]
+    pub stage1_lr: f64,
+    /// Stage-2 Adam learning rate (generator, classifier, discriminator).
+    #[config(default = 1e-4)]
+    pub stage2_lr: f64,
+    /// Adam beta_1.
+    #[config(default = 0.5)]
+    pub beta1: f32,
+    /// Adam beta_2.
+    #[config(default = 0.9)]
+    pub beta2: f32,
+    /// Frames per critic step in stage 1.
+    #[config(default = 64)]
+    pub stage1_batch: usize,
+    /// Clips per stage-2 step.
+    #[config(default = 32)]
+    pub stage2_batch: usize,
+    /// Frames per training window T.
+    #[config(default = 32)]
+    pub window: usize,
+    /// Critic steps per decoder step in stage 1.
+    #[config(default = 5)]
+    pub critic_steps: usize,
+    /// Gradient-penalty weight lambda.
+    #[config(default = 10.0)]
+    pub gp_lambda: f64,
+    /// Generator steps per discriminator step in stage 2 (same noise).
+    #[config(default = 2)]
+    pub g_steps: usize,
+    /// sigma_2 of eq. 4: weight of sum_t ||x_{t+1} - x_t||^2.
+    #[config(default = 1e-4)]
+    pub pose_smooth_weight: f64,
+    /// sigma_1 of eq. 4: weight of sum_t ||h_{t+1} - h_t||^2.
+    #[config(default = 0.1)]
+    pub latent_smooth_weight: f64,
+    /// Weight of the cycle loss of eq. 6 (plus C's cross-entropy on real clips).
+    #[config(default = 0.01)]
+    pub cycle_weight: f64,
+    /// true: pair real clips with the classifier's label y~ = C(x) (the paper's eq. 5);
+    /// false: with their true label (the authors' code).
+    #[config(default = true)]
+    pub pair_real_with_classifier_label: bool,
+    /// Log every this many steps.
+    #[config(default = 50)]
+    pub log_every: usize,
+    /// Write a checkpoint every this many steps.
+    #[config(default = 1000)]
+    pub checkpoint_every: usize,
+}

@@ -1,0 +1,155 @@
+//! The generator G: smooth latent transitions (SLTC, an implicit LSTM) decoded frame by
+//! frame by a shared decoder (GSDC).
+
+use burn::nn::{BatchNorm, BatchNormConfig, Initializer, Linear, LinearConfig, Relu};
+use burn::prelude::*;
+
+use super::lstm::{Lstm, LstmConfig};
+
+/// Sizes of a [`Generator`] (built from a [`ModelConfig`](super::ModelConfig)).
+#[derive(Config, Debug)]
+pub struct GeneratorConfig {
+    /// K.
+    pub classes: usize,
+    /// D.
+    pub pose_dim: usize,
+    /// L.
+    pub latent: usize,
+    /// Noise per step.
+    pub noise: usize,
+    /// LSTM units.
+    pub hidden: usize,
+    /// Decoder hidden width.
+    pub decoder_hidden: usize,
+    /// Residual latent (eq. 3) or plain (eq. 2).
+    pub residual: bool,
+    /// Clip of v_t.
+    pub v_clip: f64,
+}
+
+/// GSDC: [h_t, y] -> Linear -> BatchNorm -> ReLU -> Linear -> x_t, shared by all frames.
+#[derive(Module, Debug)]
+pub struct FrameDecoder {
+    /// [L + K] -> hidden.
+    pub fc1: Linear,
+    /// Over the hidden features.
+    pub norm: BatchNorm,
+    /// ReLU.
+    pub act: Relu,
+    /// hidden -> D, no output activation.
+    pub fc2: Linear,
+}
+
+impl FrameDecoder {
+    /// h: [N, L], y: [N, K] -> poses [N, D]
+    pub fn forward(&self, h: Tensor<2>, y: Tensor<2>) -> Tensor<2> {
+        let x = self.fc1.forward(Tensor::cat(vec![h, y], 1));
+        self.fc2.forward(self.act.forward(self.norm.forward(x)))
+    }
+}
+
+/// The generator. Stage 1 trains only `decoder`; stage 2 trains `lstm` and `head` with
+/// the decoder frozen.
+#[derive(Module, Debug)]
+pub struct Generator {
+    /// SLTC: input [xi_t, y] per step.
+    pub lstm: Lstm,
+    /// o_t -> v_t (residual) or h_{t+1} (plain).
+    pub head: Linear,
+    /// GSDC.
+    pub decoder: FrameDecoder,
+    /// L.
+    pub latent: usize,
+    /// Noise per step.
+    pub noise: usize,
+    /// Residual latent (eq. 3) or plain (eq. 2).
+    pub residual: bool,
+    /// Clip of v_t.
+    pub v_clip: f64,
+}
+
+/// What one generator pass returns.
+#[derive(Debug, Clone)]
+pub struct GeneratorOutput {
+    /// Decoded frames [B, T, D] (normalised feature space).
+    pub poses: Tensor<3>,
+    /// Latent frames h_1..h_T [B, T, L].
+    pub latents: Tensor<3>,
+    /// Latent steps [B, T-1, L]: v_t (residual) or h_{t+1} - h_t (plain).
+    pub velocities: Tensor<3>,
+}
+
+impl GeneratorConfig {
+    /// Decoder weights N(0, 0.02), biases 0 (PAPER-NOTES); LSTM see [`LstmConfig`].
+    pub fn init(&self, device: &Device) -> Generator {
+        let normal = Initializer::Normal {
+            mean: 0.0,
+            std: 0.02,
+        };
+        let dense = |i: usize, o: usize| {
+            let mut layer = LinearConfig::new(i, o)
+                .with_initializer(normal.clone())
+                .init(device);
+            layer.bias = Some(burn::module::Param::from_tensor(Tensor::zeros([o], device)));
+            layer
+        };
+        Generator {
+            lstm: LstmConfig::new(self.noise + self.classes, self.hidden).init(device),
+            head: dense(self.hidden, self.latent),
+            decoder: FrameDecoder {
+                fc1: dense(self.latent + self.classes, self.decoder_hidden),
+                norm: BatchNormConfig::new(self.decoder_hidden).init(device),
+                act: Relu::new(),
+                fc2: dense(self.decoder_hidden, self.pose_dim),
+            },
+            latent: self.latent,
+            noise: self.noise,
+            residual: self.residual,
+            v_clip: self.v_clip,
+        }
+    }
+}
+
+impl Generator {
+    /// Runs G for T = noise steps + 1 frames. h0 and the noise come in as tensors so a
+    /// caller that draws them from a seeded RNG gets a deterministic sample.
+    ///
+    /// y: [B, K] (one-hot or any mixture), h0: [B, L] (U(-1, 1) in training),
+    /// noise: [B, T-1, Z] (N(0, I)) -> poses [B, T, D], latents [B, T, L],
+    /// velocities [B, T-1, L]
+    pub fn forward(&self, y: Tensor<2>, h0: Tensor<2>, noise: Tensor<3>) -> GeneratorOutput {
+        let [batch, steps, _] = noise.dims();
+        let classes = y.dims()[1];
+        // [B, T-1, K]: the label is fed at every step.
+        let y_steps = y.clone().unsqueeze_dim::<3>(1).expand([batch, steps, classes]);
+        // [B, T-1, H]
+        let out = self.lstm.forward(Tensor::cat(vec![noise, y_steps], 2), false);
+        // [B, T-1, L]
+        let step = self.head.forward(out);
+        let h0_3 = h0.unsqueeze_dim::<3>(1); // [B, 1, L]
+        let (latents, velocities) = if self.residual {
+            let v = step.clamp(-self.v_clip, self.v_clip);
+            // h_{t+1} = h_t + v_t, i.e. h_0 plus the running sum of the steps.
+            let path = h0_3.clone() + v.clone().cumsum(1);
+            (Tensor::cat(vec![h0_3, path], 1), v)
+        } else {
+            let latents = Tensor::cat(vec![h0_3, step], 1);
+            let v = latents.clone().narrow(1, 1, steps) - latents.clone().narrow(1, 0, steps);
+            (latents, v)
+        };
+        let frames = steps + 1;
+        // The decoder sees every frame of every clip as one batch: [B*T, L] -> [B*T, D].
+        let flat_h = latents.clone().reshape([batch * frames, self.latent]);
+        let flat_y = y
+            .unsqueeze_dim::<3>(1)
+            .expand([batch, frames, classes])
+            .reshape([batch * frames, classes]);
+        let poses = self.decoder.forward(flat_h, flat_y);
+        let pose_dim = poses.dims()[1];
+        GeneratorOutput {
+            poses: poses.reshape([batch, frames, pose_dim]),
+            latents,
+            velocities,
+        }
+    }
+}

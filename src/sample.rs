@@ -1,0 +1,195 @@
+//! Generation without autodiff: a checkpoint's generator, a class mixture, a length and
+//! a seed in; un-normalised features and the latent path out.
+//!
+//! h_0 and the noise are drawn on the CPU from a [`TrainRng`](crate::train::TrainRng)
+//! seeded with the request's seed (h_0 first, then the noise frame by frame), so the
+//! same seed and mix give the same clip bit for bit, whatever burn's own RNG does. As
+//! the generator is causal, a longer clip of the same seed and mix starts with the
+//! frames of a shorter one.
+
+use std::path::Path;
+
+use burn::module::Module;
+use burn::prelude::*;
+
+use crate::device::inference_device;
+use crate::model::{Generator, ModelConfig};
+use crate::train::checkpoint::{Checkpoint, DataInfo};
+use crate::train::data::{seeded_rng, standard_normal, uniform};
+use crate::train::ModelError;
+
+/// Shortest clip [`Sampler::sample`] makes.
+pub const MIN_FRAMES: usize = 8;
+/// Longest clip [`Sampler::sample`] makes.
+pub const MAX_FRAMES: usize = 600;
+
+/// One generated clip.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SampleOutput {
+    /// Frames.
+    pub frames: usize,
+    /// frames * D un-normalised features (the dataset's feature space), frame-major.
+    pub features: Vec<f32>,
+    /// frames * L latent path h_1..h_T, frame-major.
+    pub latent: Vec<f32>,
+    /// The mixture used, after normalisation (sums to one).
+    pub mix: Vec<f32>,
+    /// The seed used.
+    pub seed: u64,
+}
+
+/// One request of a batch.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SampleRequest {
+    /// Class weights, see [`Sampler::normalise_mix`].
+    pub mix: Vec<f32>,
+    /// Seed of h_0 and the noise.
+    pub seed: u64,
+}
+
+/// A generator ready to sample, on the inference device.
+#[derive(Debug, Clone)]
+pub struct Sampler {
+    generator: Generator,
+    /// The model's sizes.
+    pub model: ModelConfig,
+    /// Classes, normalisation, skeleton and fps of the data it learnt.
+    pub data: DataInfo,
+    device: Device,
+}
+
+impl Sampler {
+    /// Loads only the generator of a checkpoint.
+    pub fn from_checkpoint(path: &Path) -> Result<Self, ModelError> {
+        let checkpoint = Checkpoint::read(path)?;
+        let device = inference_device();
+        let generator = checkpoint.generator(&device)?;
+        Ok(Self::from_generator(
+            generator,
+            checkpoint.header.model,
+            checkpoint.header.data,
+        ))
+    }
+
+    /// Wraps a generator (for example a training one: it is moved off autodiff and its
+    /// BatchNorm switched to running statistics).
+    pub fn from_generator(generator: Generator, model: ModelConfig, data: DataInfo) -> Self {
+        let device = inference_device();
+        let generator = generator.valid().to_device(&device);
+        Sampler {
+            generator,
+            model,
+            data,
+            device,
+        }
+    }
+
+    /// The class names, in mix order.
+    pub fn classes(&self) -> &[String] {
+        &self.data.class_names
+    }
+
+    /// A mix must have one finite, non-negative weight per class and a positive sum; it
+    /// is then scaled to sum to one (so `[2, 2]` means half and half). Anything else is
+    /// an error.
+    pub fn normalise_mix(&self, mix: &[f32]) -> Result<Vec<f32>, ModelError> {
+        let classes = self.model.classes;
+        if mix.len() != classes {
+            return Err(ModelError::Sample(format!(
+                "the mix has {} weights, the model has {classes} classes ({})",
+                mix.len(),
+                self.classes().join(", ")
+            )));
+        }
+        if mix.iter().any(|w| !w.is_finite() || *w < 0.0) {
+            return Err(ModelError::Sample(format!(
+                "mix weights must be finite and non-negative, got {mix:?}"
+            )));
+        }
+        let sum: f32 = mix.iter().sum();
+        if sum <= 0.0 {
+            return Err(ModelError::Sample("the mix weights sum to zero".into()));
+        }
+        Ok(mix.iter().map(|w| w / sum).collect())
+    }
+
+    /// One clip of `frames` frames (MIN_FRAMES..=MAX_FRAMES).
+    pub fn sample(&self, mix: &[f32], frames: usize, seed: u64) -> Result<SampleOutput, ModelError> {
+        let request = SampleRequest {
+            mix: mix.to_vec(),
+            seed,
+        };
+        Ok(self.sample_batch(&[request], frames)?.remove(0))
+    }
+
+    /// Many clips of one length in one generator pass. Each clip depends only on its
+    /// own request, and is deterministic for the same batch; a batch of several may
+    /// differ from single calls in the last bits, as matmuls of other shapes sum in
+    /// another order.
+    pub fn sample_batch(
+        &self,
+        requests: &[SampleRequest],
+        frames: usize,
+    ) -> Result<Vec<SampleOutput>, ModelError> {
+        if !(MIN_FRAMES..=MAX_FRAMES).contains(&frames) {
+            return Err(ModelError::Sample(format!(
+                "frames must be in {MIN_FRAMES}..={MAX_FRAMES}, got {frames}"
+            )));
+        }
+        if requests.is_empty() {
+            return Ok(vec![]);
+        }
+        let (batch, latent, noise, classes) = (
+            requests.len(),
+            self.model.latent,
+            self.model.noise,
+            self.model.classes,
+        );
+        let mut mixes = Vec::with_capacity(batch);
+        let (mut y, mut h0, mut xi) = (vec![], vec![], vec![]);
+        for request in requests {
+            let mix = self.normalise_mix(&request.mix)?;
+            y.extend_from_slice(&mix);
+            mixes.push(mix);
+            let mut rng = seeded_rng(request.seed);
+            h0.extend(uniform(&mut rng, latent, -1.0, 1.0));
+            xi.extend(standard_normal(&mut rng, (frames - 1) * noise));
+        }
+        let device = &self.device;
+        let out = self.generator.forward(
+            Tensor::from_data(TensorData::new(y, [batch, classes]), device),
+            Tensor::from_data(TensorData::new(h0, [batch, latent]), device),
+            Tensor::from_data(TensorData::new(xi, [batch, frames - 1, noise]), device),
+        );
+        let poses = to_vec(out.poses);
+        let latents = to_vec(out.latents);
+        let dim = self.model.pose_dim;
+        Ok(mixes
+            .into_iter()
+            .zip(requests)
+            .enumerate()
+            .map(|(i, (mix, request))| {
+                let mut features = poses[i * frames * dim..(i + 1) * frames * dim].to_vec();
+                for frame in features.chunks_mut(dim) {
+                    for (k, v) in frame.iter_mut().enumerate() {
+                        *v = *v * self.data.norm_std[k] + self.data.norm_mean[k];
+                    }
+                }
+                SampleOutput {
+                    frames,
+                    features,
+                    latent: latents[i * frames * latent..(i + 1) * frames * latent].to_vec(),
+                    mix,
+                    seed: request.seed,
+                }
+            })
+            .collect())
+    }
+}
+
+fn to_vec(tensor: Tensor<3>) -> Vec<f32> {
+    tensor
+        .into_data()
+        .try_into_vec::<f32>()
+        .expect("the generator outputs f32")
+}

@@ -1,0 +1,339 @@
+//! Checkpoints: one file that alone can generate, and that training can resume from.
+//!
+//! Layout (all integers little-endian):
+//!
+//! ```text
+//! b"MSCKPT\r\n"            8-byte magic
+//! header length            u64
+//! header                   JSON: format version, ModelConfig, TrainConfig, step, the
+//!                          data's normalisation, classes, skeleton and fps, and the
+//!                          name and length of each section that follows
+//! sections                 burnpack records of the four networks, then the five
+//!                          optimizer states
+//! checksum                 32-byte BLAKE3 of everything above
+//! ```
+//!
+//! The file is written to a temporary name in the same folder and renamed, so a
+//! reader never sees a half-written checkpoint. Every way a read can fail (missing,
+//! truncated, corrupted, another format version, weights that do not fit the sizes
+//! in the header, or a model of other sizes than the caller expects) is a
+//! [`ModelError::Checkpoint`] naming the file, never a panic.
+
+use std::io::Write;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::path::{Path, PathBuf};
+
+use burn::module::Module;
+use burn::optim::ModuleOptimizer;
+use burn::prelude::*;
+use burn::store::ModuleRecord;
+use burn::tensor::Bytes;
+use serde::{Deserialize, Serialize};
+
+use super::{ModelError, Trainer, TrainingSet};
+use crate::model::{Generator, ModelConfig, Networks, TrainConfig};
+
+const MAGIC: &[u8; 8] = b"MSCKPT\r\n";
+/// The format this code writes and reads.
+pub const FORMAT_VERSION: u32 = 1;
+const NETWORKS: [&str; 4] = ["generator", "classifier", "discriminator", "critic"];
+
+/// What a checkpoint keeps of the training data, so that it alone can generate.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DataInfo {
+    /// Pose feature size D.
+    pub dim: usize,
+    /// Class names, in the model's label order.
+    pub class_names: Vec<String>,
+    /// Per-dimension mean of the raw features.
+    pub norm_mean: Vec<f32>,
+    /// Per-dimension std of the raw features.
+    pub norm_std: Vec<f32>,
+    /// Frames per second.
+    pub fps: f32,
+    /// Joint names of the skeleton.
+    pub joint_names: Vec<String>,
+    /// Parent of each joint (-1 for the root).
+    pub joint_parents: Vec<i32>,
+}
+
+impl DataInfo {
+    /// Everything of `set` but its clips.
+    pub fn from_training_set(set: &TrainingSet) -> Self {
+        DataInfo {
+            dim: set.dim,
+            class_names: set.class_names.clone(),
+            norm_mean: set.norm_mean.clone(),
+            norm_std: set.norm_std.clone(),
+            fps: set.fps,
+            joint_names: set.joint_names.clone(),
+            joint_parents: set.joint_parents.clone(),
+        }
+    }
+}
+
+/// Name and byte length of one section.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Section {
+    /// e.g. "generator" or "optim.generator".
+    pub name: String,
+    /// Bytes.
+    pub len: u64,
+}
+
+/// The JSON header.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CheckpointHeader {
+    /// [`FORMAT_VERSION`] of the writer.
+    pub format_version: u32,
+    /// Sizes.
+    pub model: ModelConfig,
+    /// Schedule the run used.
+    pub train: TrainConfig,
+    /// Completed training steps.
+    pub step: u64,
+    /// Whether stage 2 had begun (the decoder is frozen from then on).
+    pub decoder_frozen: bool,
+    /// The data's normalisation, classes and skeleton.
+    pub data: DataInfo,
+    /// The sections after the header, in order.
+    pub sections: Vec<Section>,
+}
+
+/// A checkpoint read into memory and verified.
+#[derive(Debug, Clone)]
+pub struct Checkpoint {
+    /// Where it was read from.
+    pub path: PathBuf,
+    /// Its header.
+    pub header: CheckpointHeader,
+    sections: Vec<(String, Vec<u8>)>,
+}
+
+fn error(path: &Path, message: impl Into<String>) -> ModelError {
+    ModelError::Checkpoint {
+        path: path.to_path_buf(),
+        message: message.into(),
+    }
+}
+
+impl Trainer {
+    /// Writes a checkpoint of the networks, optimizers and step, atomically.
+    pub fn save_checkpoint(&self, path: &Path, data: &DataInfo) -> Result<(), ModelError> {
+        let record = |m: ModuleRecord| m.into_bytes().map(|b| b.to_vec());
+        let optim = |o: &ModuleOptimizer| o.into_bytes().map(|b| b.to_vec());
+        let nets = &self.nets;
+        let parts = [
+            ("generator", record(nets.generator.clone().into_record())),
+            ("classifier", record(nets.classifier.clone().into_record())),
+            ("discriminator", record(nets.discriminator.clone().into_record())),
+            ("critic", record(nets.critic.clone().into_record())),
+            ("optim.decoder", optim(&self.decoder_optim)),
+            ("optim.critic", optim(&self.critic_optim)),
+            ("optim.generator", optim(&self.generator_optim)),
+            ("optim.classifier", optim(&self.classifier_optim)),
+            ("optim.discriminator", optim(&self.discriminator_optim)),
+        ];
+        let mut sections = Vec::with_capacity(parts.len());
+        for (name, bytes) in parts {
+            let bytes = bytes.map_err(|e| error(path, format!("encoding {name}: {e}")))?;
+            sections.push((name.to_string(), bytes));
+        }
+        let header = CheckpointHeader {
+            format_version: FORMAT_VERSION,
+            model: self.model.clone(),
+            train: self.config.clone(),
+            step: self.step,
+            decoder_frozen: self.decoder_frozen,
+            data: data.clone(),
+            sections: vec![],
+        };
+        write_checkpoint(path, header, &sections)
+    }
+}
+
+/// Writes `header` (its section list filled in from `sections`) and the sections to
+/// `path` atomically. [`Trainer::save_checkpoint`] is the usual way in.
+pub fn write_checkpoint(
+    path: &Path,
+    mut header: CheckpointHeader,
+    sections: &[(String, Vec<u8>)],
+) -> Result<(), ModelError> {
+    header.sections = sections
+        .iter()
+        .map(|(name, bytes)| Section {
+            name: name.clone(),
+            len: bytes.len() as u64,
+        })
+        .collect();
+    let json = serde_json::to_vec(&header).map_err(|e| error(path, e.to_string()))?;
+    let mut buf = Vec::with_capacity(json.len() + sections.iter().map(|s| s.1.len()).sum::<usize>() + 64);
+    buf.extend_from_slice(MAGIC);
+    buf.extend_from_slice(&(json.len() as u64).to_le_bytes());
+    buf.extend_from_slice(&json);
+    for (_, bytes) in sections {
+        buf.extend_from_slice(bytes);
+    }
+    let checksum = blake3::hash(&buf);
+    buf.extend_from_slice(checksum.as_bytes());
+
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let name = path.file_name().ok_or_else(|| error(path, "not a file path"))?;
+    let tmp = dir.join(format!(".{}.tmp-{}", name.to_string_lossy(), std::process::id()));
+    let write = || -> std::io::Result<()> {
+        let mut file = std::fs::File::create(&tmp)?;
+        file.write_all(&buf)?;
+        file.sync_all()?;
+        std::fs::rename(&tmp, path)
+    };
+    write().map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        error(path, format!("writing: {e}"))
+    })
+}
+
+impl Checkpoint {
+    /// Reads and verifies a checkpoint (magic, lengths, checksum, version, header).
+    pub fn read(path: &Path) -> Result<Self, ModelError> {
+        let bytes = std::fs::read(path).map_err(|e| error(path, format!("reading: {e}")))?;
+        let truncated = || error(path, "the file is truncated or not a motion-studio checkpoint");
+        if bytes.len() < MAGIC.len() + 8 + 32 || &bytes[..8] != MAGIC {
+            return Err(truncated());
+        }
+        let (body, checksum) = bytes.split_at(bytes.len() - 32);
+        let header_len = u64::from_le_bytes(body[8..16].try_into().expect("8 bytes"));
+        let header_end = 16u64.checked_add(header_len).filter(|&e| e <= body.len() as u64);
+        let header_end = header_end.ok_or_else(truncated)? as usize;
+        // A header that parses tells the truncated file apart from a corrupted one.
+        let header: Result<CheckpointHeader, _> = serde_json::from_slice(&body[16..header_end]);
+        let expected: u64 = header
+            .as_ref()
+            .map(|h| h.sections.iter().map(|s| s.len).sum::<u64>())
+            .unwrap_or(0);
+        if header.is_ok() && header_end as u64 + expected != body.len() as u64 {
+            return Err(truncated());
+        }
+        if blake3::hash(body).as_bytes() != checksum {
+            return Err(error(path, "checksum mismatch: the file is truncated or corrupted"));
+        }
+        let header = header.map_err(|e| error(path, format!("bad header: {e}")))?;
+        if header.format_version != FORMAT_VERSION {
+            return Err(error(
+                path,
+                format!(
+                    "format version {} (this build reads {FORMAT_VERSION})",
+                    header.format_version
+                ),
+            ));
+        }
+        header
+            .model
+            .validate()
+            .map_err(|e| error(path, format!("header: {e}")))?;
+        let data = &header.data;
+        if data.dim != header.model.pose_dim
+            || data.norm_mean.len() != data.dim
+            || data.norm_std.len() != data.dim
+            || data.class_names.len() != header.model.classes
+        {
+            return Err(error(path, "header: the data description does not fit the model"));
+        }
+        let mut sections = Vec::with_capacity(header.sections.len());
+        let mut at = header_end;
+        for section in &header.sections {
+            let end = at + section.len as usize;
+            sections.push((section.name.clone(), body[at..end].to_vec()));
+            at = end;
+        }
+        Ok(Checkpoint {
+            path: path.to_path_buf(),
+            header,
+            sections,
+        })
+    }
+
+    /// Errors unless the checkpoint's model has exactly the sizes of `expected`.
+    pub fn expect_model(&self, expected: &ModelConfig) -> Result<(), ModelError> {
+        if &self.header.model == expected {
+            return Ok(());
+        }
+        let have = serde_json::to_string(&self.header.model).unwrap_or_default();
+        let want = serde_json::to_string(expected).unwrap_or_default();
+        Err(error(
+            &self.path,
+            format!("the model has other sizes: it holds {have}, expected {want}"),
+        ))
+    }
+
+    /// The raw sections, (name, bytes), in file order.
+    pub fn sections(&self) -> &[(String, Vec<u8>)] {
+        &self.sections
+    }
+
+    fn section(&self, name: &str) -> Result<&[u8], ModelError> {
+        self.sections
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, b)| b.as_slice())
+            .ok_or_else(|| error(&self.path, format!("no `{name}` section")))
+    }
+
+    /// Applies a section's weights to `module`; a shape mismatch (weights of another
+    /// model size) is an error naming the file. burn reports it as an `Err`; the
+    /// `catch_unwind` is a guard in case a future version panics instead.
+    fn load<M: Module>(&self, name: &str, module: M) -> Result<M, ModelError> {
+        let bytes = Bytes::from_bytes_vec(self.section(name)?.to_vec());
+        let loaded = catch_unwind(AssertUnwindSafe(|| {
+            ModuleRecord::from_bytes(bytes).and_then(|record| module.try_load_record(record))
+        }));
+        match loaded {
+            Ok(Ok(module)) => Ok(module),
+            Ok(Err(e)) => Err(error(&self.path, format!("loading `{name}`: {e}"))),
+            Err(_) => Err(error(&self.path, format!("loading `{name}` panicked"))),
+        }
+    }
+
+    /// The generator on `device` (what a sampler needs).
+    pub fn generator(&self, device: &Device) -> Result<Generator, ModelError> {
+        self.load("generator", self.header.model.init_generator(device))
+    }
+
+    /// All four networks on `device`.
+    pub fn networks(&self, device: &Device) -> Result<Networks, ModelError> {
+        let fresh = self.header.model.init(device);
+        Ok(Networks {
+            generator: self.load(NETWORKS[0], fresh.generator)?,
+            classifier: self.load(NETWORKS[1], fresh.classifier)?,
+            discriminator: self.load(NETWORKS[2], fresh.discriminator)?,
+            critic: self.load(NETWORKS[3], fresh.critic)?,
+        })
+    }
+
+    /// A trainer that continues where this checkpoint stopped: networks, optimizer
+    /// states, step counter and stage. `device` must have autodiff.
+    pub fn into_trainer(self, device: &Device) -> Result<Trainer, ModelError> {
+        let nets = self.networks(device)?;
+        let mut trainer = Trainer::from_networks(
+            self.header.model.clone(),
+            self.header.train.clone(),
+            nets,
+            self.header.step,
+            device,
+        );
+        let optim = |name: &str, o: ModuleOptimizer| -> Result<ModuleOptimizer, ModelError> {
+            let bytes = Bytes::from_bytes_vec(self.section(name)?.to_vec());
+            o.from_bytes(bytes)
+                .map_err(|e| error(&self.path, format!("loading `{name}`: {e}")))
+        };
+        trainer.decoder_optim = optim("optim.decoder", trainer.decoder_optim)?;
+        trainer.critic_optim = optim("optim.critic", trainer.critic_optim)?;
+        trainer.generator_optim = optim("optim.generator", trainer.generator_optim)?;
+        trainer.classifier_optim = optim("optim.classifier", trainer.classifier_optim)?;
+        trainer.discriminator_optim = optim("optim.discriminator", trainer.discriminator_optim)?;
+        if self.header.decoder_frozen {
+            trainer.nets.generator.decoder = trainer.nets.generator.decoder.freeze();
+            trainer.decoder_frozen = true;
+        }
+        Ok(trainer)
+    }
+}

@@ -1,0 +1,176 @@
+//! Training: the two stages as step functions over one [`Trainer`], and checkpoints.
+//!
+//! Stage 1 pretrains the frame decoder as a conditional WGAN-GP on single frames
+//! (eq. 7); stage 2 trains the latent LSTM, the classifier and the discriminator in the
+//! bidirectional GAN game of eq. 5 with the decoder frozen. Each step returns its losses
+//! as plain numbers, or an error if one of them is NaN or infinite.
+
+pub mod checkpoint;
+pub mod data;
+pub mod stage1;
+pub mod stage2;
+
+use std::path::PathBuf;
+
+use burn::optim::{AdamConfig, ModuleOptimizer};
+use burn::prelude::*;
+
+use crate::model::{ModelConfig, Networks, TrainConfig};
+pub use data::{Batch, FrameBatch, TrainClip, TrainRng, TrainingSet, seeded_rng};
+
+/// What model training, checkpoints and sampling fail with.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    /// The training data do not fit together.
+    #[error("training data: {0}")]
+    Data(String),
+    /// A configuration is unusable.
+    #[error("configuration: {0}")]
+    Config(String),
+    /// A loss became NaN or infinite; training must stop.
+    #[error("{stage} step {step}: loss `{name}` is {value} (not finite); stopping")]
+    NonFinite {
+        /// "stage1" or "stage2".
+        stage: &'static str,
+        /// The trainer's step counter when it happened.
+        step: u64,
+        /// Which loss.
+        name: &'static str,
+        /// Its value.
+        value: f32,
+    },
+    /// A checkpoint could not be written or read.
+    #[error("checkpoint {}: {message}", path.display())]
+    Checkpoint {
+        /// The file.
+        path: PathBuf,
+        /// What went wrong.
+        message: String,
+    },
+    /// A sampling request is out of range.
+    #[error("sampling: {0}")]
+    Sample(String),
+}
+
+/// Named losses (and metrics) of one step, in a fixed order.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Losses {
+    /// (name, value) pairs.
+    pub values: Vec<(&'static str, f32)>,
+}
+
+impl Losses {
+    /// The value of `name`, if this step reported it.
+    pub fn get(&self, name: &str) -> Option<f32> {
+        self.values.iter().find(|(n, _)| *n == name).map(|(_, v)| *v)
+    }
+
+    fn push(&mut self, name: &'static str, tensor: Tensor<1>) {
+        self.values.push((name, tensor.into_scalar::<f32>()));
+    }
+
+    /// Errors on the first NaN or infinite value.
+    fn check(self, stage: &'static str, step: u64) -> Result<Self, ModelError> {
+        match self.values.iter().find(|(_, v)| !v.is_finite()) {
+            Some(&(name, value)) => Err(ModelError::NonFinite {
+                stage,
+                step,
+                name,
+                value,
+            }),
+            None => Ok(self),
+        }
+    }
+}
+
+/// The networks, one Adam optimizer per trained part, and the step counter.
+pub struct Trainer {
+    /// Sizes.
+    pub model: ModelConfig,
+    /// Schedule and loss weights.
+    pub config: TrainConfig,
+    /// G, C, D and the critic.
+    pub nets: Networks,
+    /// Completed steps (stage-1 steps, then stage-2 iterations).
+    pub step: u64,
+    device: Device,
+    decoder_optim: ModuleOptimizer,
+    critic_optim: ModuleOptimizer,
+    generator_optim: ModuleOptimizer,
+    classifier_optim: ModuleOptimizer,
+    discriminator_optim: ModuleOptimizer,
+    decoder_frozen: bool,
+}
+
+impl Trainer {
+    /// Fresh networks on `device` (an autodiff device, see [`crate::device`]),
+    /// initialised from `config.seed`.
+    pub fn new(model: ModelConfig, config: TrainConfig, device: &Device) -> Result<Self, ModelError> {
+        model.validate().map_err(ModelError::Config)?;
+        if !device.is_autodiff() {
+            return Err(ModelError::Config("training needs an autodiff device".into()));
+        }
+        device.seed(config.seed);
+        let nets = model.init(device);
+        Ok(Self::from_networks(model, config, nets, 0, device))
+    }
+
+    /// Continue from existing networks (a loaded checkpoint) at step `step`.
+    pub fn from_networks(
+        model: ModelConfig,
+        config: TrainConfig,
+        nets: Networks,
+        step: u64,
+        device: &Device,
+    ) -> Self {
+        let adam = AdamConfig::new()
+            .with_beta_1(config.beta1)
+            .with_beta_2(config.beta2);
+        Trainer {
+            model,
+            config,
+            nets,
+            step,
+            device: device.clone(),
+            decoder_optim: adam.init(),
+            critic_optim: adam.init(),
+            generator_optim: adam.init(),
+            classifier_optim: adam.init(),
+            discriminator_optim: adam.init(),
+            decoder_frozen: false,
+        }
+    }
+
+    /// The device the networks live on.
+    pub fn device(&self) -> &Device {
+        &self.device
+    }
+}
+
+/// Binary cross-entropy of logits against a constant target, numerically stable:
+/// -log sigmoid(z) = softplus(-z), -log(1 - sigmoid(z)) = softplus(z).
+///
+/// logits: [N, 1] -> [1]
+fn bce_with_logits(logits: Tensor<2>, target_one: bool) -> Tensor<1> {
+    let z = if target_one { logits.neg() } else { logits };
+    // softplus(z) = max(z, 0) + log(1 + exp(-|z|))
+    let softplus = z.clone().clamp_min(0.0) + z.abs().neg().exp().log1p();
+    softplus.mean()
+}
+
+/// Cross-entropy of logits [N, K] against (soft or one-hot) targets [N, K] -> [1].
+fn cross_entropy(logits: Tensor<2>, targets: Tensor<2>) -> Tensor<1> {
+    let log_p = burn::tensor::activation::log_softmax(logits, 1);
+    (log_p * targets).sum_dim(1).mean().neg()
+}
+
+/// The fraction of rows whose largest logit is at the label.
+fn accuracy(logits: Tensor<2>, labels: &[usize]) -> f32 {
+    let predicted = logits.argmax(1).into_data().iter::<i64>().collect::<Vec<_>>();
+    let hits = predicted
+        .iter()
+        .zip(labels)
+        .filter(|(p, l)| **p as usize == **l)
+        .count();
+    hits as f32 / labels.len().max(1) as f32
+}

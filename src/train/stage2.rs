@@ -1,0 +1,149 @@
+//! Stage 2: the bidirectional GAN game of eq. 5 with smoothness (eq. 4) and cycle
+//! (eq. 6) terms; the decoder stays frozen.
+//!
+//! Pairs: (real x, y~) against (G(y, xi), y) with y ~ uniform over classes. y~ is C's
+//! softmax on x (the paper's eq. 5, default) or x's true label (the authors' code,
+//! `pair_real_with_classifier_label = false`). Each iteration: one D update, then
+//! `g_steps` updates of G and C on the same noise, Adam(beta 0.5, 0.9).
+
+use burn::module::Module;
+use burn::optim::GradientsParams;
+use burn::prelude::*;
+use burn::tensor::activation::softmax;
+use rand::RngExt;
+
+use super::data::{Batch, TrainRng, TrainingSet, one_hot, standard_normal, uniform};
+use super::{Losses, ModelError, Trainer, accuracy, bce_with_logits, cross_entropy};
+
+impl Trainer {
+    /// Draws `stage2_batch` windows of `window` frames and runs
+    /// [`stage2_step`](Self::stage2_step).
+    pub fn stage2_iteration(
+        &mut self,
+        data: &TrainingSet,
+        rng: &mut TrainRng,
+    ) -> Result<Losses, ModelError> {
+        let batch = data.sample_windows(
+            self.config.stage2_batch,
+            self.config.window,
+            rng,
+            &self.device,
+        );
+        self.stage2_step(&batch, rng)
+    }
+
+    /// One stage-2 iteration on a batch of real windows [B, T, D] (T >= 2); the fake
+    /// clips have the same B and T. Losses: `d` (D's loss), and of the last G step
+    /// `g_adv`, `c_adv` (C's adversarial term, 0 with true-label pairing),
+    /// `pose_smooth`, `latent_smooth`, `cycle`, `g_total`; and `c_acc`, C's accuracy on
+    /// the real batch (a metric, not a loss).
+    pub fn stage2_step(&mut self, real: &Batch, rng: &mut TrainRng) -> Result<Losses, ModelError> {
+        let [batch, frames, _] = real.poses.dims();
+        if frames < 2 || batch == 0 {
+            return Err(ModelError::Config(format!(
+                "stage 2 needs windows of at least 2 frames, got {batch} x {frames}"
+            )));
+        }
+        if !self.decoder_frozen {
+            // Stage 2 trains only the LSTM, the v head, C and D (PAPER-NOTES). Freezing
+            // also puts the decoder's BatchNorm on its running statistics.
+            self.nets.generator.decoder = self.nets.generator.decoder.clone().freeze();
+            self.decoder_frozen = true;
+        }
+        let cfg = self.config.clone();
+        let (latent, classes, noise) = (self.model.latent, self.model.classes, self.model.noise);
+        let device = self.device.clone();
+
+        // One draw of labels, h_0 and noise serves the D step and both G steps.
+        let fake_labels: Vec<usize> = (0..batch).map(|_| rng.random_range(0..classes)).collect();
+        let y_fake = one_hot(&fake_labels, classes, &device);
+        let y_true = one_hot(&real.labels, classes, &device);
+        let h0 = self.tensor2(uniform(rng, batch * latent, -1.0, 1.0), [batch, latent]);
+        let xi = self.tensor3(
+            standard_normal(rng, batch * (frames - 1) * noise),
+            [batch, frames - 1, noise],
+        );
+        let x_real = real.poses.clone();
+        let mut losses = Losses::default();
+
+        // --- D step: real pairs -> 1, fake pairs -> 0.
+        {
+            let generator = self.nets.generator.clone().no_grad();
+            let fake = generator
+                .forward(y_fake.clone(), h0.clone(), xi.clone())
+                .poses
+                .detach();
+            let y_real = if cfg.pair_real_with_classifier_label {
+                let classifier = self.nets.classifier.clone().no_grad();
+                softmax(classifier.forward(x_real.clone()), 1).detach()
+            } else {
+                y_true.clone()
+            };
+            let d = &self.nets.discriminator;
+            let loss = bce_with_logits(d.forward(x_real.clone(), y_real), true)
+                + bce_with_logits(d.forward(fake, y_fake.clone()), false);
+            let grads = GradientsParams::from_grads(loss.backward(), d);
+            self.nets.discriminator =
+                self.discriminator_optim
+                    .step(cfg.stage2_lr, self.nets.discriminator.clone(), grads);
+            losses.push("d", loss);
+        }
+
+        // --- G and C steps on the same noise; D is a constant here.
+        let discriminator = self.nets.discriminator.clone().no_grad();
+        for g_step in 0..cfg.g_steps.max(1) {
+            let out = self
+                .nets
+                .generator
+                .forward(y_fake.clone(), h0.clone(), xi.clone());
+            let g_adv = bce_with_logits(discriminator.forward(out.poses.clone(), y_fake.clone()), true);
+
+            let real_logits = self.nets.classifier.forward(x_real.clone()); // [B, K]
+            let c_adv = if cfg.pair_real_with_classifier_label {
+                // C plays against D too: it wants (x, C(x)) to look generated.
+                let y_tilde = softmax(real_logits.clone(), 1);
+                bce_with_logits(discriminator.forward(x_real.clone(), y_tilde), false)
+            } else {
+                Tensor::zeros([1], &device)
+            };
+
+            // Eq. 4, per clip summed over time and features, averaged over the batch.
+            let steps = frames - 1;
+            let dx = out.poses.clone().narrow(1, 1, steps) - out.poses.clone().narrow(1, 0, steps);
+            let pose_smooth = dx.square().sum().div_scalar(batch as f64);
+            let latent_smooth = out.velocities.square().sum().div_scalar(batch as f64);
+
+            // Eq. 6 (C must recover y from G's clips) plus C's cross-entropy on real clips.
+            let fake_logits = self.nets.classifier.forward(out.poses);
+            let cycle = cross_entropy(real_logits.clone(), y_true.clone())
+                + cross_entropy(fake_logits, y_fake.clone());
+
+            let total = g_adv.clone()
+                + c_adv.clone()
+                + pose_smooth.clone().mul_scalar(cfg.pose_smooth_weight)
+                + latent_smooth.clone().mul_scalar(cfg.latent_smooth_weight)
+                + cycle.clone().mul_scalar(cfg.cycle_weight);
+            let mut grads = total.backward();
+            let g_grads = GradientsParams::from_module(&mut grads, &self.nets.generator);
+            let c_grads = GradientsParams::from_module(&mut grads, &self.nets.classifier);
+            self.nets.generator =
+                self.generator_optim
+                    .step(cfg.stage2_lr, self.nets.generator.clone(), g_grads);
+            self.nets.classifier =
+                self.classifier_optim
+                    .step(cfg.stage2_lr, self.nets.classifier.clone(), c_grads);
+
+            if g_step + 1 == cfg.g_steps.max(1) {
+                losses.push("g_adv", g_adv);
+                losses.push("c_adv", c_adv);
+                losses.push("pose_smooth", pose_smooth);
+                losses.push("latent_smooth", latent_smooth);
+                losses.push("cycle", cycle);
+                losses.push("g_total", total);
+                losses.values.push(("c_acc", accuracy(real_logits, &real.labels)));
+            }
+        }
+        self.step += 1;
+        losses.check("stage2", self.step)
+    }
+}

@@ -1,0 +1,112 @@
+//! Checkpoints: generation from a checkpoint alone, exact resume, and clear errors for
+//! truncated files and models of other sizes.
+
+mod model_common;
+
+use model_common::{synthetic_set, tiny_model, tiny_train};
+use motion_studio::device::training_device;
+use motion_studio::sample::Sampler;
+use motion_studio::train::checkpoint::{Checkpoint, DataInfo, write_checkpoint};
+use motion_studio::train::{ModelError, Trainer, TrainingSet, seeded_rng};
+
+fn trained(data: &TrainingSet) -> Trainer {
+    let mut trainer = Trainer::new(tiny_model(), tiny_train(), &training_device()).unwrap();
+    let mut rng = seeded_rng(3);
+    trainer.stage1_iteration(data, &mut rng).unwrap();
+    trainer.stage2_iteration(data, &mut rng).unwrap();
+    trainer
+}
+
+fn message(result: Result<impl std::fmt::Debug, ModelError>) -> String {
+    match result {
+        Err(e @ ModelError::Checkpoint { .. }) => e.to_string(),
+        other => panic!("expected a checkpoint error, got {other:?}"),
+    }
+}
+
+#[test]
+fn a_checkpoint_alone_generates_the_same_samples() {
+    let data = synthetic_set(2);
+    let trainer = trained(&data);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.ckpt");
+    let info = DataInfo::from_training_set(&data);
+    trainer.save_checkpoint(&path, &info).unwrap();
+
+    let live = Sampler::from_generator(trainer.nets.generator.clone(), trainer.model.clone(), info.clone());
+    let loaded = Sampler::from_checkpoint(&path).unwrap();
+    assert_eq!(loaded.data, info);
+    assert_eq!(loaded.model, trainer.model);
+    for (mix, seed) in [(vec![1.0, 0.0, 0.0], 7u64), (vec![0.2, 0.3, 0.5], 8)] {
+        let a = live.sample(&mix, 30, seed).unwrap();
+        let b = loaded.sample(&mix, 30, seed).unwrap();
+        assert_eq!(a, b, "bit-identical after save and load");
+    }
+    let header = &Checkpoint::read(&path).unwrap().header;
+    assert_eq!(header.step, 2);
+    // No temporary file left behind.
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+}
+
+#[test]
+fn resuming_from_a_checkpoint_continues_exactly() {
+    let data = synthetic_set(2);
+    let mut trainer = trained(&data);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.ckpt");
+    trainer.save_checkpoint(&path, &DataInfo::from_training_set(&data)).unwrap();
+    let mut resumed = Checkpoint::read(&path).unwrap().into_trainer(&training_device()).unwrap();
+    assert_eq!(resumed.step, trainer.step);
+    let rng = seeded_rng(11);
+    let a = trainer.stage2_iteration(&data, &mut rng.clone()).unwrap();
+    let b = resumed.stage2_iteration(&data, &mut rng.clone()).unwrap();
+    assert_eq!(a, b);
+}
+
+#[test]
+fn a_truncated_checkpoint_is_a_clear_error_naming_the_file() {
+    let data = synthetic_set(2);
+    let trainer = trained(&data);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("cut.ckpt");
+    trainer.save_checkpoint(&path, &DataInfo::from_training_set(&data)).unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    for keep in [0, 10, 200, bytes.len() / 2, bytes.len() - 1] {
+        std::fs::write(&path, &bytes[..keep]).unwrap();
+        let text = message(Sampler::from_checkpoint(&path));
+        assert!(text.contains("cut.ckpt"), "{text}");
+        assert!(text.contains("truncated"), "{text}");
+    }
+    // A flipped byte is caught by the checksum.
+    let mut corrupt = bytes.clone();
+    let at = corrupt.len() - 100;
+    corrupt[at] ^= 1;
+    std::fs::write(&path, &corrupt).unwrap();
+    assert!(message(Checkpoint::read(&path)).contains("checksum"));
+    let missing = dir.path().join("absent.ckpt");
+    assert!(message(Checkpoint::read(&missing)).contains("absent.ckpt"));
+}
+
+#[test]
+fn a_model_of_another_size_is_a_clear_error() {
+    let data = synthetic_set(2);
+    let info = DataInfo::from_training_set(&data);
+    let dir = tempfile::tempdir().unwrap();
+    let small_path = dir.path().join("small.ckpt");
+    trained(&data).save_checkpoint(&small_path, &info).unwrap();
+    let small = Checkpoint::read(&small_path).unwrap();
+
+    // The caller expects other sizes (say, a config given for --resume).
+    let bigger = tiny_model().with_generator_hidden(40);
+    let text = message(small.expect_model(&bigger));
+    assert!(text.contains("small.ckpt") && text.contains("other sizes"), "{text}");
+    small.expect_model(&tiny_model()).unwrap();
+
+    // Weights that do not fit the sizes in the header: burn's shape check, as an error.
+    let mut header = small.header.clone();
+    header.model = bigger;
+    let mixed_path = dir.path().join("mixed.ckpt");
+    write_checkpoint(&mixed_path, header, small.sections()).unwrap();
+    let text = message(Sampler::from_checkpoint(&mixed_path));
+    assert!(text.contains("mixed.ckpt") && text.contains("shape mismatch"), "{text}");
+}

@@ -1,0 +1,108 @@
+//! Shapes at several lengths, and the residual-latent property.
+
+mod model_common;
+
+use burn::prelude::*;
+use model_common::{CLASSES, DIM, tiny_model};
+use motion_studio::device::inference_device;
+use motion_studio::train::data::{one_hot, seeded_rng, standard_normal, uniform};
+
+fn inputs(batch: usize, frames: usize, latent: usize, noise: usize, seed: u64) -> (Tensor<2>, Tensor<2>, Tensor<3>) {
+    let device = inference_device();
+    let mut rng = seeded_rng(seed);
+    let labels: Vec<usize> = (0..batch).map(|i| i % CLASSES).collect();
+    let h0 = uniform(&mut rng, batch * latent, -1.0, 1.0);
+    let xi = standard_normal(&mut rng, batch * (frames - 1) * noise);
+    (
+        one_hot(&labels, CLASSES, &device),
+        Tensor::from_data(TensorData::new(h0, [batch, latent]), &device),
+        Tensor::from_data(TensorData::new(xi, [batch, frames - 1, noise]), &device),
+    )
+}
+
+fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+    t.into_data().try_into_vec::<f32>().unwrap()
+}
+
+#[test]
+fn generator_classifier_and_discriminator_shapes_at_several_lengths() {
+    let device = inference_device();
+    for residual in [true, false] {
+        let cfg = tiny_model().with_residual(residual);
+        let nets = cfg.init(&device);
+        for frames in [2, 5, 33] {
+            let (y, h0, xi) = inputs(3, frames, cfg.latent, cfg.noise, 1);
+            let out = nets.generator.forward(y.clone(), h0, xi);
+            assert_eq!(out.poses.dims(), [3, frames, DIM]);
+            assert_eq!(out.latents.dims(), [3, frames, cfg.latent]);
+            assert_eq!(out.velocities.dims(), [3, frames - 1, cfg.latent]);
+            assert_eq!(nets.classifier.forward(out.poses.clone()).dims(), [3, CLASSES]);
+            assert_eq!(nets.discriminator.forward(out.poses, y).dims(), [3, 1]);
+        }
+    }
+}
+
+#[test]
+fn residual_latents_step_by_clipped_velocities_from_h0() {
+    let device = inference_device();
+    let cfg = tiny_model().with_v_clip(0.05);
+    let mut gen = cfg.init_generator(&device);
+    // Large head weights so some steps must hit the clip.
+    gen.head.weight = burn::module::Param::from_tensor(gen.head.weight.val().mul_scalar(50.0));
+    let (frames, latent) = (20, cfg.latent);
+    let (y, h0, xi) = inputs(2, frames, latent, cfg.noise, 3);
+    let h0_values = values(h0.clone());
+    let out = gen.forward(y, h0, xi);
+    let h = values(out.latents);
+    let v = values(out.velocities);
+    let mut clipped = 0;
+    for b in 0..2 {
+        for l in 0..latent {
+            assert_eq!(h[(b * frames) * latent + l], h0_values[b * latent + l], "h_1 is h_0");
+        }
+        for t in 0..frames - 1 {
+            for l in 0..latent {
+                let step = v[(b * (frames - 1) + t) * latent + l];
+                let dh = h[(b * frames + t + 1) * latent + l] - h[(b * frames + t) * latent + l];
+                assert!((dh - step).abs() < 1e-5, "h_(t+1) - h_t = {dh}, v_t = {step}");
+                assert!(step.abs() <= 0.05 + 1e-7, "|v| = {step} beyond the clip");
+                if (step.abs() - 0.05).abs() < 1e-7 {
+                    clipped += 1;
+                }
+            }
+        }
+    }
+    assert!(clipped > 0, "the test should exercise the clip");
+}
+
+#[test]
+fn plain_latents_report_their_differences_as_velocities() {
+    let device = inference_device();
+    let cfg = tiny_model().with_residual(false);
+    let gen = cfg.init_generator(&device);
+    let frames = 9;
+    let (y, h0, xi) = inputs(2, frames, cfg.latent, cfg.noise, 4);
+    let out = gen.forward(y, h0, xi);
+    let h = values(out.latents);
+    let v = values(out.velocities);
+    let l = cfg.latent;
+    for b in 0..2 {
+        for t in 0..frames - 1 {
+            for k in 0..l {
+                let dh = h[(b * frames + t + 1) * l + k] - h[(b * frames + t) * l + k];
+                assert!((dh - v[(b * (frames - 1) + t) * l + k]).abs() < 1e-6);
+            }
+        }
+    }
+}
+
+#[test]
+fn sequence_nets_accept_any_length_and_differ_by_content() {
+    let device = inference_device();
+    let nets = tiny_model().init(&device);
+    let a = Tensor::<3>::zeros([1, 12, DIM], &device);
+    let b = Tensor::<3>::ones([1, 12, DIM], &device);
+    let la = values(nets.classifier.forward(a));
+    let lb = values(nets.classifier.forward(b));
+    assert_ne!(la, lb);
+}

@@ -1,0 +1,115 @@
+//! Short training runs on synthetic data: both stages run, losses stay finite, the
+//! classifier learns, runs are reproducible, and a NaN stops training.
+
+mod model_common;
+
+use burn::module::Module;
+use burn::prelude::*;
+use model_common::{CLASSES, DIM, synthetic_set, tiny_model, tiny_train};
+use motion_studio::device::{inference_device, training_device};
+use motion_studio::model::{ModelConfig, TrainConfig};
+use motion_studio::train::{Batch, ModelError, Trainer, seeded_rng};
+
+#[test]
+fn a_short_run_trains_both_stages_and_the_classifier_beats_chance() {
+    let data = synthetic_set(6);
+    let device = training_device();
+    // A brisker schedule than the paper's so a few dozen steps show learning: the
+    // cycle term carries C's supervised signal, weighted up from 0.01.
+    let config = tiny_train().with_stage2_lr(2e-3).with_cycle_weight(1.0);
+    let mut trainer = Trainer::new(tiny_model(), config, &device).unwrap();
+    let mut rng = seeded_rng(1);
+    for _ in 0..10 {
+        let losses = trainer.stage1_iteration(&data, &mut rng).unwrap();
+        for name in ["critic", "gp", "wasserstein", "decoder"] {
+            assert!(losses.get(name).unwrap().is_finite(), "{name}");
+        }
+    }
+    let decoder_before = trainer.nets.generator.decoder.fc1.weight.val().into_data();
+    let mut first_cycle = None;
+    let mut last = None;
+    for _ in 0..60 {
+        let losses = trainer.stage2_iteration(&data, &mut rng).unwrap();
+        first_cycle.get_or_insert(losses.get("cycle").unwrap());
+        last = Some(losses);
+    }
+    let last = last.unwrap();
+    for (name, value) in &last.values {
+        assert!(value.is_finite(), "{name} = {value}");
+    }
+    assert_eq!(trainer.step, 70);
+    assert!(last.get("cycle").unwrap() < first_cycle.unwrap(), "C's cross-entropy fell");
+    // Stage 2 leaves the pretrained decoder alone.
+    assert_eq!(trainer.nets.generator.decoder.fc1.weight.val().into_data(), decoder_before);
+
+    // Accuracy of the trained classifier on fresh windows of the data.
+    let inference = inference_device();
+    let classifier = trainer.nets.classifier.valid();
+    let batch = data.sample_windows(90, 16, &mut seeded_rng(99), &inference);
+    let predicted = classifier.forward(batch.poses).argmax(1).into_data();
+    let hits = predicted
+        .iter::<i64>()
+        .zip(&batch.labels)
+        .filter(|(p, l)| *p as usize == **l)
+        .count();
+    let accuracy = hits as f32 / 90.0;
+    assert!(accuracy > 0.6, "accuracy {accuracy} vs chance {:.2}", 1.0 / CLASSES as f32);
+}
+
+#[test]
+fn the_true_label_pairing_and_plain_latent_variants_train_too() {
+    let data = synthetic_set(3);
+    let device = training_device();
+    let config = tiny_train().with_pair_real_with_classifier_label(false);
+    let mut trainer = Trainer::new(tiny_model().with_residual(false), config, &device).unwrap();
+    let mut rng = seeded_rng(2);
+    trainer.stage1_iteration(&data, &mut rng).unwrap();
+    let losses = trainer.stage2_iteration(&data, &mut rng).unwrap();
+    assert_eq!(losses.get("c_adv"), Some(0.0), "no adversarial C term with true labels");
+    assert!(losses.values.iter().all(|(_, v)| v.is_finite()));
+}
+
+#[test]
+fn the_same_seed_gives_the_same_run() {
+    let data = synthetic_set(3);
+    let run = || {
+        let device = training_device();
+        let mut trainer = Trainer::new(tiny_model(), tiny_train(), &device).unwrap();
+        let mut rng = seeded_rng(5);
+        let mut all = vec![trainer.stage1_iteration(&data, &mut rng).unwrap()];
+        all.push(trainer.stage2_iteration(&data, &mut rng).unwrap());
+        all.push(trainer.stage2_iteration(&data, &mut rng).unwrap());
+        all
+    };
+    assert_eq!(run(), run());
+}
+
+#[test]
+fn a_nan_loss_is_an_error_not_a_silent_continue() {
+    let device = training_device();
+    let mut trainer = Trainer::new(tiny_model(), tiny_train(), &device).unwrap();
+    let poses = Tensor::<3>::full([4, 8, DIM], f32::NAN, &device);
+    let batch = Batch {
+        poses,
+        labels: vec![0, 1, 2, 0],
+    };
+    match trainer.stage2_step(&batch, &mut seeded_rng(0)) {
+        Err(ModelError::NonFinite { stage, .. }) => assert_eq!(stage, "stage2"),
+        other => panic!("expected a NonFinite error, got {other:?}"),
+    }
+}
+
+#[test]
+fn configs_round_trip_through_toml_and_json() {
+    let model = ModelConfig::new(11, 57).with_residual(false);
+    let train = TrainConfig::new().with_pair_real_with_classifier_label(false);
+    let model_toml = toml::to_string(&model).unwrap();
+    let train_toml = toml::to_string(&train).unwrap();
+    assert_eq!(toml::from_str::<ModelConfig>(&model_toml).unwrap(), model);
+    assert_eq!(toml::from_str::<TrainConfig>(&train_toml).unwrap(), train);
+    let json = serde_json::to_string(&model).unwrap();
+    assert_eq!(serde_json::from_str::<ModelConfig>(&json).unwrap(), model);
+    // The defaults are the documented ones.
+    assert_eq!((model.latent, model.noise, model.v_clip), (12, 64, 1.0));
+    assert_eq!((train.beta1, train.beta2, train.critic_steps, train.g_steps), (0.5, 0.9, 5, 2));
+}
