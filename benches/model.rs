@@ -24,7 +24,11 @@ fn hdm05_shaped_set() -> TrainingSet {
             let features = (0..frames * DIM)
                 .map(|k| ((k / DIM) as f32 * 0.1 * (1 + class) as f32 + (k % DIM) as f32).sin())
                 .collect();
-            TrainClip { class, frames, features }
+            TrainClip {
+                class,
+                frames,
+                features,
+            }
         })
         .collect();
     TrainingSet::from_features(
@@ -52,7 +56,10 @@ fn benches(c: &mut Criterion) {
     let model = ModelConfig::new(CLASSES, DIM);
     stage2(c, "stage2_iteration_b32_t32", model.clone(), &data);
     if std::env::var_os("MODEL_BENCH_PAPER").is_some() {
-        let paper = model.clone().with_sequence_hidden(256).with_head_hidden(1024);
+        let paper = model
+            .clone()
+            .with_sequence_hidden(256)
+            .with_head_hidden(1024);
         stage2(c, "stage2_iteration_b32_t32_paper_sizes", paper, &data);
     }
 

@@ -14,9 +14,9 @@ use burn::prelude::*;
 
 use crate::device::inference_device;
 use crate::model::{Generator, ModelConfig};
+use crate::train::ModelError;
 use crate::train::checkpoint::{Checkpoint, DataInfo};
 use crate::train::data::{seeded_rng, standard_normal, uniform};
-use crate::train::ModelError;
 
 /// Shortest clip [`Sampler::sample`] makes.
 pub const MIN_FRAMES: usize = 8;
@@ -114,7 +114,12 @@ impl Sampler {
     }
 
     /// One clip of `frames` frames (MIN_FRAMES..=MAX_FRAMES).
-    pub fn sample(&self, mix: &[f32], frames: usize, seed: u64) -> Result<SampleOutput, ModelError> {
+    pub fn sample(
+        &self,
+        mix: &[f32],
+        frames: usize,
+        seed: u64,
+    ) -> Result<SampleOutput, ModelError> {
         let request = SampleRequest {
             mix: mix.to_vec(),
             seed,

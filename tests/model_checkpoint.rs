@@ -33,7 +33,11 @@ fn a_checkpoint_alone_generates_the_same_samples() {
     let info = DataInfo::from_training_set(&data);
     trainer.save_checkpoint(&path, &info).unwrap();
 
-    let live = Sampler::from_generator(trainer.nets.generator.clone(), trainer.model.clone(), info.clone());
+    let live = Sampler::from_generator(
+        trainer.nets.generator.clone(),
+        trainer.model.clone(),
+        info.clone(),
+    );
     let loaded = Sampler::from_checkpoint(&path).unwrap();
     assert_eq!(loaded.data, info);
     assert_eq!(loaded.model, trainer.model);
@@ -54,8 +58,13 @@ fn resuming_from_a_checkpoint_continues_exactly() {
     let mut trainer = trained(&data);
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("run.ckpt");
-    trainer.save_checkpoint(&path, &DataInfo::from_training_set(&data)).unwrap();
-    let mut resumed = Checkpoint::read(&path).unwrap().into_trainer(&training_device()).unwrap();
+    trainer
+        .save_checkpoint(&path, &DataInfo::from_training_set(&data))
+        .unwrap();
+    let mut resumed = Checkpoint::read(&path)
+        .unwrap()
+        .into_trainer(&training_device())
+        .unwrap();
     assert_eq!(resumed.step, trainer.step);
     let rng = seeded_rng(11);
     let a = trainer.stage2_iteration(&data, &mut rng.clone()).unwrap();
@@ -69,7 +78,9 @@ fn a_truncated_checkpoint_is_a_clear_error_naming_the_file() {
     let trainer = trained(&data);
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("cut.ckpt");
-    trainer.save_checkpoint(&path, &DataInfo::from_training_set(&data)).unwrap();
+    trainer
+        .save_checkpoint(&path, &DataInfo::from_training_set(&data))
+        .unwrap();
     let bytes = std::fs::read(&path).unwrap();
     for keep in [0, 10, 200, bytes.len() / 2, bytes.len() - 1] {
         std::fs::write(&path, &bytes[..keep]).unwrap();
@@ -99,7 +110,10 @@ fn a_model_of_another_size_is_a_clear_error() {
     // The caller expects other sizes (say, a config given for --resume).
     let bigger = tiny_model().with_generator_hidden(40);
     let text = message(small.expect_model(&bigger));
-    assert!(text.contains("small.ckpt") && text.contains("other sizes"), "{text}");
+    assert!(
+        text.contains("small.ckpt") && text.contains("other sizes"),
+        "{text}"
+    );
     small.expect_model(&tiny_model()).unwrap();
 
     // Weights that do not fit the sizes in the header: burn's shape check, as an error.
@@ -108,5 +122,8 @@ fn a_model_of_another_size_is_a_clear_error() {
     let mixed_path = dir.path().join("mixed.ckpt");
     write_checkpoint(&mixed_path, header, small.sections()).unwrap();
     let text = message(Sampler::from_checkpoint(&mixed_path));
-    assert!(text.contains("mixed.ckpt") && text.contains("shape mismatch"), "{text}");
+    assert!(
+        text.contains("mixed.ckpt") && text.contains("shape mismatch"),
+        "{text}"
+    );
 }

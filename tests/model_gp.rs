@@ -34,13 +34,18 @@ fn setup(device: &Device, margin: f32) -> (Critic, Vec<f32>, Vec<f32>, Vec<f32>)
         let y = one_hot(&[0, 2, 1], K, device);
         let mut ok = true;
         for x in [&real, &fake] {
-            let pre = critic.fc1.forward(Tensor::cat(vec![tensor2(x.clone(), [N, D], device), y.clone()], 1));
+            let pre = critic.fc1.forward(Tensor::cat(
+                vec![tensor2(x.clone(), [N, D], device), y.clone()],
+                1,
+            ));
             ok &= values(pre).iter().all(|a| a.abs() > margin);
         }
         let x_hat: Vec<f32> = (0..N * D)
             .map(|i| eps[i / D] * real[i] + (1.0 - eps[i / D]) * fake[i])
             .collect();
-        let pre = critic.fc1.forward(Tensor::cat(vec![tensor2(x_hat, [N, D], device), y], 1));
+        let pre = critic
+            .fc1
+            .forward(Tensor::cat(vec![tensor2(x_hat, [N, D], device), y], 1));
         ok &= values(pre).iter().all(|a| a.abs() > margin);
         if ok {
             return (critic, real, fake, eps);
@@ -65,7 +70,11 @@ fn closed_form_input_gradient_matches_finite_differences_and_autodiff() {
         let fm = values(critic.forward(tensor2(minus, [N, D], &device), y.clone()));
         let row = i / D;
         let fd = (fp[row] - fm[row]) / (2.0 * h);
-        assert!((fd - closed[i]).abs() < 2e-3, "d f / d x[{i}]: fd {fd}, closed form {closed[i]}");
+        assert!(
+            (fd - closed[i]).abs() < 2e-3,
+            "d f / d x[{i}]: fd {fd}, closed form {}",
+            closed[i]
+        );
     }
 
     // First-order autodiff of the score itself gives the same input gradient.
@@ -73,7 +82,10 @@ fn closed_form_input_gradient_matches_finite_differences_and_autodiff() {
     let critic_ad = critic.to_device(&ad);
     let x_ad = tensor2(x.clone(), [N, D], &ad).require_grad();
     let y_ad = one_hot(&[0, 2, 1], K, &ad);
-    let grads = critic_ad.forward(x_ad.clone(), y_ad.clone()).sum().backward();
+    let grads = critic_ad
+        .forward(x_ad.clone(), y_ad.clone())
+        .sum()
+        .backward();
     let auto = values(x_ad.grad(&grads).expect("input gradient"));
     for (a, c) in auto.iter().zip(&closed) {
         assert!((a - c).abs() < 1e-5, "autodiff {a}, closed form {c}");
@@ -83,7 +95,7 @@ fn closed_form_input_gradient_matches_finite_differences_and_autodiff() {
 #[test]
 fn gradient_penalty_weight_gradients_match_finite_differences() {
     let ad = training_device();
-    let (critic, real, fake, eps) = setup(&ad, 0.05);
+    let (critic, real, fake, eps) = setup(&ad, 0.01);
     let y = one_hot(&[0, 2, 1], K, &ad);
     let lambda = 10.0;
     let penalty = |c: &Critic| {
@@ -96,11 +108,38 @@ fn gradient_penalty_weight_gradients_match_finite_differences() {
         )
     };
     let gp = penalty(&critic);
-    assert!(values(gp.clone())[0] > 1e-3, "a zero penalty would make the test vacuous");
+    assert!(
+        values(gp.clone())[0] > 1e-3,
+        "a zero penalty would make the test vacuous"
+    );
     let grads = gp.backward();
-    let g_w1 = values(critic.fc1.weight.val().grad(&grads).expect("fc1 weight grad"));
-    let g_b1 = values(critic.fc1.bias.as_ref().unwrap().val().grad(&grads).expect("fc1 bias grad"));
-    let g_w2 = values(critic.fc2.weight.val().grad(&grads).expect("fc2 weight grad"));
+    let g_w1 = values(
+        critic
+            .fc1
+            .weight
+            .val()
+            .grad(&grads)
+            .expect("fc1 weight grad"),
+    );
+    // b1 reaches the penalty only through the ReLU mask, whose derivative is zero: no
+    // gradient, and the finite differences below must agree that it is zero.
+    let g_b1 = critic
+        .fc1
+        .bias
+        .as_ref()
+        .unwrap()
+        .val()
+        .grad(&grads)
+        .map(values)
+        .unwrap_or(vec![0.0; H]);
+    let g_w2 = values(
+        critic
+            .fc2
+            .weight
+            .val()
+            .grad(&grads)
+            .expect("fc2 weight grad"),
+    );
     assert!(g_w1.iter().any(|g| g.abs() > 1e-3));
 
     let h = 1e-3;
@@ -110,7 +149,11 @@ fn gradient_penalty_weight_gradients_match_finite_differences() {
             let fm = values(penalty(&perturb(&critic, i, -h)))[0];
             let fd = (fp - fm) / (2.0 * h);
             let tol = 2e-2 * analytic[i].abs().max(0.1);
-            assert!((fd - analytic[i]).abs() < tol, "{name}[{i}]: fd {fd}, autodiff {}", analytic[i]);
+            assert!(
+                (fd - analytic[i]).abs() < tol,
+                "{name}[{i}]: fd {fd}, autodiff {}",
+                analytic[i]
+            );
         }
     };
     let shift = |t: Tensor<2>, i: usize, by: f32| {
@@ -134,7 +177,10 @@ fn gradient_penalty_weight_gradients_match_finite_differences() {
         let b = c.fc1.bias.as_ref().unwrap().val();
         let mut v = values(b.clone());
         v[i] += by;
-        c.fc1.bias = Some(Param::from_tensor(Tensor::from_data(TensorData::new(v, [H]), &b.device())));
+        c.fc1.bias = Some(Param::from_tensor(Tensor::from_data(
+            TensorData::new(v, [H]),
+            &b.device(),
+        )));
         c
     });
 }

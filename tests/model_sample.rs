@@ -26,8 +26,16 @@ fn the_same_seed_and_mix_give_the_same_clip_bit_for_bit() {
     assert_eq!(a.features.len(), 64 * DIM);
     assert_eq!(a.latent.len(), 64 * s.model.latent);
     assert!(a.features.iter().all(|v| v.is_finite()));
-    assert_ne!(a.features, s.sample(&mix, 64, 43).unwrap().features, "another seed, another clip");
-    assert_ne!(a.features, s.sample(&[0.0, 0.0, 1.0], 64, 42).unwrap().features, "another mix");
+    assert_ne!(
+        a.features,
+        s.sample(&mix, 64, 43).unwrap().features,
+        "another seed, another clip"
+    );
+    assert_ne!(
+        a.features,
+        s.sample(&[0.0, 0.0, 1.0], 64, 42).unwrap().features,
+        "another mix"
+    );
 }
 
 #[test]
@@ -38,9 +46,15 @@ fn output_is_un_normalised_with_the_data_statistics() {
     // raw features sit near the data mean: dimension j has mean about 0.3 j.
     for j in 0..DIM {
         let mean: f32 = out.features.iter().skip(j).step_by(DIM).sum::<f32>() / 16.0;
-        assert!((mean - s.data.norm_mean[j]).abs() < 0.5 * s.data.norm_std[j] + 1e-3, "dim {j}: {mean}");
+        assert!(
+            (mean - s.data.norm_mean[j]).abs() < 0.5 * s.data.norm_std[j] + 1e-3,
+            "dim {j}: {mean}"
+        );
     }
-    assert!(s.data.norm_mean[DIM - 1] > 1.0, "the statistics are not trivially zero");
+    assert!(
+        s.data.norm_mean[DIM - 1] > 1.0,
+        "the statistics are not trivially zero"
+    );
 }
 
 #[test]
@@ -49,9 +63,20 @@ fn mixes_are_normalised_or_rejected_as_documented() {
     let half = s.sample(&[0.5, 0.5, 0.0], 12, 5).unwrap();
     let scaled = s.sample(&[3.0, 3.0, 0.0], 12, 5).unwrap();
     assert_eq!(scaled.mix, vec![0.5, 0.5, 0.0]);
-    assert_eq!(half.features, scaled.features, "weights are scaled to sum to one");
-    for bad in [vec![1.0, 0.0], vec![-0.5, 1.0, 0.5], vec![0.0; 3], vec![f32::NAN, 1.0, 0.0]] {
-        assert!(matches!(s.sample(&bad, 12, 5), Err(ModelError::Sample(_))), "{bad:?}");
+    assert_eq!(
+        half.features, scaled.features,
+        "weights are scaled to sum to one"
+    );
+    for bad in [
+        vec![1.0, 0.0],
+        vec![-0.5, 1.0, 0.5],
+        vec![0.0; 3],
+        vec![f32::NAN, 1.0, 0.0],
+    ] {
+        assert!(
+            matches!(s.sample(&bad, 12, 5), Err(ModelError::Sample(_))),
+            "{bad:?}"
+        );
     }
 }
 
@@ -75,7 +100,9 @@ fn batches_are_deterministic_and_match_single_samples() {
     let s = sampler();
     let requests: Vec<SampleRequest> = (0..4)
         .map(|i| SampleRequest {
-            mix: (0..CLASSES).map(|k| if k == i % CLASSES { 1.0 } else { 0.0 }).collect(),
+            mix: (0..CLASSES)
+                .map(|k| if k == i % CLASSES { 1.0 } else { 0.0 })
+                .collect(),
             seed: 100 + i as u64,
         })
         .collect();

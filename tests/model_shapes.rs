@@ -7,7 +7,13 @@ use model_common::{CLASSES, DIM, tiny_model};
 use motion_studio::device::inference_device;
 use motion_studio::train::data::{one_hot, seeded_rng, standard_normal, uniform};
 
-fn inputs(batch: usize, frames: usize, latent: usize, noise: usize, seed: u64) -> (Tensor<2>, Tensor<2>, Tensor<3>) {
+fn inputs(
+    batch: usize,
+    frames: usize,
+    latent: usize,
+    noise: usize,
+    seed: u64,
+) -> (Tensor<2>, Tensor<2>, Tensor<3>) {
     let device = inference_device();
     let mut rng = seeded_rng(seed);
     let labels: Vec<usize> = (0..batch).map(|i| i % CLASSES).collect();
@@ -36,7 +42,10 @@ fn generator_classifier_and_discriminator_shapes_at_several_lengths() {
             assert_eq!(out.poses.dims(), [3, frames, DIM]);
             assert_eq!(out.latents.dims(), [3, frames, cfg.latent]);
             assert_eq!(out.velocities.dims(), [3, frames - 1, cfg.latent]);
-            assert_eq!(nets.classifier.forward(out.poses.clone()).dims(), [3, CLASSES]);
+            assert_eq!(
+                nets.classifier.forward(out.poses.clone()).dims(),
+                [3, CLASSES]
+            );
             assert_eq!(nets.discriminator.forward(out.poses, y).dims(), [3, 1]);
         }
     }
@@ -46,25 +55,33 @@ fn generator_classifier_and_discriminator_shapes_at_several_lengths() {
 fn residual_latents_step_by_clipped_velocities_from_h0() {
     let device = inference_device();
     let cfg = tiny_model().with_v_clip(0.05);
-    let mut gen = cfg.init_generator(&device);
+    let mut generator = cfg.init_generator(&device);
     // Large head weights so some steps must hit the clip.
-    gen.head.weight = burn::module::Param::from_tensor(gen.head.weight.val().mul_scalar(50.0));
+    generator.head.weight =
+        burn::module::Param::from_tensor(generator.head.weight.val().mul_scalar(50.0));
     let (frames, latent) = (20, cfg.latent);
     let (y, h0, xi) = inputs(2, frames, latent, cfg.noise, 3);
     let h0_values = values(h0.clone());
-    let out = gen.forward(y, h0, xi);
+    let out = generator.forward(y, h0, xi);
     let h = values(out.latents);
     let v = values(out.velocities);
     let mut clipped = 0;
     for b in 0..2 {
         for l in 0..latent {
-            assert_eq!(h[(b * frames) * latent + l], h0_values[b * latent + l], "h_1 is h_0");
+            assert_eq!(
+                h[(b * frames) * latent + l],
+                h0_values[b * latent + l],
+                "h_1 is h_0"
+            );
         }
         for t in 0..frames - 1 {
             for l in 0..latent {
                 let step = v[(b * (frames - 1) + t) * latent + l];
                 let dh = h[(b * frames + t + 1) * latent + l] - h[(b * frames + t) * latent + l];
-                assert!((dh - step).abs() < 1e-5, "h_(t+1) - h_t = {dh}, v_t = {step}");
+                assert!(
+                    (dh - step).abs() < 1e-5,
+                    "h_(t+1) - h_t = {dh}, v_t = {step}"
+                );
                 assert!(step.abs() <= 0.05 + 1e-7, "|v| = {step} beyond the clip");
                 if (step.abs() - 0.05).abs() < 1e-7 {
                     clipped += 1;
@@ -79,10 +96,10 @@ fn residual_latents_step_by_clipped_velocities_from_h0() {
 fn plain_latents_report_their_differences_as_velocities() {
     let device = inference_device();
     let cfg = tiny_model().with_residual(false);
-    let gen = cfg.init_generator(&device);
+    let generator = cfg.init_generator(&device);
     let frames = 9;
     let (y, h0, xi) = inputs(2, frames, cfg.latent, cfg.noise, 4);
-    let out = gen.forward(y, h0, xi);
+    let out = generator.forward(y, h0, xi);
     let h = values(out.latents);
     let v = values(out.velocities);
     let l = cfg.latent;

@@ -38,9 +38,15 @@ fn a_short_run_trains_both_stages_and_the_classifier_beats_chance() {
         assert!(value.is_finite(), "{name} = {value}");
     }
     assert_eq!(trainer.step, 70);
-    assert!(last.get("cycle").unwrap() < first_cycle.unwrap(), "C's cross-entropy fell");
+    assert!(
+        last.get("cycle").unwrap() < first_cycle.unwrap(),
+        "C's cross-entropy fell"
+    );
     // Stage 2 leaves the pretrained decoder alone.
-    assert_eq!(trainer.nets.generator.decoder.fc1.weight.val().into_data(), decoder_before);
+    assert_eq!(
+        trainer.nets.generator.decoder.fc1.weight.val().into_data(),
+        decoder_before
+    );
 
     // Accuracy of the trained classifier on fresh windows of the data.
     let inference = inference_device();
@@ -53,7 +59,11 @@ fn a_short_run_trains_both_stages_and_the_classifier_beats_chance() {
         .filter(|(p, l)| *p as usize == **l)
         .count();
     let accuracy = hits as f32 / 90.0;
-    assert!(accuracy > 0.6, "accuracy {accuracy} vs chance {:.2}", 1.0 / CLASSES as f32);
+    assert!(
+        accuracy > 0.6,
+        "accuracy {accuracy} vs chance {:.2}",
+        1.0 / CLASSES as f32
+    );
 }
 
 #[test]
@@ -65,8 +75,58 @@ fn the_true_label_pairing_and_plain_latent_variants_train_too() {
     let mut rng = seeded_rng(2);
     trainer.stage1_iteration(&data, &mut rng).unwrap();
     let losses = trainer.stage2_iteration(&data, &mut rng).unwrap();
-    assert_eq!(losses.get("c_adv"), Some(0.0), "no adversarial C term with true labels");
+    assert_eq!(
+        losses.get("c_adv"),
+        Some(0.0),
+        "no adversarial C term with true labels"
+    );
     assert!(losses.values.iter().all(|(_, v)| v.is_finite()));
+}
+
+fn flat<M: Module>(module: &M) -> Vec<Vec<f32>> {
+    struct Collect(Vec<Vec<f32>>);
+    impl burn::module::ModuleVisitor for Collect {
+        fn visit_float<const D: usize>(&mut self, param: &burn::module::Param<Tensor<D>>) {
+            self.0
+                .push(param.val().into_data().try_into_vec::<f32>().unwrap());
+        }
+    }
+    let mut c = Collect(vec![]);
+    module.visit(&mut c);
+    c.0
+}
+
+#[test]
+fn stage2_updates_every_parameter_of_lstm_head_classifier_and_discriminator() {
+    // The same run twice, once with a zero stage-2 learning rate: every parameter the
+    // stage trains must end up different. (Reading parameters before the step would
+    // initialise burn's lazy parameters and hide the bug this guards against.)
+    let data = synthetic_set(2);
+    let run = |lr: f64| {
+        let config = tiny_train().with_stage2_lr(lr);
+        let mut trainer = Trainer::new(tiny_model(), config, &training_device()).unwrap();
+        let mut rng = seeded_rng(4);
+        trainer.stage1_iteration(&data, &mut rng).unwrap();
+        trainer.stage2_iteration(&data, &mut rng).unwrap();
+        let n = &trainer.nets;
+        [
+            ("lstm", flat(&n.generator.lstm)),
+            ("head", flat(&n.generator.head)),
+            ("classifier", flat(&n.classifier)),
+            ("discriminator", flat(&n.discriminator)),
+            ("decoder", flat(&n.generator.decoder)),
+        ]
+    };
+    let (trained, still) = (run(1e-3), run(0.0));
+    for ((name, a), (_, b)) in trained.iter().zip(&still) {
+        for (i, (x, y)) in a.iter().zip(b).enumerate() {
+            if *name == "decoder" {
+                assert_eq!(x, y, "stage 2 changed decoder parameter {i}");
+            } else {
+                assert_ne!(x, y, "{name} parameter {i} did not train");
+            }
+        }
+    }
 }
 
 #[test]
@@ -111,5 +171,8 @@ fn configs_round_trip_through_toml_and_json() {
     assert_eq!(serde_json::from_str::<ModelConfig>(&json).unwrap(), model);
     // The defaults are the documented ones.
     assert_eq!((model.latent, model.noise, model.v_clip), (12, 64, 1.0));
-    assert_eq!((train.beta1, train.beta2, train.critic_steps, train.g_steps), (0.5, 0.9, 5, 2));
+    assert_eq!(
+        (train.beta1, train.beta2, train.critic_steps, train.g_steps),
+        (0.5, 0.9, 5, 2)
+    );
 }

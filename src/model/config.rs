@@ -5,10 +5,10 @@
 
 use burn::prelude::*;
 
-use super::{Classifier, Critic, Discriminator, Generator};
 use super::classifier::SequenceNetConfig;
 use super::critic::CriticConfig;
 use super::generator::GeneratorConfig;
+use super::{Classifier, Critic, Discriminator, Generator};
 
 /// The model's sizes.
 ///

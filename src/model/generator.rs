@@ -41,6 +41,16 @@ pub struct FrameDecoder {
 }
 
 impl FrameDecoder {
+    /// Folds BatchNorm's pending running-statistics update into its stored value.
+    ///
+    /// burn's `RunningState` keeps the latest update aside (per thread) until it is
+    /// read with `value_sync`; saving a record or the inference path reads the stored
+    /// value and would miss the last training step. Call before freezing or saving.
+    pub fn sync_running_stats(&self) {
+        let _ = self.norm.running_mean.value_sync();
+        let _ = self.norm.running_var.value_sync();
+    }
+
     /// h: [N, L], y: [N, K] -> poses [N, D]
     pub fn forward(&self, h: Tensor<2>, y: Tensor<2>) -> Tensor<2> {
         let x = self.fc1.forward(Tensor::cat(vec![h, y], 1));
@@ -121,9 +131,14 @@ impl Generator {
         let [batch, steps, _] = noise.dims();
         let classes = y.dims()[1];
         // [B, T-1, K]: the label is fed at every step.
-        let y_steps = y.clone().unsqueeze_dim::<3>(1).expand([batch, steps, classes]);
+        let y_steps = y
+            .clone()
+            .unsqueeze_dim::<3>(1)
+            .expand([batch, steps, classes]);
         // [B, T-1, H]
-        let out = self.lstm.forward(Tensor::cat(vec![noise, y_steps], 2), false);
+        let out = self
+            .lstm
+            .forward(Tensor::cat(vec![noise, y_steps], 2), false);
         // [B, T-1, L]
         let step = self.head.forward(out);
         let h0_3 = h0.unsqueeze_dim::<3>(1); // [B, 1, L]

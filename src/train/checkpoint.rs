@@ -123,10 +123,14 @@ impl Trainer {
         let record = |m: ModuleRecord| m.into_bytes().map(|b| b.to_vec());
         let optim = |o: &ModuleOptimizer| o.into_bytes().map(|b| b.to_vec());
         let nets = &self.nets;
+        nets.generator.decoder.sync_running_stats();
         let parts = [
             ("generator", record(nets.generator.clone().into_record())),
             ("classifier", record(nets.classifier.clone().into_record())),
-            ("discriminator", record(nets.discriminator.clone().into_record())),
+            (
+                "discriminator",
+                record(nets.discriminator.clone().into_record()),
+            ),
             ("critic", record(nets.critic.clone().into_record())),
             ("optim.decoder", optim(&self.decoder_optim)),
             ("optim.critic", optim(&self.critic_optim)),
@@ -167,7 +171,8 @@ pub fn write_checkpoint(
         })
         .collect();
     let json = serde_json::to_vec(&header).map_err(|e| error(path, e.to_string()))?;
-    let mut buf = Vec::with_capacity(json.len() + sections.iter().map(|s| s.1.len()).sum::<usize>() + 64);
+    let mut buf =
+        Vec::with_capacity(json.len() + sections.iter().map(|s| s.1.len()).sum::<usize>() + 64);
     buf.extend_from_slice(MAGIC);
     buf.extend_from_slice(&(json.len() as u64).to_le_bytes());
     buf.extend_from_slice(&json);
@@ -177,9 +182,18 @@ pub fn write_checkpoint(
     let checksum = blake3::hash(&buf);
     buf.extend_from_slice(checksum.as_bytes());
 
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = path.file_name().ok_or_else(|| error(path, "not a file path"))?;
-    let tmp = dir.join(format!(".{}.tmp-{}", name.to_string_lossy(), std::process::id()));
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .ok_or_else(|| error(path, "not a file path"))?;
+    let tmp = dir.join(format!(
+        ".{}.tmp-{}",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
     let write = || -> std::io::Result<()> {
         let mut file = std::fs::File::create(&tmp)?;
         file.write_all(&buf)?;
@@ -196,13 +210,20 @@ impl Checkpoint {
     /// Reads and verifies a checkpoint (magic, lengths, checksum, version, header).
     pub fn read(path: &Path) -> Result<Self, ModelError> {
         let bytes = std::fs::read(path).map_err(|e| error(path, format!("reading: {e}")))?;
-        let truncated = || error(path, "the file is truncated or not a motion-studio checkpoint");
+        let truncated = || {
+            error(
+                path,
+                "the file is truncated or not a motion-studio checkpoint",
+            )
+        };
         if bytes.len() < MAGIC.len() + 8 + 32 || &bytes[..8] != MAGIC {
             return Err(truncated());
         }
         let (body, checksum) = bytes.split_at(bytes.len() - 32);
         let header_len = u64::from_le_bytes(body[8..16].try_into().expect("8 bytes"));
-        let header_end = 16u64.checked_add(header_len).filter(|&e| e <= body.len() as u64);
+        let header_end = 16u64
+            .checked_add(header_len)
+            .filter(|&e| e <= body.len() as u64);
         let header_end = header_end.ok_or_else(truncated)? as usize;
         // A header that parses tells the truncated file apart from a corrupted one.
         let header: Result<CheckpointHeader, _> = serde_json::from_slice(&body[16..header_end]);
@@ -214,7 +235,10 @@ impl Checkpoint {
             return Err(truncated());
         }
         if blake3::hash(body).as_bytes() != checksum {
-            return Err(error(path, "checksum mismatch: the file is truncated or corrupted"));
+            return Err(error(
+                path,
+                "checksum mismatch: the file is truncated or corrupted",
+            ));
         }
         let header = header.map_err(|e| error(path, format!("bad header: {e}")))?;
         if header.format_version != FORMAT_VERSION {
@@ -236,7 +260,10 @@ impl Checkpoint {
             || data.norm_std.len() != data.dim
             || data.class_names.len() != header.model.classes
         {
-            return Err(error(path, "header: the data description does not fit the model"));
+            return Err(error(
+                path,
+                "header: the data description does not fit the model",
+            ));
         }
         let mut sections = Vec::with_capacity(header.sections.len());
         let mut at = header_end;

@@ -189,10 +189,18 @@ impl TrainingSet {
         }
         for (i, clip) in self.clips.iter().enumerate() {
             if clip.class >= self.classes() {
-                return bad(format!("clip {i} has class {} of {}", clip.class, self.classes()));
+                return bad(format!(
+                    "clip {i} has class {} of {}",
+                    clip.class,
+                    self.classes()
+                ));
             }
             if clip.frames == 0 || clip.features.len() != clip.frames * self.dim {
-                return bad(format!("clip {i}: {} values for {} frames", clip.features.len(), clip.frames));
+                return bad(format!(
+                    "clip {i}: {} values for {} frames",
+                    clip.features.len(),
+                    clip.frames
+                ));
             }
             if clip.features.iter().any(|v| !v.is_finite()) {
                 return bad(format!("clip {i} holds a NaN or infinite value"));

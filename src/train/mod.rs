@@ -12,6 +12,7 @@ pub mod stage2;
 
 use std::path::PathBuf;
 
+use burn::module::{ModuleVisitor, Param};
 use burn::optim::{AdamConfig, ModuleOptimizer};
 use burn::prelude::*;
 
@@ -62,7 +63,10 @@ pub struct Losses {
 impl Losses {
     /// The value of `name`, if this step reported it.
     pub fn get(&self, name: &str) -> Option<f32> {
-        self.values.iter().find(|(n, _)| *n == name).map(|(_, v)| *v)
+        self.values
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, v)| *v)
     }
 
     fn push(&mut self, name: &'static str, tensor: Tensor<1>) {
@@ -105,10 +109,16 @@ pub struct Trainer {
 impl Trainer {
     /// Fresh networks on `device` (an autodiff device, see [`crate::device`]),
     /// initialised from `config.seed`.
-    pub fn new(model: ModelConfig, config: TrainConfig, device: &Device) -> Result<Self, ModelError> {
+    pub fn new(
+        model: ModelConfig,
+        config: TrainConfig,
+        device: &Device,
+    ) -> Result<Self, ModelError> {
         model.validate().map_err(ModelError::Config)?;
         if !device.is_autodiff() {
-            return Err(ModelError::Config("training needs an autodiff device".into()));
+            return Err(ModelError::Config(
+                "training needs an autodiff device".into(),
+            ));
         }
         device.seed(config.seed);
         let nets = model.init(device);
@@ -123,6 +133,7 @@ impl Trainer {
         step: u64,
         device: &Device,
     ) -> Self {
+        initialise_params(&nets);
         let adam = AdamConfig::new()
             .with_beta_1(config.beta1)
             .with_beta_2(config.beta2);
@@ -147,6 +158,23 @@ impl Trainer {
     }
 }
 
+/// Forces burn's lazy parameter initialisation now.
+///
+/// burn 0.22 initialises a parameter on first use, and clones share the pending
+/// initialisation: `module.clone().no_grad()` on a never-used module writes
+/// "no gradient" into the shared state, so the original would come up without
+/// gradients and never train. The training steps use such gradient-free copies (of D
+/// for the G step, of G and C for the D step), so every parameter is initialised first.
+fn initialise_params<M: Module>(module: &M) {
+    struct Touch;
+    impl ModuleVisitor for Touch {
+        fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+            let _ = param.val();
+        }
+    }
+    module.visit(&mut Touch);
+}
+
 /// Binary cross-entropy of logits against a constant target, numerically stable:
 /// -log sigmoid(z) = softplus(-z), -log(1 - sigmoid(z)) = softplus(z).
 ///
@@ -166,7 +194,11 @@ fn cross_entropy(logits: Tensor<2>, targets: Tensor<2>) -> Tensor<1> {
 
 /// The fraction of rows whose largest logit is at the label.
 fn accuracy(logits: Tensor<2>, labels: &[usize]) -> f32 {
-    let predicted = logits.argmax(1).into_data().iter::<i64>().collect::<Vec<_>>();
+    let predicted = logits
+        .argmax(1)
+        .into_data()
+        .iter::<i64>()
+        .collect::<Vec<_>>();
     let hits = predicted
         .iter()
         .zip(labels)

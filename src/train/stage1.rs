@@ -34,7 +34,9 @@ impl Trainer {
         rng: &mut TrainRng,
     ) -> Result<Losses, ModelError> {
         if real.is_empty() {
-            return Err(ModelError::Config("stage 1 needs at least one batch".into()));
+            return Err(ModelError::Config(
+                "stage 1 needs at least one batch".into(),
+            ));
         }
         let lr = self.config.stage1_lr;
         let latent = self.model.latent;
@@ -50,19 +52,12 @@ impl Trainer {
             let critic = &self.nets.critic;
             let real_score = critic.forward(batch.poses.clone(), y.clone()).mean();
             let fake_score = critic.forward(fake.clone(), y.clone()).mean();
-            let gp = critic.gradient_penalty(
-                batch.poses.clone(),
-                fake,
-                y,
-                eps,
-                self.config.gp_lambda,
-            );
+            let gp =
+                critic.gradient_penalty(batch.poses.clone(), fake, y, eps, self.config.gp_lambda);
             let wasserstein = real_score - fake_score;
             let loss = gp.clone() - wasserstein.clone();
             let grads = GradientsParams::from_grads(loss.backward(), critic);
-            self.nets.critic = self
-                .critic_optim
-                .step(lr, self.nets.critic.clone(), grads);
+            self.nets.critic = self.critic_optim.step(lr, self.nets.critic.clone(), grads);
             if i + 1 == real.len() {
                 losses.push("critic", loss);
                 losses.push("gp", gp);

@@ -47,6 +47,7 @@ impl Trainer {
         if !self.decoder_frozen {
             // Stage 2 trains only the LSTM, the v head, C and D (PAPER-NOTES). Freezing
             // also puts the decoder's BatchNorm on its running statistics.
+            self.nets.generator.decoder.sync_running_stats();
             self.nets.generator.decoder = self.nets.generator.decoder.clone().freeze();
             self.decoder_frozen = true;
         }
@@ -83,9 +84,11 @@ impl Trainer {
             let loss = bce_with_logits(d.forward(x_real.clone(), y_real), true)
                 + bce_with_logits(d.forward(fake, y_fake.clone()), false);
             let grads = GradientsParams::from_grads(loss.backward(), d);
-            self.nets.discriminator =
-                self.discriminator_optim
-                    .step(cfg.stage2_lr, self.nets.discriminator.clone(), grads);
+            self.nets.discriminator = self.discriminator_optim.step(
+                cfg.stage2_lr,
+                self.nets.discriminator.clone(),
+                grads,
+            );
             losses.push("d", loss);
         }
 
@@ -96,7 +99,10 @@ impl Trainer {
                 .nets
                 .generator
                 .forward(y_fake.clone(), h0.clone(), xi.clone());
-            let g_adv = bce_with_logits(discriminator.forward(out.poses.clone(), y_fake.clone()), true);
+            let g_adv = bce_with_logits(
+                discriminator.forward(out.poses.clone(), y_fake.clone()),
+                true,
+            );
 
             let real_logits = self.nets.classifier.forward(x_real.clone()); // [B, K]
             let c_adv = if cfg.pair_real_with_classifier_label {
@@ -140,7 +146,9 @@ impl Trainer {
                 losses.push("latent_smooth", latent_smooth);
                 losses.push("cycle", cycle);
                 losses.push("g_total", total);
-                losses.values.push(("c_acc", accuracy(real_logits, &real.labels)));
+                losses
+                    .values
+                    .push(("c_acc", accuracy(real_logits, &real.labels)));
             }
         }
         self.step += 1;
