@@ -144,15 +144,14 @@ fn gradient_penalty_weight_gradients_match_finite_differences() {
 
     let h = 1e-3;
     let check = |name: &str, analytic: &[f32], perturb: &dyn Fn(&Critic, usize, f32) -> Critic| {
-        for i in 0..analytic.len() {
+        for (i, &exact) in analytic.iter().enumerate() {
             let fp = values(penalty(&perturb(&critic, i, h)))[0];
             let fm = values(penalty(&perturb(&critic, i, -h)))[0];
             let fd = (fp - fm) / (2.0 * h);
-            let tol = 2e-2 * analytic[i].abs().max(0.1);
+            let tol = 2e-2 * exact.abs().max(0.1);
             assert!(
-                (fd - analytic[i]).abs() < tol,
-                "{name}[{i}]: fd {fd}, autodiff {}",
-                analytic[i]
+                (fd - exact).abs() < tol,
+                "{name}[{i}]: fd {fd}, autodiff {exact}"
             );
         }
     };
