@@ -11,8 +11,10 @@ pub mod error;
 pub mod export;
 pub mod formats;
 pub mod kinematics;
+pub mod render;
 pub mod rotation;
 pub mod skeleton;
+pub mod studio;
 
 pub use error::{Error, ParseError, Result};
 pub mod device;

@@ -2,6 +2,8 @@
 
 use anyhow::{Result, bail};
 use clap::{Parser, Subcommand};
+use motion_studio::sample::Sampler;
+use motion_studio::train::session::{self, TrainEvent, TrainRequest};
 use motion_studio::{clip::Clip, dataset, export, formats, kinematics};
 use std::path::{Path, PathBuf};
 
@@ -13,11 +15,54 @@ use std::path::{Path, PathBuf};
 )]
 struct Cli {
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(Subcommand)]
 enum Command {
+    /// Open the studio window (what running with no subcommand does).
+    Studio {
+        /// A checkpoint to open instead of the shipped model.
+        #[arg(long)]
+        model: Option<PathBuf>,
+        /// Render the first frames, save a PNG of the whole window here and exit.
+        #[arg(long)]
+        screenshot: Option<PathBuf>,
+    },
+    /// Train a model on a data set folder.
+    Train {
+        #[arg(long)]
+        data: PathBuf,
+        /// Run folder: checkpoint.ckpt, log.jsonl, config.toml.
+        #[arg(long)]
+        out: PathBuf,
+        /// TOML with [model], [train] and [data] sections (every key optional).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Total steps, split between stage 1 and 2 as in the config.
+        #[arg(long)]
+        steps: Option<usize>,
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Continue from the run folder's checkpoint.
+        #[arg(long)]
+        resume: bool,
+    },
+    /// Generate a clip from a checkpoint.
+    Sample {
+        #[arg(long)]
+        model: PathBuf,
+        /// `walk=0.5,wave-right-hand=0.5`, or one class name.
+        #[arg(long)]
+        mix: String,
+        #[arg(long, default_value_t = 90)]
+        frames: usize,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// .json, .bvh, .npy, .csv, .gif or .png, by the extension.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Look into data sets.
     Data {
         #[command(subcommand)]
@@ -63,7 +108,41 @@ fn main() {
 }
 
 fn run(cli: Cli) -> Result<()> {
-    match cli.command {
+    let command = cli.command.unwrap_or(Command::Studio {
+        model: None,
+        screenshot: None,
+    });
+    match command {
+        Command::Studio { model, screenshot } => {
+            let options = motion_studio::studio::StudioOptions {
+                fresh: screenshot.is_some(),
+                model,
+                screenshot,
+            };
+            motion_studio::studio::run(options).map_err(anyhow::Error::msg)?;
+        }
+        Command::Train {
+            data,
+            out,
+            config,
+            steps,
+            seed,
+            resume,
+        } => train(TrainRequest {
+            data,
+            out,
+            config,
+            steps,
+            seed,
+            resume,
+        })?,
+        Command::Sample {
+            model,
+            mix,
+            frames,
+            seed,
+            out,
+        } => sample(&model, &mix, frames, seed, &out)?,
         Command::Data {
             command:
                 DataCommand::Inspect {
@@ -131,5 +210,74 @@ fn convert(
         loaded.motion.frames()
     };
     eprintln!("wrote {} ({frames} frames)", output.display());
+    Ok(())
+}
+
+fn train(request: TrainRequest) -> Result<()> {
+    let bar = indicatif::ProgressBar::new(0);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{spinner} {msg:>8} [{bar:30}] {pos}/{len} {elapsed_precise} ETA {eta} {prefix}",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
+    );
+    bar.set_message("loading");
+    let control = session::Control::default();
+    let mut emit = |event: TrainEvent| match event {
+        TrainEvent::Started {
+            total,
+            classes,
+            clips,
+        } => {
+            bar.set_length(total as u64);
+            bar.println(format!(
+                "{} classes, {clips} train clips, {total} steps",
+                classes.len()
+            ));
+        }
+        TrainEvent::Progress {
+            step,
+            stage,
+            losses,
+            ..
+        } => {
+            bar.set_position(step as u64);
+            bar.set_message(stage);
+            let text: Vec<String> = losses.iter().map(|(n, v)| format!("{n} {v:.4}")).collect();
+            bar.set_prefix(text.join(" "));
+        }
+        TrainEvent::Checkpoint { path, step } => {
+            bar.println(format!("step {step}: wrote {}", path.display()))
+        }
+        TrainEvent::Finished { checkpoint } => {
+            bar.finish_with_message(format!("done: {}", checkpoint.display()))
+        }
+        _ => {}
+    };
+    let result = session::run(&request, &control, &mut emit);
+    bar.abandon();
+    result.map(|_| ()).map_err(anyhow::Error::msg)
+}
+
+fn sample(model: &Path, mix: &str, frames: usize, seed: u64, out: &Path) -> Result<()> {
+    let ext = formats::extension(out).unwrap_or_default();
+    if !export::EXTENSIONS.contains(&ext.as_str()) {
+        bail!(
+            "{}: unknown output format (expected .{})",
+            out.display(),
+            export::EXTENSIONS.join(", .")
+        );
+    }
+    let sampler = Sampler::from_checkpoint(model)?;
+    let weights = sampler.parse_mix(mix)?;
+    let generated = sampler.sample(&weights, frames, seed)?;
+    let clip = sampler.to_clip(&generated);
+    let options = export::ExportOptions {
+        rest: sampler.rest_offsets(),
+        ..Default::default()
+    };
+    export::write_clip(out, &clip, &options)?;
+    eprintln!("wrote {} ({frames} frames, seed {seed})", out.display());
     Ok(())
 }

@@ -12,6 +12,7 @@ use std::path::Path;
 use burn::module::Module;
 use burn::prelude::*;
 
+use crate::clip::Clip;
 use crate::device::inference_device;
 use crate::model::{Generator, ModelConfig};
 use crate::train::ModelError;
@@ -189,6 +190,76 @@ impl Sampler {
                 }
             })
             .collect())
+    }
+}
+
+impl Sampler {
+    /// A generated clip as world positions on the model's skeleton, with its
+    /// `latent` path (frames x L), `mix` (class name -> weight) and `seed` as the
+    /// clip JSON's extra keys.
+    pub fn to_clip(&self, out: &SampleOutput) -> Clip {
+        let joints = self.data.joint_names.len();
+        let positions = crate::dataset::features::decode(&out.features, joints);
+        let mut clip = Clip {
+            fps: self.data.fps,
+            joints: self.data.joint_names.clone(),
+            parents: self.data.joint_parents.clone(),
+            positions,
+            extra: Default::default(),
+        };
+        let latent_dim = out.latent.len() / out.frames.max(1);
+        let latent: Vec<Vec<f32>> = out
+            .latent
+            .chunks(latent_dim.max(1))
+            .map(<[f32]>::to_vec)
+            .collect();
+        let mix: serde_json::Map<String, serde_json::Value> = self
+            .classes()
+            .iter()
+            .zip(&out.mix)
+            .filter(|(_, w)| **w > 0.0)
+            .map(|(c, w)| (c.clone(), serde_json::json!(w)))
+            .collect();
+        clip.extra
+            .insert("latent".into(), serde_json::json!(latent));
+        clip.extra
+            .insert("mix".into(), serde_json::Value::Object(mix));
+        clip.extra
+            .insert("seed".into(), serde_json::json!(out.seed));
+        clip
+    }
+
+    /// The skeleton's rest offsets, when the checkpoint has them.
+    pub fn rest_offsets(&self) -> Option<Vec<glam::Vec3>> {
+        let r = &self.data.rest_offsets;
+        (r.len() == self.data.joint_names.len() && !r.is_empty())
+            .then(|| r.iter().map(|&v| glam::Vec3::from_array(v)).collect())
+    }
+
+    /// Parses `walk=0.5,wave-right-hand=0.5` (or one class name, a one-hot mix) into
+    /// weights in class order. Unknown names are an error that lists the classes.
+    pub fn parse_mix(&self, text: &str) -> Result<Vec<f32>, ModelError> {
+        let classes = self.classes();
+        let mut mix = vec![0.0f32; classes.len()];
+        for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+            let (name, weight) = match part.split_once('=') {
+                Some((n, w)) => {
+                    let w: f32 = w.trim().parse().map_err(|_| {
+                        ModelError::Sample(format!("`{part}`: the weight is not a number"))
+                    })?;
+                    (n.trim(), w)
+                }
+                None => (part, 1.0),
+            };
+            let i = classes.iter().position(|c| c == name).ok_or_else(|| {
+                ModelError::Sample(format!(
+                    "unknown class `{name}`; the model's classes are: {}",
+                    classes.join(", ")
+                ))
+            })?;
+            mix[i] += weight;
+        }
+        self.normalise_mix(&mix)
     }
 }
 

@@ -307,6 +307,17 @@ impl Dataset {
         (data, labels)
     }
 
+    /// Rest offsets of the kept joints (from each joint's parent, metres): the pose
+    /// of the first frame of the first train clip, a real standing pose with one
+    /// actor's bone lengths. BVH export of generated clips uses it as the skeleton.
+    pub fn rest_offsets(&self) -> Vec<glam::Vec3> {
+        let Some(sample) = self.split(Split::Train).next() else {
+            return vec![glam::Vec3::ZERO; self.joints.len()];
+        };
+        let first = self.decode(&sample.features[..self.dim()]);
+        crate::export::bvh_fit::rest_from_frame(&self.parents, &first)
+    }
+
     /// World positions (metres, Y up) of the kept joints from un-normalised features.
     pub fn decode(&self, features: &[f32]) -> Vec<glam::Vec3> {
         features::decode(features, self.joints.len())

@@ -59,7 +59,13 @@ pub fn skeleton(names: &[String], parents: &[i32], rest: &[Vec3]) -> Skeleton {
 
 /// Fits local rotations to `frames * joints` world positions. Root translation is
 /// the generated root; every other joint keeps its rest offset.
-pub fn fit(parents: &[i32], rest: &[Vec3], positions: &[Vec3], fps: f32) -> Motion {
+pub fn fit(
+    parents: &[i32],
+    rest: &[Vec3],
+    positions: &[Vec3],
+    fps: f32,
+    translating: &[bool],
+) -> Motion {
     let n = parents.len();
     let frames = positions.len() / n;
     let kids: Vec<Vec<usize>> = (0..n)
@@ -79,13 +85,14 @@ pub fn fit(parents: &[i32], rest: &[Vec3], positions: &[Vec3], fps: f32) -> Moti
             } else {
                 world[p as usize]
             };
-            pos[j] = if p < 0 {
+            pos[j] = if p < 0 || translating[j] {
                 target[j].as_dvec3()
             } else {
                 pos[p as usize] + world[p as usize] * rest[j].as_dvec3()
             };
             let pairs: Vec<(DVec3, DVec3)> = kids[j]
                 .iter()
+                .filter(|&&c| !translating[c])
                 .map(|&c| (rest[c].as_dvec3(), target[c].as_dvec3() - pos[j]))
                 .filter(|(r, t)| r.length() > 1e-9 && t.length() > 1e-9)
                 .collect();
@@ -106,7 +113,13 @@ pub fn fit(parents: &[i32], rest: &[Vec3], positions: &[Vec3], fps: f32) -> Moti
                 world[p as usize].inverse() * world[j]
             };
             rotations.push(crate::rotation::to_f32(local.normalize()));
-            translations.push(if p < 0 { target[j] } else { rest[j] });
+            translations.push(if p < 0 {
+                target[j]
+            } else if translating[j] {
+                (world[p as usize].inverse() * (target[j].as_dvec3() - pos[p as usize])).as_vec3()
+            } else {
+                rest[j]
+            });
         }
         previous_world.copy_from_slice(&world);
     }
@@ -203,6 +216,31 @@ fn jacobi_eigen(mut a: [[f64; 4]; 4]) -> ([f64; 4], [[f64; 4]; 4]) {
     ([a[0][0], a[1][1], a[2][2], a[3][3]], v)
 }
 
+/// Joints that move against their parent rather than turn about it: their distance
+/// to the parent varies by more than 10 cm and a quarter of its mean over the clip
+/// (a placeholder root on the floor with the hips travelling away from it). BVH
+/// gives them position channels, as such files do; every other bone keeps its length.
+pub fn translating_joints(parents: &[i32], positions: &[Vec3]) -> Vec<bool> {
+    let n = parents.len();
+    let frames = positions.len() / n.max(1);
+    (0..n)
+        .map(|j| {
+            let p = parents[j];
+            if p < 0 || frames == 0 {
+                return false;
+            }
+            let lengths: Vec<f32> = (0..frames)
+                .map(|f| positions[f * n + j].distance(positions[f * n + p as usize]))
+                .collect();
+            let (lo, hi) = lengths
+                .iter()
+                .fold((f32::MAX, f32::MIN), |(a, b), &l| (a.min(l), b.max(l)));
+            let mean = lengths.iter().sum::<f32>() / frames as f32;
+            hi - lo > 0.1 && hi - lo > 0.25 * mean
+        })
+        .collect()
+}
+
 /// Mean and largest distance (metres) between two position sets of equal size.
 pub fn position_error(a: &[Vec3], b: &[Vec3]) -> (f32, f32) {
     let d: Vec<f32> = a.iter().zip(b).map(|(p, q)| p.distance(*q)).collect();
@@ -256,7 +294,7 @@ mod tests {
                 spine + spin * bend * rest[4],
             ]);
         }
-        let motion = fit(&parents, &rest, &positions, 30.0);
+        let motion = fit(&parents, &rest, &positions, 30.0, &[false; 5]);
         let names: Vec<String> = (0..5).map(|i| format!("j{i}")).collect();
         let s = skeleton(&names, &parents, &rest);
         let back = crate::kinematics::forward(&s, &motion);

@@ -45,9 +45,30 @@ pub fn clip_to_bvh(clip: &Clip, rest: Option<&[Vec3]>) -> Result<String> {
         }
         None => bvh_fit::rest_from_frame(&clip.parents, clip.frame(0)),
     };
-    let motion = bvh_fit::fit(&clip.parents, &rest, &clip.positions, clip.fps);
+    let translating = bvh_fit::translating_joints(&clip.parents, &clip.positions);
+    let motion = bvh_fit::fit(
+        &clip.parents,
+        &rest,
+        &clip.positions,
+        clip.fps,
+        &translating,
+    );
     let skeleton = bvh_fit::skeleton(&clip.joints, &clip.parents, &rest);
-    bvh::write(&skeleton, &bvh::standard_channels(&skeleton), &motion)
+    let mut channels = bvh::standard_channels(&skeleton);
+    for (j, chans) in channels.iter_mut().enumerate() {
+        if translating[j] {
+            use crate::rotation::Axis::*;
+            chans.splice(
+                0..0,
+                [
+                    bvh::Channel::Position(X),
+                    bvh::Channel::Position(Y),
+                    bvh::Channel::Position(Z),
+                ],
+            );
+        }
+    }
+    bvh::write(&skeleton, &channels, &motion)
 }
 
 /// Encodes a clip in the format its path's extension names.

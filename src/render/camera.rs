@@ -36,8 +36,10 @@ impl OrbitCamera {
 
     /// Clip-space transform for wgpu (depth 0..1).
     pub fn view_proj(&self, aspect: f32) -> Mat4 {
-        let view = Mat4::look_at_rh(self.eye(), self.target, Vec3::Y);
-        let proj = Mat4::perspective_rh(self.fov, aspect.max(1e-3), 0.05, 200.0);
+        let view = glam::camera::rh::view::look_at_mat4(self.eye(), self.target, Vec3::Y);
+        // wgpu's clip space: depth 0..1, Y up (the D3D convention).
+        let proj =
+            glam::camera::rh::proj::directx::perspective(self.fov, aspect.max(1e-3), 0.05, 200.0);
         proj * view
     }
 

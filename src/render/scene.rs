@@ -83,15 +83,35 @@ pub fn ground_grid(centre: Vec3, half_extent: i32) -> Vec<LineVertex> {
     let (lo, hi) = (-half_extent, half_extent);
     for k in lo..=hi {
         let strong = (k + cx).rem_euclid(5) == 0;
-        let colour = if strong { [0.55, 0.58, 0.64, 1.0] } else { [0.36, 0.38, 0.42, 1.0] };
+        let colour = if strong {
+            [0.55, 0.58, 0.64, 1.0]
+        } else {
+            [0.36, 0.38, 0.42, 1.0]
+        };
         let x = (cx + k) as f32;
-        out.push(LineVertex { position: [x, 0.0, (cz + lo) as f32], colour });
-        out.push(LineVertex { position: [x, 0.0, (cz + hi) as f32], colour });
+        out.push(LineVertex {
+            position: [x, 0.0, (cz + lo) as f32],
+            colour,
+        });
+        out.push(LineVertex {
+            position: [x, 0.0, (cz + hi) as f32],
+            colour,
+        });
         let strong = (k + cz).rem_euclid(5) == 0;
-        let colour = if strong { [0.55, 0.58, 0.64, 1.0] } else { [0.36, 0.38, 0.42, 1.0] };
+        let colour = if strong {
+            [0.55, 0.58, 0.64, 1.0]
+        } else {
+            [0.36, 0.38, 0.42, 1.0]
+        };
         let z = (cz + k) as f32;
-        out.push(LineVertex { position: [(cx + lo) as f32, 0.0, z], colour });
-        out.push(LineVertex { position: [(cx + hi) as f32, 0.0, z], colour });
+        out.push(LineVertex {
+            position: [(cx + lo) as f32, 0.0, z],
+            colour,
+        });
+        out.push(LineVertex {
+            position: [(cx + hi) as f32, 0.0, z],
+            colour,
+        });
     }
     out
 }

@@ -42,19 +42,34 @@ fn meshes() -> (Vec<MeshVertex>, Vec<MeshVertex>) {
             position: [c[0], c[1], z],
             normal: [c[0], c[1], 0.0],
         };
-        prism.extend([v(p, 0.0), v(q, 0.0), v(q, 1.0), v(p, 0.0), v(q, 1.0), v(p, 1.0)]);
+        prism.extend([
+            v(p, 0.0),
+            v(q, 0.0),
+            v(q, 1.0),
+            v(p, 0.0),
+            v(q, 1.0),
+            v(p, 1.0),
+        ]);
     }
     const RINGS: usize = 8;
     let point = |ring_i: usize, k: usize| {
         let theta = ring_i as f32 / RINGS as f32 * std::f32::consts::PI;
         let [c, s] = ring(k);
         let p = [theta.sin() * c, theta.sin() * s, theta.cos()];
-        MeshVertex { position: p, normal: p }
+        MeshVertex {
+            position: p,
+            normal: p,
+        }
     };
     let mut sphere = Vec::new();
     for r in 0..RINGS {
         for k in 0..SIDES {
-            let (a, b, c, d) = (point(r, k), point(r, k + 1), point(r + 1, k + 1), point(r + 1, k));
+            let (a, b, c, d) = (
+                point(r, k),
+                point(r, k + 1),
+                point(r + 1, k + 1),
+                point(r + 1, k),
+            );
             sphere.extend([a, b, c, a, c, d]);
         }
     }
@@ -130,11 +145,12 @@ impl SkeletonRenderer {
                 resource: uniform.as_entire_binding(),
             }],
         });
-        let scene_pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("skeleton scene"),
-            bind_group_layouts: &[Some(&scene_layout)],
-            immediate_size: 0,
-        });
+        let scene_pipeline_layout =
+            device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("skeleton scene"),
+                bind_group_layouts: &[Some(&scene_layout)],
+                immediate_size: 0,
+            });
         // The offscreen picture uses egui's format, so the blit is a plain copy.
         let colour_format = target_format;
         let depth = |write: bool| {
@@ -152,7 +168,8 @@ impl SkeletonRenderer {
             write_mask: wgpu::ColorWrites::ALL,
         })];
         let mesh_attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3];
-        let instance_attributes = wgpu::vertex_attr_array![2 => Float32x4, 3 => Float32x4, 4 => Float32x4];
+        let instance_attributes =
+            wgpu::vertex_attr_array![2 => Float32x4, 3 => Float32x4, 4 => Float32x4];
         let mesh_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("skeleton bones"),
             layout: Some(&scene_pipeline_layout),
@@ -293,9 +310,17 @@ impl SkeletonRenderer {
             sampler,
             prism: mesh_buffer("bone prism", &prism),
             sphere: mesh_buffer("joint sphere", &sphere),
-            instances: vertex_buffer(device, "skeleton instances", instance_capacity * std::mem::size_of::<Instance>()),
+            instances: vertex_buffer(
+                device,
+                "skeleton instances",
+                instance_capacity * std::mem::size_of::<Instance>(),
+            ),
             instance_capacity,
-            lines: vertex_buffer(device, "skeleton grid", line_capacity * std::mem::size_of::<LineVertex>()),
+            lines: vertex_buffer(
+                device,
+                "skeleton grid",
+                line_capacity * std::mem::size_of::<LineVertex>(),
+            ),
             line_capacity,
             target: None,
         }
@@ -328,7 +353,11 @@ impl SkeletonRenderer {
             self.colour_format,
             wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
         );
-        let depth = texture("skeleton depth", DEPTH_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT);
+        let depth = texture(
+            "skeleton depth",
+            DEPTH_FORMAT,
+            wgpu::TextureUsages::RENDER_ATTACHMENT,
+        );
         let blit_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("skeleton blit"),
             layout: &self.blit_layout,
@@ -364,11 +393,19 @@ impl SkeletonRenderer {
         let instances = scene.bones.len() + scene.joints.len();
         if instances > self.instance_capacity {
             self.instance_capacity = instances.next_power_of_two();
-            self.instances = vertex_buffer(device, "skeleton instances", self.instance_capacity * std::mem::size_of::<Instance>());
+            self.instances = vertex_buffer(
+                device,
+                "skeleton instances",
+                self.instance_capacity * std::mem::size_of::<Instance>(),
+            );
         }
         if scene.lines.len() > self.line_capacity {
             self.line_capacity = scene.lines.len().next_power_of_two();
-            self.lines = vertex_buffer(device, "skeleton grid", self.line_capacity * std::mem::size_of::<LineVertex>());
+            self.lines = vertex_buffer(
+                device,
+                "skeleton grid",
+                self.line_capacity * std::mem::size_of::<LineVertex>(),
+            );
         }
         let light = glam::Vec3::new(0.4, 1.0, 0.6).normalize();
         let uniform = SceneUniform {
@@ -379,7 +416,11 @@ impl SkeletonRenderer {
         queue.write_buffer(&self.uniform, 0, bytemuck::bytes_of(&uniform));
         queue.write_buffer(&self.instances, 0, bytemuck::cast_slice(&scene.bones));
         let joints_at = (scene.bones.len() * std::mem::size_of::<Instance>()) as u64;
-        queue.write_buffer(&self.instances, joints_at, bytemuck::cast_slice(&scene.joints));
+        queue.write_buffer(
+            &self.instances,
+            joints_at,
+            bytemuck::cast_slice(&scene.joints),
+        );
         queue.write_buffer(&self.lines, 0, bytemuck::cast_slice(&scene.lines));
 
         let target = self.target.as_ref().expect("target was just made");

@@ -68,6 +68,7 @@ pub struct StudioApp {
     pub training: TrainingPanel,
     dirty: bool,
     screenshot: Option<(PathBuf, u32)>,
+    screenshot_done: std::sync::Arc<std::sync::atomic::AtomicBool>,
 }
 
 /// Checkpoints shipped in `assets/`, the first the default.
@@ -125,6 +126,7 @@ impl StudioApp {
             training: TrainingPanel::default(),
             dirty: true,
             screenshot,
+            screenshot_done: Default::default(),
         }
     }
 
@@ -133,7 +135,9 @@ impl StudioApp {
         match Model::open(path) {
             Ok(model) => {
                 let n = model.classes().len();
-                if self.state.mix.len() != n || (self.state.mix.iter().sum::<f32>() - 1.0).abs() > 1e-3 {
+                if self.state.mix.len() != n
+                    || (self.state.mix.iter().sum::<f32>() - 1.0).abs() > 1e-3
+                {
                     self.state.mix = vec![0.0; n];
                     self.state.mix[0] = 1.0;
                 }
@@ -151,7 +155,13 @@ impl StudioApp {
 
     pub fn reseed(&mut self) {
         // A new seed that is easy to read and type back.
-        self.state.seed = (self.state.seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407) >> 40) % 100_000;
+        self.state.seed = (self
+            .state
+            .seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407)
+            >> 40)
+            % 100_000;
         self.dirty = true;
     }
 
@@ -166,12 +176,19 @@ impl StudioApp {
         }
         self.dirty = false;
         let Some(model) = &self.model else { return };
-        let frames = self.state.frames.clamp(crate::sample::MIN_FRAMES, crate::sample::MAX_FRAMES);
+        let frames = self
+            .state
+            .frames
+            .clamp(crate::sample::MIN_FRAMES, crate::sample::MAX_FRAMES);
         match model.generate(&self.state.mix, frames, self.state.seed) {
             Ok(g) => {
-                let seeds: Vec<u64> = (1..=4).map(|k| self.state.seed.wrapping_add(k * 7919)).collect();
+                let seeds: Vec<u64> = (1..=4)
+                    .map(|k| self.state.seed.wrapping_add(k * 7919))
+                    .collect();
                 self.others = model.other_paths(&self.state.mix, frames, &seeds);
-                if self.state.player.frame(&g.clip) + 1 >= g.clip.frames() && !self.state.player.playing {
+                if self.state.player.frame(&g.clip) + 1 >= g.clip.frames()
+                    && !self.state.player.playing
+                {
                     self.state.player.time = 0.0;
                 }
                 self.current = Some(g);
@@ -196,7 +213,11 @@ impl StudioApp {
             .map(|(i, _)| i)
             .unwrap_or(0);
         let class = model.classes().get(main).cloned().unwrap_or_default();
-        if self.real_source.as_ref().is_none_or(|s| &s.folder != folder) {
+        if self
+            .real_source
+            .as_ref()
+            .is_none_or(|s| &s.folder != folder)
+        {
             // Loading parses (or reads the cache of) the whole data set: only when
             // the folder changes, never on a slider move.
             match super::real_clips::RealClips::load(folder) {
@@ -218,7 +239,7 @@ impl StudioApp {
     }
 
     fn keyboard(&mut self, ctx: &egui::Context) {
-        if ctx.wants_keyboard_input() {
+        if ctx.egui_wants_keyboard_input() {
             return;
         }
         let (space, r, left, right) = ctx.input(|i| {
@@ -252,14 +273,20 @@ impl StudioApp {
             ui.selectable_value(&mut self.tab, Tab::Generate, "Generate");
             ui.selectable_value(&mut self.tab, Tab::Train, "Train");
             ui.separator();
-            let current = self.model.as_ref().map_or("no model".to_string(), |m| m.name.clone());
+            let current = self
+                .model
+                .as_ref()
+                .map_or("no model".to_string(), |m| m.name.clone());
             let mut pick: Option<PathBuf> = None;
             egui::ComboBox::from_id_salt("model")
                 .selected_text(current)
                 .width(180.0)
                 .show_ui(ui, |ui| {
                     for p in &self.shipped {
-                        let name = p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+                        let name = p
+                            .file_stem()
+                            .map(|s| s.to_string_lossy().into_owned())
+                            .unwrap_or_default();
                         if ui.selectable_label(false, name).clicked() {
                             pick = Some(p.clone());
                         }
@@ -269,7 +296,9 @@ impl StudioApp {
                     }
                 });
             if ui.button("Open checkpoint…").clicked()
-                && let Some(p) = rfd::FileDialog::new().add_filter("checkpoint", &["ckpt"]).pick_file()
+                && let Some(p) = rfd::FileDialog::new()
+                    .add_filter("checkpoint", &["ckpt"])
+                    .pick_file()
             {
                 pick = Some(p);
             }
@@ -325,8 +354,12 @@ impl StudioApp {
                 }
                 r.changed()
             } else {
-                ui.add(egui::DragValue::new(&mut self.state.frames).range(lo..=hi).suffix(" frames"))
-                    .changed()
+                ui.add(
+                    egui::DragValue::new(&mut self.state.frames)
+                        .range(lo..=hi)
+                        .suffix(" frames"),
+                )
+                .changed()
             };
             if changed {
                 self.dirty = true;
@@ -341,7 +374,8 @@ impl eframe::App for StudioApp {
         eframe::set_value(storage, eframe::APP_KEY, &self.state);
     }
 
-    fn update(&mut self, ctx: &egui::Context, _frame: &mut eframe::Frame) {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        let ctx = &ui.ctx().clone();
         self.keyboard(ctx);
         if let Some(path) = self.training.poll(ctx) {
             self.open_model(&path);
@@ -352,8 +386,8 @@ impl eframe::App for StudioApp {
             self.state.player.advance(&g.clip, dt);
         }
 
-        egui::TopBottomPanel::top("top").show(ctx, |ui| self.top_bar(ui));
-        egui::TopBottomPanel::bottom("status").show(ctx, |ui| {
+        egui::Panel::top("top").show(ui, |ui| self.top_bar(ui));
+        egui::Panel::bottom("status").show(ui, |ui| {
             ui.horizontal(|ui| {
                 if let Some(e) = &self.error {
                     ui.colored_label(egui::Color32::from_rgb(248, 113, 113), e);
@@ -369,19 +403,32 @@ impl eframe::App for StudioApp {
         });
         match self.tab {
             Tab::Generate => {
-                egui::SidePanel::left("controls").resizable(true).default_width(330.0).show(ctx, |ui| {
-                    egui::ScrollArea::vertical().show(ui, |ui| self.generate_controls(ui));
-                });
-                egui::SidePanel::right("latent").resizable(true).default_width(300.0).show(ctx, |ui| {
-                    let frame = self.current.as_ref().map_or(0, |g| self.state.player.frame(&g.clip));
-                    let path = self.current.as_ref().map(|g| g.latent_2d.as_slice()).unwrap_or(&[]);
-                    latent_plot::ui(ui, path, &self.others, frame);
-                });
-                egui::CentralPanel::default().show(ctx, |ui| {
+                egui::Panel::left("controls")
+                    .resizable(true)
+                    .default_size(330.0)
+                    .show(ui, |ui| {
+                        egui::ScrollArea::vertical().show(ui, |ui| self.generate_controls(ui));
+                    });
+                egui::Panel::right("latent")
+                    .resizable(true)
+                    .default_size(300.0)
+                    .show(ui, |ui| {
+                        let frame = self
+                            .current
+                            .as_ref()
+                            .map_or(0, |g| self.state.player.frame(&g.clip));
+                        let path = self
+                            .current
+                            .as_ref()
+                            .map(|g| g.latent_2d.as_slice())
+                            .unwrap_or(&[]);
+                        latent_plot::ui(ui, path, &self.others, frame);
+                    });
+                egui::CentralPanel::default().show(ui, |ui| {
                     if let Some(g) = &self.current {
                         let clip = g.clip.clone();
                         let has_real = self.real.is_some();
-                        egui::TopBottomPanel::bottom("timeline").show_inside(ui, |ui| {
+                        egui::Panel::bottom("timeline").show(ui, |ui| {
                             self.state.player.timeline_ui(ui, &clip, has_real);
                         });
                         self.state.player.view_ui(ui, &clip, self.real.as_ref());
@@ -391,7 +438,7 @@ impl eframe::App for StudioApp {
                 });
             }
             Tab::Train => {
-                egui::CentralPanel::default().show(ctx, |ui| {
+                egui::CentralPanel::default().show(ui, |ui| {
                     if let Some(folder) = self.training.ui(ui, self.state.data_folder.as_deref()) {
                         self.state.data_folder = Some(folder);
                         self.refresh_real_clip();
@@ -408,35 +455,44 @@ impl eframe::App for StudioApp {
 }
 
 impl StudioApp {
-    /// Screenshot mode: let a few frames render, ask for a screenshot, save it, quit.
+    /// Screenshot mode: let a few frames render, ask for a screenshot, save it from
+    /// the callback, then close the window.
     fn screenshot_step(&mut self, ctx: &egui::Context) {
-        let Some((path, frames)) = &mut self.screenshot else { return };
+        let Some((path, frames)) = &mut self.screenshot else {
+            return;
+        };
         *frames += 1;
         ctx.request_repaint();
         if *frames == 10 {
-            ctx.send_viewport_cmd(egui::ViewportCommand::Screenshot(egui::UserData::default()));
+            let path = path.clone();
+            let done = self.screenshot_done.clone();
+            let repaint = ctx.clone();
+            let callback = egui::ScreenshotCallback::new(move |image| {
+                match save_png(&path, &image) {
+                    Ok(()) => eprintln!("saved {}", path.display()),
+                    Err(e) => eprintln!("error: screenshot not saved: {e}"),
+                }
+                done.store(true, std::sync::atomic::Ordering::SeqCst);
+                repaint.request_repaint();
+            });
+            ctx.send_viewport_cmd(egui::ViewportCommand::Screenshot(callback));
         }
-        let image = ctx.input(|i| {
-            i.events.iter().find_map(|e| match e {
-                egui::Event::Screenshot { image, .. } => Some(image.clone()),
-                _ => None,
-            })
-        });
-        if let Some(image) = image {
-            let [w, h] = image.size;
-            let bytes: Vec<u8> = image.pixels.iter().flat_map(|c| c.to_array()).collect();
-            let result = image::RgbaImage::from_raw(w as u32, h as u32, bytes)
-                .ok_or_else(|| "screenshot buffer has the wrong size".to_string())
-                .and_then(|img| {
-                    let mut png = std::io::Cursor::new(Vec::new());
-                    img.write_to(&mut png, image::ImageFormat::Png).map_err(|e| e.to_string())?;
-                    crate::error::write_atomic(path, png.get_ref()).map_err(|e| e.to_string())
-                });
-            match result {
-                Ok(()) => eprintln!("saved {}", path.display()),
-                Err(e) => eprintln!("error: screenshot not saved: {e}"),
-            }
+        if self
+            .screenshot_done
+            .load(std::sync::atomic::Ordering::SeqCst)
+        {
             ctx.send_viewport_cmd(egui::ViewportCommand::Close);
         }
     }
+}
+
+fn save_png(path: &Path, image: &egui::ColorImage) -> Result<(), String> {
+    let [w, h] = image.size;
+    let bytes: Vec<u8> = image.pixels.iter().flat_map(|c| c.to_array()).collect();
+    let img = image::RgbaImage::from_raw(w as u32, h as u32, bytes)
+        .ok_or("screenshot buffer has the wrong size")?;
+    let mut png = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut png, image::ImageFormat::Png)
+        .map_err(|e| e.to_string())?;
+    crate::error::write_atomic(path, png.get_ref()).map_err(|e| e.to_string())
 }

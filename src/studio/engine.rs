@@ -49,7 +49,10 @@ impl Model {
     }
 
     pub fn generate(&self, mix: &[f32], frames: usize, seed: u64) -> Result<Generated, String> {
-        let out = self.sampler.sample(mix, frames, seed).map_err(|e| e.to_string())?;
+        let out = self
+            .sampler
+            .sample(mix, frames, seed)
+            .map_err(|e| e.to_string())?;
         let latent_2d = self.pca.project_path(&out.latent);
         Ok(Generated {
             clip: self.sampler.to_clip(&out),
@@ -88,7 +91,11 @@ impl Pca {
             for seed in 0..4u64 {
                 if let Ok(out) = sampler.sample(&mix, 64, 1_000 + seed) {
                     dim = out.latent.len() / out.frames.max(1);
-                    points.extend(out.latent.chunks(dim.max(1)).map(|p| p.iter().map(|&v| v as f64).collect()));
+                    points.extend(
+                        out.latent
+                            .chunks(dim.max(1))
+                            .map(|p| p.iter().map(|&v| v as f64).collect()),
+                    );
                 }
             }
         }
@@ -96,7 +103,11 @@ impl Pca {
     }
 
     pub fn from_points(points: &[Vec<f64>], dim: usize) -> Self {
-        let unit = |k: usize| (0..dim).map(|i| if i == k { 1.0 } else { 0.0 }).collect::<Vec<f64>>();
+        let unit = |k: usize| {
+            (0..dim)
+                .map(|i| if i == k { 1.0 } else { 0.0 })
+                .collect::<Vec<f64>>()
+        };
         if dim <= 2 || points.len() < 3 {
             return Self {
                 dim,
@@ -105,7 +116,9 @@ impl Pca {
             };
         }
         let n = points.len() as f64;
-        let mean: Vec<f64> = (0..dim).map(|i| points.iter().map(|p| p[i]).sum::<f64>() / n).collect();
+        let mean: Vec<f64> = (0..dim)
+            .map(|i| points.iter().map(|p| p[i]).sum::<f64>() / n)
+            .collect();
         let mut cov = vec![vec![0.0; dim]; dim];
         for p in points {
             for i in 0..dim {
@@ -119,7 +132,9 @@ impl Pca {
         for k in 0..2 {
             let mut v: Vec<f64> = (0..dim).map(|i| 1.0 + i as f64 * 0.01).collect();
             for _ in 0..200 {
-                let mut w: Vec<f64> = (0..dim).map(|i| (0..dim).map(|j| cov[i][j] * v[j]).sum()).collect();
+                let mut w: Vec<f64> = (0..dim)
+                    .map(|i| (0..dim).map(|j| cov[i][j] * v[j]).sum())
+                    .collect();
                 if k == 1 {
                     let d: f64 = w.iter().zip(&axes[0]).map(|(a, b)| a * b).sum();
                     for (wi, ai) in w.iter_mut().zip(&axes[0]) {
@@ -173,7 +188,10 @@ mod tests {
             .collect();
         let pca = Pca::from_points(&points, 3);
         let a = &pca.axes[0];
-        assert!((a[0].abs() - 0.7071).abs() < 1e-3 && (a[1].abs() - 0.7071).abs() < 1e-3, "{a:?}");
+        assert!(
+            (a[0].abs() - 0.7071).abs() < 1e-3 && (a[1].abs() - 0.7071).abs() < 1e-3,
+            "{a:?}"
+        );
         assert!(pca.axes[1][2].abs() > 0.99, "{:?}", pca.axes[1]);
         let p = pca.project_path(&[1.0, 1.0, 0.0]);
         assert_eq!(p.len(), 1);

@@ -14,7 +14,11 @@ const FORMATS: [(&str, &str); 6] = [
     ("PNG contact sheet", "png"),
 ];
 
-pub fn ui(ui: &mut egui::Ui, clip: &Clip, rest: Option<Vec<glam::Vec3>>) -> Option<Result<String, String>> {
+pub fn ui(
+    ui: &mut egui::Ui,
+    clip: &Clip,
+    rest: Option<Vec<glam::Vec3>>,
+) -> Option<Result<String, String>> {
     let mut chosen = None;
     ui.menu_button("Export", |ui| {
         for (label, ext) in FORMATS {
@@ -29,7 +33,11 @@ pub fn ui(ui: &mut egui::Ui, clip: &Clip, rest: Option<Vec<glam::Vec3>>) -> Opti
         .set_file_name(format!("clip.{ext}"))
         .add_filter(ext, &[ext])
         .save_file()?;
-    let path = if path.extension().is_none() { path.with_extension(ext) } else { path };
+    let path = if path.extension().is_none() {
+        path.with_extension(ext)
+    } else {
+        path
+    };
     let options = ExportOptions {
         rest,
         ..Default::default()

@@ -25,7 +25,11 @@ pub fn ui(ui: &mut egui::Ui, path: &[[f64; 2]], others: &[Vec<[f64; 2]>], frame:
                     .width(2.0),
             );
             if let Some(p) = path.first() {
-                plot.points(Points::new("start", vec![*p]).radius(3.0).color(egui::Color32::from_gray(200)));
+                plot.points(
+                    Points::new("start", vec![*p])
+                        .radius(3.0)
+                        .color(egui::Color32::from_gray(200)),
+                );
             }
             if let Some(p) = path.get(frame) {
                 plot.points(

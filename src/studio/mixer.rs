@@ -7,7 +7,12 @@ use eframe::egui;
 /// sums to one, keeping their proportions (spread evenly when they were all zero).
 pub fn set_weight(mix: &mut [f32], i: usize, value: f32) {
     let value = value.clamp(0.0, 1.0);
-    let others: f32 = mix.iter().enumerate().filter(|(k, _)| *k != i).map(|(_, w)| *w).sum();
+    let others: f32 = mix
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| *k != i)
+        .map(|(_, w)| *w)
+        .sum();
     let rest = 1.0 - value;
     let n_others = mix.len().saturating_sub(1);
     for (k, w) in mix.iter_mut().enumerate() {
@@ -50,7 +55,12 @@ pub struct BlendState {
 }
 
 /// Draws the mixer. Returns true when the mixture changed.
-pub fn ui(ui: &mut egui::Ui, classes: &[String], mix: &mut [f32], blend_state: &mut BlendState) -> bool {
+pub fn ui(
+    ui: &mut egui::Ui,
+    classes: &[String],
+    mix: &mut [f32],
+    blend_state: &mut BlendState,
+) -> bool {
     let mut changed = false;
     ui.heading("Mix");
     for (i, class) in classes.iter().enumerate() {
@@ -122,11 +132,17 @@ mod tests {
         set_weight(&mut m, 0, 0.8);
         assert!((sum(&m) - 1.0).abs() < 1e-6);
         assert!((m[0] - 0.8).abs() < 1e-6);
-        assert!((m[1] / m[2] - 1.5).abs() < 1e-4, "others keep their ratio: {m:?}");
+        assert!(
+            (m[1] / m[2] - 1.5).abs() < 1e-4,
+            "others keep their ratio: {m:?}"
+        );
         set_weight(&mut m, 0, 1.0);
         assert_eq!(m, vec![1.0, 0.0, 0.0]);
         set_weight(&mut m, 0, 0.4);
-        assert!((m[1] - 0.3).abs() < 1e-6 && (m[2] - 0.3).abs() < 1e-6, "{m:?}");
+        assert!(
+            (m[1] - 0.3).abs() < 1e-6 && (m[2] - 0.3).abs() < 1e-6,
+            "{m:?}"
+        );
         set_weight(&mut m, 2, 7.0);
         assert_eq!(m, vec![0.0, 0.0, 1.0]);
     }

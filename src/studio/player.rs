@@ -80,7 +80,11 @@ impl Player {
     /// follow, comparison.
     pub fn timeline_ui(&mut self, ui: &mut egui::Ui, clip: &Clip, has_real: bool) {
         ui.horizontal(|ui| {
-            let label = if self.playing { "⏸ Pause" } else { "▶ Play" };
+            let label = if self.playing {
+                "⏸ Pause"
+            } else {
+                "▶ Play"
+            };
             if ui.button(label).on_hover_text("Space").clicked() {
                 self.playing = !self.playing;
             }
@@ -89,7 +93,11 @@ impl Player {
             let slider = egui::Slider::new(&mut frame, 0..=last).show_value(false);
             let width = (ui.available_width() - 420.0).max(120.0);
             ui.spacing_mut().slider_width = width;
-            if ui.add(slider).on_hover_text("Scrub; ← → step a frame").changed() {
+            if ui
+                .add(slider)
+                .on_hover_text("Scrub; ← → step a frame")
+                .changed()
+            {
                 self.set_frame(clip, frame);
                 self.playing = false;
             }
@@ -104,8 +112,13 @@ impl Player {
                 });
             ui.checkbox(&mut self.looping, "Loop");
             ui.checkbox(&mut self.follow, "Follow");
-            ui.add_enabled(has_real, egui::Checkbox::new(&mut self.show_real, "Real clip"))
-                .on_disabled_hover_text("Pick a data set folder in the Train tab to compare with real clips");
+            ui.add_enabled(
+                has_real,
+                egui::Checkbox::new(&mut self.show_real, "Real clip"),
+            )
+            .on_disabled_hover_text(
+                "Pick a data set folder in the Train tab to compare with real clips",
+            );
         });
     }
 
@@ -117,7 +130,9 @@ impl Player {
             let d = response.drag_delta();
             self.camera.orbit(d.x, d.y);
         }
-        if response.dragged_by(egui::PointerButton::Secondary) || response.dragged_by(egui::PointerButton::Middle) {
+        if response.dragged_by(egui::PointerButton::Secondary)
+            || response.dragged_by(egui::PointerButton::Middle)
+        {
             let d = response.drag_delta();
             self.follow = false;
             self.camera.pan(d.x, d.y);
@@ -134,7 +149,9 @@ impl Player {
             self.camera.target = Vec3::new(pose[0].x, 0.9, pose[0].z);
         }
         let eye = self.camera.eye();
-        let right = (self.camera.target - eye).cross(Vec3::Y).normalize_or_zero();
+        let right = (self.camera.target - eye)
+            .cross(Vec3::Y)
+            .normalize_or_zero();
         let mut scene = Scene {
             view_proj: self.camera.view_proj(rect.width() / rect.height()),
             eye,
@@ -143,7 +160,15 @@ impl Player {
             lines: ground_grid(self.camera.target, 12),
             background: [0.09, 0.10, 0.12, 1.0],
         };
-        skeleton_instances(&clip.joints, &clip.parents, pose, Vec3::ZERO, 1.0, &mut scene.bones, &mut scene.joints);
+        skeleton_instances(
+            &clip.joints,
+            &clip.parents,
+            pose,
+            Vec3::ZERO,
+            1.0,
+            &mut scene.bones,
+            &mut scene.joints,
+        );
         if let (true, Some(real)) = (self.show_real, real)
             && real.frames() > 0
         {
@@ -153,15 +178,34 @@ impl Player {
             let real_pose = real.frame(f);
             let shift = pose.first().copied().unwrap_or_default() - real_pose[0] + right * 1.2;
             let shift = Vec3::new(shift.x, 0.0, shift.z);
-            skeleton_instances(&real.joints, &real.parents, real_pose, shift, 0.6, &mut scene.bones, &mut scene.joints);
+            skeleton_instances(
+                &real.joints,
+                &real.parents,
+                real_pose,
+                shift,
+                0.6,
+                &mut scene.bones,
+                &mut scene.joints,
+            );
         }
         let ppp = ui.ctx().pixels_per_point();
-        let px = [(rect.width() * ppp).round() as u32, (rect.height() * ppp).round() as u32];
-        ui.painter().add(egui_wgpu::Callback::new_paint_callback(rect, SkeletonCallback { scene, size: px }));
+        let px = [
+            (rect.width() * ppp).round() as u32,
+            (rect.height() * ppp).round() as u32,
+        ];
+        ui.painter().add(egui_wgpu::Callback::new_paint_callback(
+            rect,
+            SkeletonCallback { scene, size: px },
+        ));
         ui.painter().text(
             rect.left_top() + egui::vec2(8.0, 6.0),
             egui::Align2::LEFT_TOP,
-            format!("frame {} / {}   {:.2} s", frame + 1, clip.frames(), frame as f32 / clip.fps),
+            format!(
+                "frame {} / {}   {:.2} s",
+                frame + 1,
+                clip.frames(),
+                frame as f32 / clip.fps
+            ),
             egui::FontId::monospace(12.0),
             egui::Color32::from_gray(200),
         );

@@ -31,16 +31,17 @@ impl TrainingPanel {
 
     /// Starts a run (also what the Start button does).
     pub fn start(&mut self, data: &Path) {
-        let out = self
-            .out_dir
-            .clone()
-            .unwrap_or_else(|| std::env::temp_dir().join("motion-studio-runs").join(run_name()));
+        let out = self.out_dir.clone().unwrap_or_else(|| {
+            std::env::temp_dir()
+                .join("motion-studio-runs")
+                .join(run_name())
+        });
         let request = TrainRequest {
             data: data.to_path_buf(),
             out,
             config: self.config.clone(),
             steps: (self.steps > 0).then_some(self.steps),
-            seed: 0,
+            seed: None,
             resume: false,
         };
         self.history.clear();
@@ -87,7 +88,8 @@ impl TrainingPanel {
                     self.progress = Some((step, total, elapsed));
                 }
                 TrainEvent::Checkpoint { path, step } => {
-                    self.status = Some(Ok(format!("Checkpoint at step {step}: {}", path.display())));
+                    self.status =
+                        Some(Ok(format!("Checkpoint at step {step}: {}", path.display())));
                     self.latest_checkpoint = Some(path);
                 }
                 TrainEvent::Finished { checkpoint } => {
@@ -126,9 +128,15 @@ impl TrainingPanel {
             ui.end_row();
             ui.label("Config (TOML)");
             ui.horizontal(|ui| {
-                ui.label(self.config.as_ref().map_or("defaults".into(), |f| f.display().to_string()));
+                ui.label(
+                    self.config
+                        .as_ref()
+                        .map_or("defaults".into(), |f| f.display().to_string()),
+                );
                 if ui.button("Choose…").clicked()
-                    && let Some(f) = rfd::FileDialog::new().add_filter("toml", &["toml"]).pick_file()
+                    && let Some(f) = rfd::FileDialog::new()
+                        .add_filter("toml", &["toml"])
+                        .pick_file()
                 {
                     self.config = Some(f);
                 }
@@ -144,23 +152,34 @@ impl TrainingPanel {
         ui.horizontal(|ui| {
             let running = self.is_running();
             let data = picked.as_deref().or(folder);
-            if ui.add_enabled(!running && data.is_some(), egui::Button::new("▶ Start")).clicked()
+            if ui
+                .add_enabled(!running && data.is_some(), egui::Button::new("▶ Start"))
+                .clicked()
                 && let Some(d) = data
             {
                 self.start(d);
             }
             let paused = self.session.as_ref().is_some_and(|s| s.is_paused());
             if ui
-                .add_enabled(running, egui::Button::new(if paused { "Resume" } else { "⏸ Pause" }))
+                .add_enabled(
+                    running,
+                    egui::Button::new(if paused { "Resume" } else { "⏸ Pause" }),
+                )
                 .clicked()
             {
                 self.toggle_pause();
             }
-            if ui.add_enabled(running, egui::Button::new("⏹ Stop")).clicked() {
+            if ui
+                .add_enabled(running, egui::Button::new("⏹ Stop"))
+                .clicked()
+            {
                 self.stop();
             }
             if ui
-                .add_enabled(self.latest_checkpoint.is_some(), egui::Button::new("Use latest checkpoint"))
+                .add_enabled(
+                    self.latest_checkpoint.is_some(),
+                    egui::Button::new("Use latest checkpoint"),
+                )
                 .on_hover_text("Open it in the player; training goes on")
                 .clicked()
             {
@@ -169,11 +188,15 @@ impl TrainingPanel {
         });
         if let Some((step, total, elapsed)) = self.progress {
             let fraction = step as f32 / total.max(1) as f32;
-            let eta = if step > 0 { elapsed / step as f64 * (total - step) as f64 } else { 0.0 };
-            ui.add(
-                egui::ProgressBar::new(fraction)
-                    .text(format!("{} step {step}/{total} · {:.0} s elapsed · ETA {:.0} s", self.stage, elapsed, eta)),
-            );
+            let eta = if step > 0 {
+                elapsed / step as f64 * (total - step) as f64
+            } else {
+                0.0
+            };
+            ui.add(egui::ProgressBar::new(fraction).text(format!(
+                "{} step {step}/{total} · {:.0} s elapsed · ETA {:.0} s",
+                self.stage, elapsed, eta
+            )));
         }
         match &self.status {
             Some(Ok(s)) => {

@@ -55,6 +55,10 @@ pub struct DataInfo {
     pub joint_names: Vec<String>,
     /// Parent of each joint (-1 for the root).
     pub joint_parents: Vec<i32>,
+    /// Rest offset of each joint from its parent (metres), the skeleton BVH export
+    /// fits rotations to. Empty in checkpoints that predate it.
+    #[serde(default)]
+    pub rest_offsets: Vec<[f32; 3]>,
 }
 
 impl DataInfo {
@@ -68,6 +72,7 @@ impl DataInfo {
             fps: set.fps,
             joint_names: set.joint_names.clone(),
             joint_parents: set.joint_parents.clone(),
+            rest_offsets: Vec::new(),
         }
     }
 }

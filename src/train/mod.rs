@@ -7,6 +7,8 @@
 
 pub mod checkpoint;
 pub mod data;
+pub mod run_config;
+pub mod session;
 pub mod stage1;
 pub mod stage2;
 

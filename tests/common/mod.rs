@@ -39,3 +39,24 @@ pub fn files_with_ext(dir: &std::path::Path, ext: &str) -> Vec<PathBuf> {
     out.sort();
     out
 }
+
+pub fn fixture(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures")
+        .join(name)
+}
+
+/// Trains the tiny test model on HDM05 into `out` (a few seconds) and returns its
+/// checkpoint.
+pub fn train_tiny(out: &std::path::Path, steps: Option<usize>) -> PathBuf {
+    use motion_studio::train::session::{self, Control, TrainRequest};
+    let request = TrainRequest {
+        data: hdm05(),
+        out: out.to_path_buf(),
+        config: Some(fixture("tiny_train.toml")),
+        steps,
+        seed: Some(3),
+        resume: false,
+    };
+    session::run(&request, &Control::default(), &mut |_| {}).unwrap_or_else(|e| panic!("{e}"))
+}

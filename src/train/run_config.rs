@@ -1,0 +1,134 @@
+//! The TOML file `train --config` reads: `[model]` sizes, `[train]` schedule and
+//! weights, `[data]` preprocessing. Every key is optional and defaults as documented
+//! in `model::config` and `dataset::DataConfig`; an unknown key is an error, so a typo
+//! never silently trains the default. The class count and pose size come from the
+//! data, not the file.
+
+use crate::dataset::DataConfig;
+use crate::model::{ModelConfig, TrainConfig};
+use serde::{Serialize, de::DeserializeOwned};
+use std::path::Path;
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunConfig {
+    /// `[model]` as given; `classes` and `pose_dim` are filled in from the data.
+    pub model: toml::Table,
+    pub train: TrainConfig,
+    pub data: DataConfig,
+}
+
+impl Default for RunConfig {
+    fn default() -> Self {
+        Self {
+            model: toml::Table::new(),
+            train: TrainConfig::new(),
+            data: DataConfig::default(),
+        }
+    }
+}
+
+/// Overlays `given` on the defaults, refusing keys the defaults do not have.
+fn overlay<T: Serialize + DeserializeOwned>(
+    defaults: &T,
+    given: Option<&toml::Value>,
+    section: &str,
+) -> Result<T, String> {
+    let mut table = toml::Table::try_from(defaults).map_err(|e| e.to_string())?;
+    if let Some(given) = given {
+        let given = given
+            .as_table()
+            .ok_or_else(|| format!("[{section}] must be a table"))?;
+        for (k, v) in given {
+            if !table.contains_key(k) {
+                let known: Vec<&String> = table.keys().collect();
+                return Err(format!(
+                    "unknown key `{k}` in [{section}] (known: {known:?})"
+                ));
+            }
+            table.insert(k.clone(), v.clone());
+        }
+    }
+    toml::Value::Table(table)
+        .try_into()
+        .map_err(|e: toml::de::Error| format!("[{section}]: {}", e.message()))
+}
+
+impl RunConfig {
+    pub fn parse(text: &str) -> Result<Self, String> {
+        let doc: toml::Table = text.parse().map_err(|e: toml::de::Error| e.to_string())?;
+        for key in doc.keys() {
+            if !["model", "train", "data"].contains(&key.as_str()) {
+                return Err(format!(
+                    "unknown section `{key}` (expected [model], [train], [data])"
+                ));
+            }
+        }
+        let model_defaults = ModelConfig::new(1, 1);
+        let model: ModelConfig = overlay(&model_defaults, doc.get("model"), "model")?;
+        let mut model_table = toml::Table::try_from(&model).map_err(|e| e.to_string())?;
+        model_table.remove("classes");
+        model_table.remove("pose_dim");
+        Ok(Self {
+            model: model_table,
+            train: overlay(&TrainConfig::new(), doc.get("train"), "train")?,
+            data: overlay(&DataConfig::default(), doc.get("data"), "data")?,
+        })
+    }
+
+    pub fn read(path: &Path) -> Result<Self, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        Self::parse(&text).map_err(|e| format!("{}: {e}", path.display()))
+    }
+
+    /// The model's sizes for data with `classes` classes and `pose_dim` features.
+    pub fn model_config(&self, classes: usize, pose_dim: usize) -> Result<ModelConfig, String> {
+        let defaults = ModelConfig::new(classes, pose_dim);
+        let mut given = self.model.clone();
+        given.remove("classes");
+        given.remove("pose_dim");
+        overlay(&defaults, Some(&toml::Value::Table(given)), "model")
+    }
+
+    /// The whole configuration as TOML, for the run folder (what made this model).
+    pub fn to_toml(&self) -> String {
+        let mut doc = toml::Table::new();
+        doc.insert("model".into(), toml::Value::Table(self.model.clone()));
+        doc.insert(
+            "train".into(),
+            toml::Value::try_from(&self.train).expect("serialises"),
+        );
+        doc.insert(
+            "data".into(),
+            toml::Value::try_from(&self.data).expect("serialises"),
+        );
+        toml::to_string(&doc).expect("serialises")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn overlays_defaults_and_refuses_typos() {
+        let c = RunConfig::parse(
+            "[train]\nstage2_steps = 10\n[model]\nlatent = 4\n[data]\nfps = 20.0\n",
+        )
+        .unwrap();
+        assert_eq!(c.train.stage2_steps, 10);
+        assert_eq!(c.train.stage2_batch, 32, "defaults stay");
+        assert_eq!(c.data.fps, 20.0);
+        let m = c.model_config(11, 51).unwrap();
+        assert_eq!((m.classes, m.pose_dim, m.latent, m.noise), (11, 51, 4, 64));
+        let e = RunConfig::parse("[train]\nstage2_stpes = 10\n").unwrap_err();
+        assert!(e.contains("unknown key `stage2_stpes` in [train]"), "{e}");
+        assert!(
+            RunConfig::parse("[trian]\n")
+                .unwrap_err()
+                .contains("unknown section")
+        );
+        assert!(RunConfig::parse("[train]\nstage2_steps = \"many\"\n").is_err());
+        let again = RunConfig::parse(&c.to_toml()).unwrap();
+        assert_eq!(again, c);
+    }
+}

@@ -1,0 +1,396 @@
+//! A training run end to end, and the thread the studio runs it on.
+//!
+//! `run` loads the data set, builds or resumes the model, runs stage 1 then stage 2,
+//! appends every logged step to `<out>/log.jsonl`, writes `<out>/checkpoint.ckpt`
+//! atomically every `checkpoint_every` steps and at the end, and reports through a
+//! callback. Every step draws its batches and noise from an RNG seeded by (seed,
+//! step), so a resumed run continues exactly as if it had never stopped, and the
+//! same seed on the same data gives the same run.
+//!
+//! `TrainingSession` runs `run` on its own thread, streams `TrainEvent`s through a
+//! channel, can be paused and cancelled, and turns a panic into a `Failed` event.
+
+use super::checkpoint::{Checkpoint, DataInfo};
+use super::data::{TrainClip, TrainingSet, seeded_rng};
+use super::run_config::RunConfig;
+use super::{ModelError, Trainer};
+use crate::clip::Clip;
+use crate::dataset::{Dataset, Split, features};
+use crate::sample::Sampler;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, mpsc};
+use std::time::{Duration, Instant};
+
+pub const CHECKPOINT_FILE: &str = "checkpoint.ckpt";
+pub const LOG_FILE: &str = "log.jsonl";
+pub const CONFIG_FILE: &str = "config.toml";
+
+#[derive(Debug, Clone, Default)]
+pub struct TrainRequest {
+    pub data: PathBuf,
+    pub out: PathBuf,
+    pub config: Option<PathBuf>,
+    /// Total steps (stage 1 + stage 2), split between the stages in the config's
+    /// proportion; `None`: the config's counts.
+    pub steps: Option<usize>,
+    /// Overrides the config's seed.
+    pub seed: Option<u64>,
+    /// Continue from `<out>/checkpoint.ckpt`.
+    pub resume: bool,
+}
+
+#[derive(Debug, Clone)]
+pub enum TrainEvent {
+    Started {
+        total: usize,
+        classes: Vec<String>,
+        clips: usize,
+    },
+    /// A logged step: its losses (and metrics), seconds since the run started.
+    Progress {
+        step: usize,
+        total: usize,
+        stage: String,
+        losses: Vec<(String, f32)>,
+        elapsed: f64,
+    },
+    /// A clip from the current generator, made at each checkpoint.
+    Sample {
+        clip: Box<Clip>,
+    },
+    Checkpoint {
+        path: PathBuf,
+        step: usize,
+    },
+    Finished {
+        checkpoint: PathBuf,
+    },
+    Cancelled,
+    Failed(String),
+}
+
+#[derive(Debug, Default)]
+pub struct Control {
+    cancel: AtomicBool,
+    pause: AtomicBool,
+}
+
+impl Control {
+    pub fn cancel(&self) {
+        self.cancel.store(true, Ordering::SeqCst);
+    }
+    pub fn set_paused(&self, paused: bool) {
+        self.pause.store(paused, Ordering::SeqCst);
+    }
+    pub fn is_paused(&self) -> bool {
+        self.pause.load(Ordering::SeqCst)
+    }
+    fn cancelled(&self) -> bool {
+        self.cancel.load(Ordering::SeqCst)
+    }
+}
+
+/// The training set of a data set's train split: un-normalised features, clips
+/// shorter than the window held on their last pose (see `features::pad_by_holding`).
+pub fn training_set(ds: &Dataset, window: usize) -> Result<TrainingSet, ModelError> {
+    let dim = ds.dim();
+    let clips = ds
+        .split(Split::Train)
+        .map(|s| {
+            let features = features::pad_by_holding(&s.features, dim, window);
+            TrainClip {
+                class: s.class,
+                frames: features.len() / dim,
+                features,
+            }
+        })
+        .collect();
+    TrainingSet::from_features(
+        clips,
+        dim,
+        ds.classes.clone(),
+        ds.config.fps,
+        ds.joints.clone(),
+        ds.parents.clone(),
+    )
+}
+
+/// (stage-1 steps, stage-2 steps) for a total, in the config's proportion.
+fn split_steps(total: usize, stage1: usize, stage2: usize) -> (usize, usize) {
+    if total == 0 {
+        return (0, 0);
+    }
+    let s1 = ((total as f64) * stage1 as f64 / (stage1 + stage2).max(1) as f64).round() as usize;
+    let s1 = s1.clamp(
+        usize::from(stage1 > 0),
+        total.saturating_sub(usize::from(stage2 > 0)),
+    );
+    (s1, total - s1)
+}
+
+/// The RNG of one step.
+fn step_rng(seed: u64, step: u64) -> super::TrainRng {
+    seeded_rng(seed ^ step.wrapping_add(1).wrapping_mul(0x9E37_79B9_7F4A_7C15))
+}
+
+/// Runs a training request to its end, or until cancelled (a checkpoint is written)
+/// or failed (the last good checkpoint is kept). Returns the final checkpoint.
+pub fn run(
+    request: &TrainRequest,
+    control: &Control,
+    emit: &mut dyn FnMut(TrainEvent),
+) -> Result<PathBuf, String> {
+    let mut config = match &request.config {
+        Some(p) => RunConfig::read(p)?,
+        None => RunConfig::default(),
+    };
+    if let Some(seed) = request.seed {
+        config.train.seed = seed;
+    }
+    if let Some(total) = request.steps {
+        let (s1, s2) = split_steps(total, config.train.stage1_steps, config.train.stage2_steps);
+        config.train.stage1_steps = s1;
+        config.train.stage2_steps = s2;
+    }
+    let ds = Dataset::load(&request.data, &config.data).map_err(|e| e.to_string())?;
+    let set = training_set(&ds, config.train.window).map_err(|e| e.to_string())?;
+    let mut data_info = DataInfo::from_training_set(&set);
+    data_info.rest_offsets = ds.rest_offsets().iter().map(|v| v.to_array()).collect();
+    let model = config.model_config(set.classes(), set.dim)?;
+
+    std::fs::create_dir_all(&request.out).map_err(|e| format!("{}: {e}", request.out.display()))?;
+    let checkpoint = request.out.join(CHECKPOINT_FILE);
+    let device = crate::device::training_device();
+    let mut trainer = if request.resume {
+        let c = Checkpoint::read(&checkpoint).map_err(|e| e.to_string())?;
+        c.expect_model(&model).map_err(|e| e.to_string())?;
+        if c.header.data.class_names != data_info.class_names || c.header.data.dim != data_info.dim
+        {
+            return Err(format!(
+                "{}: trained on other data (classes {:?}), cannot resume on {}",
+                checkpoint.display(),
+                c.header.data.class_names,
+                request.data.display()
+            ));
+        }
+        let mut t = c.into_trainer(&device).map_err(|e| e.to_string())?;
+        // The schedule of this request (more steps, say) applies from here on.
+        t.config = config.train.clone();
+        t
+    } else {
+        Trainer::new(model, config.train.clone(), &device).map_err(|e| e.to_string())?
+    };
+    crate::error::write_atomic(&request.out.join(CONFIG_FILE), config.to_toml().as_bytes())
+        .map_err(|e| e.to_string())?;
+
+    let (s1, s2) = (config.train.stage1_steps, config.train.stage2_steps);
+    let total = s1 + s2;
+    emit(TrainEvent::Started {
+        total,
+        classes: set.class_names.clone(),
+        clips: set.clips.len(),
+    });
+    let log_path = request.out.join(LOG_FILE);
+    let mut log = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&log_path)
+        .map_err(|e| format!("{}: {e}", log_path.display()))?;
+    let started = Instant::now();
+    let save = |trainer: &Trainer, emit: &mut dyn FnMut(TrainEvent)| -> Result<(), String> {
+        trainer
+            .save_checkpoint(&checkpoint, &data_info)
+            .map_err(|e| e.to_string())?;
+        emit(TrainEvent::Checkpoint {
+            path: checkpoint.clone(),
+            step: trainer.step as usize,
+        });
+        let sampler = Sampler::from_generator(
+            trainer.nets.generator.clone(),
+            trainer.model.clone(),
+            data_info.clone(),
+        );
+        let mut mix = vec![0.0; sampler.classes().len()];
+        let class = trainer.step as usize % mix.len();
+        mix[class] = 1.0;
+        if let Ok(out) = sampler.sample(&mix, 60, trainer.step) {
+            emit(TrainEvent::Sample {
+                clip: Box::new(sampler.to_clip(&out)),
+            });
+        }
+        Ok(())
+    };
+    let log_every = config.train.log_every.max(1);
+    let checkpoint_every = config.train.checkpoint_every.max(1);
+    while (trainer.step as usize) < total {
+        if control.cancelled() {
+            save(&trainer, emit)?;
+            emit(TrainEvent::Cancelled);
+            return Ok(checkpoint);
+        }
+        if control.is_paused() {
+            std::thread::sleep(Duration::from_millis(50));
+            continue;
+        }
+        let step = trainer.step;
+        let mut rng = step_rng(config.train.seed, step);
+        let stage1 = (step as usize) < s1;
+        let result = if stage1 {
+            trainer.stage1_iteration(&set, &mut rng)
+        } else {
+            trainer.stage2_iteration(&set, &mut rng)
+        };
+        let losses = match result {
+            Ok(l) => l,
+            Err(e) => {
+                return Err(format!(
+                    "{e}; the last good checkpoint ({}) is kept",
+                    if checkpoint.exists() {
+                        checkpoint.display().to_string()
+                    } else {
+                        "none yet".into()
+                    }
+                ));
+            }
+        };
+        trainer.step += 1;
+        let done = trainer.step as usize;
+        if done % log_every == 0 || done == total || done == 1 {
+            let stage = if stage1 { "stage1" } else { "stage2" };
+            let elapsed = started.elapsed().as_secs_f64();
+            let mut line = serde_json::Map::new();
+            line.insert("step".into(), done.into());
+            line.insert("stage".into(), stage.into());
+            for (name, value) in &losses.values {
+                line.insert((*name).into(), serde_json::json!(value));
+            }
+            line.insert("seconds".into(), serde_json::json!(elapsed));
+            writeln!(log, "{}", serde_json::Value::Object(line))
+                .map_err(|e| format!("{}: {e}", log_path.display()))?;
+            emit(TrainEvent::Progress {
+                step: done,
+                total,
+                stage: stage.into(),
+                losses: losses
+                    .values
+                    .iter()
+                    .map(|(n, v)| (n.to_string(), *v))
+                    .collect(),
+                elapsed,
+            });
+        }
+        if done % checkpoint_every == 0 && done < total {
+            save(&trainer, emit)?;
+        }
+    }
+    save(&trainer, emit)?;
+    emit(TrainEvent::Finished {
+        checkpoint: checkpoint.clone(),
+    });
+    Ok(checkpoint)
+}
+
+/// A run on its own thread.
+pub struct TrainingSession {
+    events: mpsc::Receiver<TrainEvent>,
+    control: Arc<Control>,
+    finished: Arc<AtomicBool>,
+}
+
+impl TrainingSession {
+    pub fn start(request: TrainRequest) -> Self {
+        let (tx, rx) = mpsc::channel();
+        let control = Arc::new(Control::default());
+        let finished = Arc::new(AtomicBool::new(false));
+        let (c, f) = (control.clone(), finished.clone());
+        std::thread::Builder::new()
+            .name("training".into())
+            .spawn(move || {
+                let tx_events = tx.clone();
+                let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    let mut emit = |e: TrainEvent| {
+                        let _ = tx_events.send(e);
+                    };
+                    run(&request, &c, &mut emit)
+                }));
+                match outcome {
+                    Ok(Ok(_)) => {}
+                    Ok(Err(e)) => {
+                        let _ = tx.send(TrainEvent::Failed(e));
+                    }
+                    Err(panic) => {
+                        let what = panic
+                            .downcast_ref::<String>()
+                            .cloned()
+                            .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
+                            .unwrap_or_else(|| "unknown panic".into());
+                        let _ = tx.send(TrainEvent::Failed(format!(
+                            "the training thread panicked: {what}"
+                        )));
+                    }
+                }
+                f.store(true, Ordering::SeqCst);
+            })
+            .expect("the OS can start a thread");
+        Self {
+            events: rx,
+            control,
+            finished,
+        }
+    }
+
+    /// The events that arrived since the last call.
+    pub fn events(&self) -> Vec<TrainEvent> {
+        self.events.try_iter().collect()
+    }
+
+    /// Waits for the next event (for tests and the CLI); `None` once the run ended.
+    pub fn next_event(&self, timeout: Duration) -> Option<TrainEvent> {
+        self.events.recv_timeout(timeout).ok()
+    }
+
+    pub fn pause(&self) {
+        self.control.set_paused(true);
+    }
+    pub fn resume(&self) {
+        self.control.set_paused(false);
+    }
+    pub fn is_paused(&self) -> bool {
+        self.control.is_paused()
+    }
+    pub fn cancel(&self) {
+        self.control.cancel();
+        self.control.set_paused(false);
+    }
+    pub fn is_finished(&self) -> bool {
+        self.finished.load(Ordering::SeqCst)
+    }
+}
+
+impl Drop for TrainingSession {
+    /// Closing the studio stops its run (with a checkpoint) instead of leaving it
+    /// running unseen.
+    fn drop(&mut self) {
+        self.cancel();
+    }
+}
+
+/// Where a run folder keeps its checkpoint.
+pub fn checkpoint_in(out: &Path) -> PathBuf {
+    out.join(CHECKPOINT_FILE)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn steps_split_in_the_config_proportion() {
+        assert_eq!(split_steps(100, 5000, 12500), (29, 71));
+        assert_eq!(split_steps(2, 5000, 12500), (1, 1));
+        assert_eq!(split_steps(10, 0, 5), (0, 10));
+        assert_eq!(split_steps(10, 5, 0), (10, 0));
+    }
+}

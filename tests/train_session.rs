@@ -1,0 +1,186 @@
+//! Training end to end on real HDM05 data: logs, checkpoints, exact resume,
+//! determinism, and the thread the studio uses.
+
+mod common;
+
+use motion_studio::sample::Sampler;
+use motion_studio::train::session::{self, Control, TrainEvent, TrainRequest, TrainingSession};
+use std::time::Duration;
+
+fn request(out: &std::path::Path) -> TrainRequest {
+    TrainRequest {
+        data: common::hdm05(),
+        out: out.to_path_buf(),
+        config: Some(common::fixture("tiny_train.toml")),
+        steps: None,
+        seed: Some(3),
+        resume: false,
+    }
+}
+
+fn sample_of(checkpoint: &std::path::Path) -> Vec<f32> {
+    let s = Sampler::from_checkpoint(checkpoint).unwrap();
+    let mut mix = vec![0.0; s.classes().len()];
+    mix[2] = 0.5;
+    mix[5] = 0.5;
+    s.sample(&mix, 40, 11).unwrap().features
+}
+
+#[test]
+fn a_run_logs_every_step_and_writes_a_checkpoint_that_generates() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut events = Vec::new();
+    let ckpt = session::run(&request(dir.path()), &Control::default(), &mut |e| {
+        events.push(e)
+    })
+    .unwrap();
+    assert!(ckpt.is_file());
+    assert!(dir.path().join("config.toml").is_file());
+    let log = std::fs::read_to_string(dir.path().join("log.jsonl")).unwrap();
+    let lines: Vec<serde_json::Value> = log
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    // Steps 1, 2, 4, 6, 8, 10, 12 (every 2nd, and the first).
+    assert_eq!(lines.len(), 7, "{log}");
+    assert_eq!(lines[0]["stage"], "stage1");
+    assert_eq!(lines.last().unwrap()["stage"], "stage2");
+    assert_eq!(lines.last().unwrap()["step"], 12);
+    for line in &lines {
+        assert!(line["seconds"].as_f64().unwrap() >= 0.0);
+        for (k, v) in line.as_object().unwrap() {
+            if let Some(x) = v.as_f64() {
+                assert!(x.is_finite(), "{k} = {x}");
+            }
+        }
+    }
+    assert!(lines.last().unwrap()["g_total"].is_number() && lines.last().unwrap()["d"].is_number());
+    assert!(
+        events
+            .iter()
+            .any(|e| matches!(e, TrainEvent::Finished { .. }))
+    );
+    assert!(
+        events
+            .iter()
+            .filter(|e| matches!(e, TrainEvent::Checkpoint { .. }))
+            .count()
+            >= 3
+    );
+    assert!(
+        events
+            .iter()
+            .any(|e| matches!(e, TrainEvent::Sample { .. }))
+    );
+
+    // The checkpoint alone generates, the same clip every time it is loaded.
+    let s = Sampler::from_checkpoint(&ckpt).unwrap();
+    assert_eq!(s.classes().len(), 11);
+    assert_eq!(s.data.joint_names.len(), 17);
+    assert_eq!(s.rest_offsets().unwrap().len(), 17);
+    assert_eq!(sample_of(&ckpt), sample_of(&ckpt));
+}
+
+#[test]
+fn resuming_continues_exactly_and_the_same_seed_repeats_the_run() {
+    let straight = tempfile::tempdir().unwrap();
+    let a = session::run(&request(straight.path()), &Control::default(), &mut |_| {}).unwrap();
+
+    let again = tempfile::tempdir().unwrap();
+    let b = session::run(&request(again.path()), &Control::default(), &mut |_| {}).unwrap();
+    assert_eq!(
+        sample_of(&a),
+        sample_of(&b),
+        "same seed, same data, same run"
+    );
+
+    // Stop after 5 of 12 steps (inside stage 1), then resume to the end.
+    let split = tempfile::tempdir().unwrap();
+    let control = Control::default();
+    let mut first = request(split.path());
+    let stop_after = 5;
+    let _ = session::run(&first, &control, &mut |e| {
+        if let TrainEvent::Progress { step, .. } = e
+            && step >= stop_after - 1
+        {
+            control.cancel();
+        }
+    })
+    .unwrap();
+    first.resume = true;
+    let c = session::run(&first, &Control::default(), &mut |_| {}).unwrap();
+    assert_eq!(
+        sample_of(&a),
+        sample_of(&c),
+        "a resumed run ends where an unbroken one does"
+    );
+
+    let other_seed = tempfile::tempdir().unwrap();
+    let mut r = request(other_seed.path());
+    r.seed = Some(4);
+    let d = session::run(&r, &Control::default(), &mut |_| {}).unwrap();
+    assert_ne!(sample_of(&a), sample_of(&d));
+}
+
+#[test]
+fn the_training_thread_pauses_cancels_and_reports_failures() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut r = request(dir.path());
+    r.steps = Some(400);
+    let session = TrainingSession::start(r);
+    // Wait until it trains, then pause: no progress while paused.
+    let mut step = 0;
+    while let Some(e) = session.next_event(Duration::from_secs(120)) {
+        if let TrainEvent::Progress { step: s, .. } = e {
+            step = s;
+            break;
+        }
+    }
+    assert!(step > 0, "training started");
+    session.pause();
+    std::thread::sleep(Duration::from_millis(300));
+    let drained: Vec<TrainEvent> = session.events();
+    let last = drained.iter().rev().find_map(|e| match e {
+        TrainEvent::Progress { step, .. } => Some(*step),
+        _ => None,
+    });
+    std::thread::sleep(Duration::from_millis(500));
+    assert!(
+        session
+            .events()
+            .iter()
+            .all(|e| !matches!(e, TrainEvent::Progress { .. })),
+        "no steps while paused (last was {last:?})"
+    );
+    session.resume();
+    session.cancel();
+    let mut cancelled = false;
+    while let Some(e) = session.next_event(Duration::from_secs(120)) {
+        if matches!(e, TrainEvent::Cancelled) {
+            cancelled = true;
+            break;
+        }
+    }
+    assert!(cancelled);
+    assert!(
+        dir.path().join("checkpoint.ckpt").is_file(),
+        "cancelling keeps a checkpoint"
+    );
+
+    // A folder with no clips fails as an event, not a panic in the caller.
+    let empty = tempfile::tempdir().unwrap();
+    let mut bad = request(dir.path());
+    bad.data = empty.path().to_path_buf();
+    let session = TrainingSession::start(bad);
+    let mut failure = None;
+    while let Some(e) = session.next_event(Duration::from_secs(60)) {
+        if let TrainEvent::Failed(m) = e {
+            failure = Some(m);
+            break;
+        }
+    }
+    let failure = failure.expect("a Failed event");
+    assert!(failure.contains("no .bvh or .amc clips"), "{failure}");
+    std::thread::sleep(Duration::from_millis(100));
+    assert!(session.is_finished());
+}
