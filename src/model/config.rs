@@ -40,7 +40,7 @@ pub struct ModelConfig {
     #[config(default = 1024)]
     pub decoder_hidden: usize,
     /// Classifier and discriminator BiLSTM units per direction.
-    #[config(default = 128)]
+    #[config(default = 64)]
     pub sequence_hidden: usize,
     /// Classifier and discriminator dense head width.
     #[config(default = 256)]

@@ -1,8 +1,7 @@
 //! A one-layer LSTM with its four gates fused into one weight matrix.
 //!
-//! `burn::nn::Lstm` runs eight small matmuls per time step (one per gate and input).
-//! On two CPU cores the step count dominates, so this layer projects the input of all
-//! time steps in one matmul and does a single recurrent matmul per step. It also puts
+//! `burn::nn::Lstm` runs eight small matmuls per time step (one per gate and input);
+//! this layer runs two (input and recurrent, all four gates at once). It also puts
 //! the forget-gate bias at 1 (Jozefowicz et al. 2015; PAPER-NOTES), which
 //! `burn::nn::Lstm` has no option for. The initial state is zero.
 
@@ -68,8 +67,6 @@ impl Lstm {
     pub fn forward(&self, x: Tensor<3>, reverse: bool) -> Tensor<3> {
         let [batch, steps, _] = x.dims();
         let device = x.device();
-        // [B, S, 4H]: the input half of every gate for every step at once.
-        let projected = self.input.forward(x);
         let mut hidden: Tensor<2> = Tensor::zeros([batch, self.d_hidden], &device);
         let mut cell: Tensor<2> = Tensor::zeros([batch, self.d_hidden], &device);
         let mut outputs = Vec::with_capacity(steps);
@@ -79,9 +76,13 @@ impl Lstm {
             (0..steps).collect()
         };
         for t in order {
-            // [B, 4H]
-            let gates = projected.clone().narrow(1, t, 1).squeeze_dim::<2>(1)
-                + self.recurrent.forward(hidden);
+            // [B, 4H]. The input is sliced per step before projecting: in burn's
+            // autodiff the backward of a slice writes into a zero tensor of the whole
+            // source, so slicing a projected [B, S, 4H] tensor per step would cost
+            // O(S^2 * 4H) in the backward pass; slicing the (narrower, and for G and
+            // real clips untracked) input costs far less.
+            let x_t = x.clone().narrow(1, t, 1).squeeze_dim::<2>(1);
+            let gates = self.input.forward(x_t) + self.recurrent.forward(hidden);
             let mut parts = gates.chunk(4, 1).into_iter();
             let (i, f, g, o) = (
                 sigmoid(parts.next().expect("4 gates")),
