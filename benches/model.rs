@@ -6,7 +6,7 @@
 
 use std::hint::black_box;
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, SamplingMode, criterion_group, criterion_main};
 use motion_studio::device::training_device;
 use motion_studio::model::{ModelConfig, TrainConfig};
 use motion_studio::sample::Sampler;
@@ -46,9 +46,14 @@ fn stage2(c: &mut Criterion, name: &str, model: ModelConfig, data: &TrainingSet)
     let mut trainer = Trainer::new(model, TrainConfig::new(), &training_device()).unwrap();
     let mut rng = seeded_rng(0);
     trainer.stage1_iteration(data, &mut rng).unwrap();
-    c.bench_function(name, |b| {
+    // Flat sampling: an iteration takes most of a second, so criterion's default
+    // (linearly growing) sample sizes would take minutes.
+    let mut group = c.benchmark_group("stage2");
+    group.sampling_mode(SamplingMode::Flat);
+    group.bench_function(name, |b| {
         b.iter(|| black_box(trainer.stage2_iteration(data, &mut rng).unwrap()))
     });
+    group.finish();
 }
 
 fn benches(c: &mut Criterion) {

@@ -7,7 +7,7 @@ use model_common::{synthetic_set, tiny_model, tiny_train};
 use motion_studio::device::training_device;
 use motion_studio::sample::Sampler;
 use motion_studio::train::checkpoint::{Checkpoint, DataInfo, write_checkpoint};
-use motion_studio::train::{ModelError, Trainer, TrainingSet, seeded_rng};
+use motion_studio::train::{ModelError, Stage, Trainer, TrainingSet, seeded_rng};
 
 fn trained(data: &TrainingSet) -> Trainer {
     let mut trainer = Trainer::new(tiny_model(), tiny_train(), &training_device()).unwrap();
@@ -70,6 +70,32 @@ fn resuming_from_a_checkpoint_continues_exactly() {
     let a = trainer.stage2_iteration(&data, &mut rng.clone()).unwrap();
     let b = resumed.stage2_iteration(&data, &mut rng.clone()).unwrap();
     assert_eq!(a, b);
+}
+
+#[test]
+fn the_schedule_runs_both_stages_and_resumes_exactly() {
+    let data = synthetic_set(2);
+    let config = tiny_train().with_stage1_steps(2).with_stage2_steps(2);
+    let mut trainer = Trainer::new(tiny_model(), config, &training_device()).unwrap();
+    let first = trainer.next_step(&data).unwrap();
+    assert_eq!((first.stage, first.step), (Stage::One, 1));
+    trainer.next_step(&data).unwrap();
+    assert_eq!(trainer.stage(), Stage::Two);
+    trainer.next_step(&data).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("mid.ckpt");
+    trainer
+        .save_checkpoint(&path, &DataInfo::from_training_set(&data))
+        .unwrap();
+    let mut resumed = Checkpoint::read(&path)
+        .unwrap()
+        .into_trainer(&training_device())
+        .unwrap();
+    let a = trainer.next_step(&data).unwrap();
+    let b = resumed.next_step(&data).unwrap();
+    assert_eq!(a, b);
+    assert_eq!(a.stage, Stage::Two);
+    assert!(trainer.finished() && resumed.finished());
 }
 
 #[test]

@@ -156,6 +156,72 @@ impl Trainer {
     pub fn device(&self) -> &Device {
         &self.device
     }
+
+    /// The stage the next step belongs to.
+    pub fn stage(&self) -> Stage {
+        if self.step < self.config.stage1_steps as u64 {
+            Stage::One
+        } else {
+            Stage::Two
+        }
+    }
+
+    /// Steps of both stages together.
+    pub fn total_steps(&self) -> u64 {
+        (self.config.stage1_steps + self.config.stage2_steps) as u64
+    }
+
+    /// Whether both stages are done.
+    pub fn finished(&self) -> bool {
+        self.step >= self.total_steps()
+    }
+
+    /// The RNG of step `step`: seeded from the run's seed and the step alone, so a run
+    /// resumed from a checkpoint draws exactly what the uninterrupted run would have.
+    pub fn step_rng(&self, step: u64) -> TrainRng {
+        // SplitMix64 of (seed, step): neighbouring steps get unrelated streams.
+        let mut z = self.config.seed ^ step.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        seeded_rng(z ^ (z >> 31))
+    }
+
+    /// Runs the next step of the schedule (stage 1 for the first `stage1_steps`, then
+    /// stage 2) with its own [`step_rng`](Self::step_rng). This is the loop body of a
+    /// training run; same seed and data give the same run, resumed or not.
+    pub fn next_step(&mut self, data: &TrainingSet) -> Result<StepReport, ModelError> {
+        let stage = self.stage();
+        let mut rng = self.step_rng(self.step);
+        let losses = match stage {
+            Stage::One => self.stage1_iteration(data, &mut rng)?,
+            Stage::Two => self.stage2_iteration(data, &mut rng)?,
+        };
+        Ok(StepReport {
+            stage,
+            step: self.step,
+            losses,
+        })
+    }
+}
+
+/// The two training stages.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stage {
+    /// Decoder pretraining (WGAN-GP on frames).
+    One,
+    /// The bidirectional GAN on sequences.
+    Two,
+}
+
+/// What [`Trainer::next_step`] did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepReport {
+    /// The stage of the step.
+    pub stage: Stage,
+    /// The step counter after it (1 after the first step).
+    pub step: u64,
+    /// Its losses.
+    pub losses: Losses,
 }
 
 /// Forces burn's lazy parameter initialisation now.
