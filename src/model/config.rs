@@ -12,15 +12,17 @@ use super::{Classifier, Critic, Discriminator, Generator};
 
 /// The model's sizes.
 ///
-/// Defaults follow PAPER-NOTES (the authors' code) except where these 2 CPU cores could
-/// not afford them. Measured with `benches/model.rs` (flex backend, 2 shared cores,
-/// batch 32, T = 32, D = 57, K = 11): one stage-2 iteration (1 D step + 2 G steps) at
-/// the authors' sizes (generator LSTM 256, BiLSTM 256 each way, head 1024) took about
-/// ADJUSTED_BELOW; the defaults here keep the authors' latent (12), noise (64),
-/// generator LSTM (256), decoder (1024) and critic (1024) but halve the
-/// classifier/discriminator BiLSTM to 128 each way and their head to 256 (the head
-/// follows the mean-pooled 2H features rather than the authors' 25,088-wide
-/// concatenation, see PAPER-NOTES), which brings an iteration under a second.
+/// Defaults follow PAPER-NOTES (the authors' code) where these 2 CPU cores can afford
+/// them: latent 12, noise 64, generator LSTM 256, decoder 1024, critic 1024. The
+/// classifier and discriminator are smaller than the authors' (BiLSTM 256 each way,
+/// head 1024 on a 25,088-wide concatenation of all steps): they mean-pool the BiLSTM
+/// over time (any length, and a small head) and use 64 units each way and a 256-wide
+/// head. C and D run four times per generator step (real and fake clips each), so
+/// their width sets the cost of stage 2. `benches/model.rs` (flex backend, release,
+/// batch 32, T = 32, K = 11, D = 57, on 2 cores shared with another build, load
+/// about 3.5) measured one stage-2 iteration (1 D step + 2 G steps) at 0.74 s with
+/// these defaults and 2.35 s with the authors' C/D sizes; 12,500 iterations are then
+/// about 2.5 hours instead of 8.
 #[derive(Config, Debug, PartialEq)]
 pub struct ModelConfig {
     /// Number of action classes K (the length of y).
