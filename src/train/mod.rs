@@ -120,8 +120,15 @@ impl Trainer {
                 "training needs an autodiff device".into(),
             ));
         }
+        // burn's seed is global to the backend, and parameters draw from it when they
+        // initialise: hold a lock from seeding to the last draw so that trainers made
+        // on several threads at once still get the weights of their own seed.
+        static INIT: std::sync::Mutex<()> = std::sync::Mutex::new(());
+        let guard = INIT.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
         device.seed(config.seed);
         let nets = model.init(device);
+        initialise_params(&nets);
+        drop(guard);
         Ok(Self::from_networks(model, config, nets, 0, device))
     }
 
@@ -155,6 +162,15 @@ impl Trainer {
     /// The device the networks live on.
     pub fn device(&self) -> &Device {
         &self.device
+    }
+
+    /// A sampler of the current generator (for previews during training).
+    pub fn sampler(&self, data: &checkpoint::DataInfo) -> crate::sample::Sampler {
+        crate::sample::Sampler::from_generator(
+            self.nets.generator.clone(),
+            self.model.clone(),
+            data.clone(),
+        )
     }
 
     /// The stage the next step belongs to.
