@@ -176,3 +176,39 @@ fn configs_round_trip_through_toml_and_json() {
         (0.5, 0.9, 5, 2)
     );
 }
+
+#[test]
+fn the_classifier_label_is_one_hot_and_passes_the_softmax_gradient() {
+    use motion_studio::train::stage2::straight_through_label;
+    let device = training_device();
+    let logits = Tensor::<2>::from_data(
+        TensorData::new(vec![2.0f32, 0.0, -1.0, 0.1, 0.3, 0.2], [2, 3]),
+        &device,
+    )
+    .require_grad();
+    let gumbel = Tensor::<2>::zeros([2, 3], &device);
+    let label = straight_through_label(logits.clone(), gumbel);
+    let values = label.clone().into_data().try_into_vec::<f32>().unwrap();
+    assert_eq!(
+        values,
+        vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0],
+        "exactly one-hot"
+    );
+    // d(label . w)/d logits is the softmax Jacobian times w: non-zero.
+    let w = Tensor::<2>::from_data(
+        TensorData::new(vec![1.0f32, 2.0, 3.0, 1.0, 2.0, 3.0], [2, 3]),
+        &device,
+    );
+    let grads = (label * w).sum().backward();
+    let g = logits
+        .grad(&grads)
+        .unwrap()
+        .into_data()
+        .try_into_vec::<f32>()
+        .unwrap();
+    assert!(g.iter().any(|v| v.abs() > 1e-3), "{g:?}");
+    assert!(
+        g.chunks(3).all(|row| row.iter().sum::<f32>().abs() < 1e-5),
+        "softmax rows"
+    );
+}

@@ -1,10 +1,17 @@
 //! Stage 2: the bidirectional GAN game of eq. 5 with smoothness (eq. 4) and cycle
 //! (eq. 6) terms; the decoder stays frozen.
 //!
-//! Pairs: (real x, y~) against (G(y, xi), y) with y ~ uniform over classes. y~ is C's
-//! softmax on x (the paper's eq. 5, default) or x's true label (the authors' code,
-//! `pair_real_with_classifier_label = false`). Each iteration: one D update, then
-//! `g_steps` updates of G and C on the same noise, Adam(beta 0.5, 0.9).
+//! Pairs: (real x, y~) against (G(y, xi), y) with y ~ uniform over classes. y~ is a
+//! label drawn from C's distribution on x (the paper's eq. 5, default) or x's true
+//! label (the authors' code, `pair_real_with_classifier_label = false`). Each
+//! iteration: one D update, then `g_steps` updates of G and C on the same noise,
+//! Adam(beta 0.5, 0.9).
+//!
+//! The draw y~ ~ C(x) is one-hot, as eq. 5 has it, through the straight-through
+//! Gumbel-softmax trick: D sees a one-hot label, C gets the gradient of the softmax.
+//! Feeding D C's softmax itself would hand it a shortcut: real pairs would carry soft
+//! labels and fake pairs one-hot ones, and D would learn to tell them apart by the
+//! label alone (it did, within a few hundred steps on synthetic data).
 
 use burn::module::Module;
 use burn::optim::GradientsParams;
@@ -13,6 +20,36 @@ use burn::tensor::activation::softmax;
 use rand::RngExt;
 
 use super::data::{Batch, TrainRng, TrainingSet, one_hot, standard_normal, uniform};
+
+/// A one-hot label drawn from softmax(logits) with Gumbel noise `gumbel` (the
+/// Gumbel-max trick), carrying the gradient of softmax(logits + gumbel) back to the
+/// logits (straight-through). Its value is exactly one-hot.
+///
+/// logits, gumbel: [B, K] -> [B, K]
+pub fn straight_through_label(logits: Tensor<2>, gumbel: Tensor<2>) -> Tensor<2> {
+    let [batch, classes] = logits.dims();
+    let soft = softmax(logits + gumbel, 1);
+    let picks: Vec<usize> = soft
+        .clone()
+        .argmax(1)
+        .into_data()
+        .iter::<i64>()
+        .map(|k| k as usize)
+        .collect();
+    debug_assert_eq!(picks.len(), batch);
+    let hard = one_hot(&picks, classes, &soft.device());
+    // soft - soft is exactly 0 in value (in this order: (hard + soft) - soft would
+    // round), so this is hard in value with the gradient of soft.
+    hard + (soft.clone() - soft.detach())
+}
+
+/// `n` draws of the standard Gumbel distribution, -ln(-ln u).
+fn gumbel_noise(rng: &mut TrainRng, n: usize) -> Vec<f32> {
+    uniform(rng, n, f32::EPSILON, 1.0)
+        .into_iter()
+        .map(|u| -(-u.ln()).ln())
+        .collect()
+}
 use super::{Losses, ModelError, Trainer, accuracy, bce_with_logits, cross_entropy};
 
 impl Trainer {
@@ -64,6 +101,7 @@ impl Trainer {
             standard_normal(rng, batch * (frames - 1) * noise),
             [batch, frames - 1, noise],
         );
+        let gumbel = self.tensor2(gumbel_noise(rng, batch * classes), [batch, classes]);
         let x_real = real.poses.clone();
         let mut losses = Losses::default();
 
@@ -76,7 +114,7 @@ impl Trainer {
                 .detach();
             let y_real = if cfg.pair_real_with_classifier_label {
                 let classifier = self.nets.classifier.clone().no_grad();
-                softmax(classifier.forward(x_real.clone()), 1).detach()
+                straight_through_label(classifier.forward(x_real.clone()), gumbel.clone()).detach()
             } else {
                 y_true.clone()
             };
@@ -107,7 +145,7 @@ impl Trainer {
             let real_logits = self.nets.classifier.forward(x_real.clone()); // [B, K]
             let c_adv = if cfg.pair_real_with_classifier_label {
                 // C plays against D too: it wants (x, C(x)) to look generated.
-                let y_tilde = softmax(real_logits.clone(), 1);
+                let y_tilde = straight_through_label(real_logits.clone(), gumbel.clone());
                 bce_with_logits(discriminator.forward(x_real.clone(), y_tilde), false)
             } else {
                 Tensor::zeros([1], &device)
