@@ -20,9 +20,10 @@ use super::{Classifier, Critic, Discriminator, Generator};
 /// head. C and D run four times per generator step (real and fake clips each), so
 /// their width sets the cost of stage 2. `benches/model.rs` (flex backend, release,
 /// batch 32, T = 32, K = 11, D = 57, on 2 cores shared with another build, load
-/// about 3.5) measured one stage-2 iteration (1 D step + 2 G steps) at 0.74 s with
-/// these defaults and 2.35 s with the authors' C/D sizes; 12,500 iterations are then
-/// about 2.5 hours instead of 8.
+/// about 3) measured one stage-2 iteration (1 D step + 2 G steps) at 0.74-0.79 s
+/// with these defaults, 2.35 s with the authors' C/D sizes, and 0.60 s with the
+/// generator LSTM halved to 128 as well (kept at the authors' 256: it is the
+/// method's core); 12,500 iterations take about 2.7 hours instead of 8.
 #[derive(Config, Debug, PartialEq)]
 pub struct ModelConfig {
     /// Number of action classes K (the length of y).
