@@ -7,6 +7,7 @@
 
 pub mod checkpoint;
 pub mod data;
+pub mod session;
 pub mod stage1;
 pub mod stage2;
 
