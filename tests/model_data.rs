@@ -1,6 +1,5 @@
 //! The training-set helpers: normalisation, windows with padding, frames, validation.
 
-use burn::prelude::*;
 use motion_studio::device::inference_device;
 use motion_studio::train::data::standard_normal;
 use motion_studio::train::{ModelError, TrainClip, TrainingSet, seeded_rng};
