@@ -76,8 +76,8 @@ impl Critic {
     /// WGAN-GP's two-sided penalty lambda * E[(||grad_x f(x_hat, y)|| - 1)^2] on
     /// x_hat = eps * real + (1 - eps) * fake.
     ///
-    /// real, fake: [N, D] (treated as constants), y: [N, K], eps: [N, 1] in [0, 1]
-    /// -> [1]
+    /// `real, fake: [N, D]` (treated as constants), `y: [N, K]`, `eps: [N, 1]` in
+    /// [0, 1] -> `[1]`
     pub fn gradient_penalty(
         &self,
         real: Tensor<2>,
