@@ -4,6 +4,7 @@
 
 mod common;
 
+use eframe::egui;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 use motion_studio::studio::{StudioApp, StudioOptions};
@@ -37,6 +38,7 @@ fn harness() -> Harness<'static, StudioApp> {
             )
         });
     h.state_mut().state.player.playing = false;
+    h.state_mut().state.player.time = 0.0;
     h.run_steps(3);
     h
 }
@@ -145,7 +147,7 @@ fn a_training_run_starts_and_stops_from_the_train_tab() {
     h.state_mut().training.steps = 2_000;
     h.state_mut().training.out_dir = Some(tempfile::tempdir().unwrap().keep());
     h.run_steps(2);
-    h.get_by_label("▶ Start").click();
+    h.get_by_label("Start").click();
     h.run_steps(2);
     assert!(h.state().training.is_running());
     // Wait (bounded) until progress arrives, then stop.
@@ -164,7 +166,7 @@ fn a_training_run_starts_and_stops_from_the_train_tab() {
         !h.state().training.history.is_empty(),
         "loss charts have points"
     );
-    h.get_by_label("⏹ Stop").click();
+    h.get_by_label("Stop").click();
     for _ in 0..600 {
         h.run_steps(1);
         if !h.state().training.is_running() {

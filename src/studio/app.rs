@@ -295,7 +295,7 @@ impl StudioApp {
                         ui.label("no models in assets/");
                     }
                 });
-            if ui.button("Open checkpoint…").clicked()
+            if ui.button("Open checkpoint...").clicked()
                 && let Some(p) = rfd::FileDialog::new()
                     .add_filter("checkpoint", &["ckpt"])
                     .pick_file()
@@ -334,7 +334,7 @@ impl StudioApp {
             if ui.add(egui::DragValue::new(&mut self.state.seed)).changed() {
                 self.dirty = true;
             }
-            if ui.button("🎲 Reseed").on_hover_text("R").clicked() {
+            if ui.button("Reseed").on_hover_text("R").clicked() {
                 self.reseed();
             }
         });
@@ -397,7 +397,7 @@ impl eframe::App for StudioApp {
                 } else if let Some(n) = &self.notice {
                     ui.label(n);
                 } else {
-                    ui.label("Space play/pause · R reseed · ←/→ step · drag to orbit, right-drag to pan, scroll to zoom");
+                    ui.label("Space: play/pause | R: reseed | Left/Right: step | drag: orbit | right-drag: pan | scroll: zoom");
                 }
             });
         });

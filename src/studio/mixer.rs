@@ -93,10 +93,10 @@ pub fn ui(
         let mut picked = false;
         ui.horizontal(|ui| {
             picked |= class_combo(ui, "blend_a", classes, &mut blend_state.a);
-            ui.label("→");
+            ui.label("to");
             picked |= class_combo(ui, "blend_b", classes, &mut blend_state.b);
         });
-        let response = ui.add(egui::Slider::new(&mut blend_state.t, 0.0..=1.0).text("A → B"));
+        let response = ui.add(egui::Slider::new(&mut blend_state.t, 0.0..=1.0).text("A to B"));
         if response.changed() || picked {
             blend(mix, blend_state.a, blend_state.b, blend_state.t);
             changed = true;

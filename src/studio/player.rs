@@ -81,9 +81,9 @@ impl Player {
     pub fn timeline_ui(&mut self, ui: &mut egui::Ui, clip: &Clip, has_real: bool) {
         ui.horizontal(|ui| {
             let label = if self.playing {
-                "⏸ Pause"
+                "Pause"
             } else {
-                "▶ Play"
+                "Play"
             };
             if ui.button(label).on_hover_text("Space").clicked() {
                 self.playing = !self.playing;
@@ -95,7 +95,7 @@ impl Player {
             ui.spacing_mut().slider_width = width;
             if ui
                 .add(slider)
-                .on_hover_text("Scrub; ← → step a frame")
+                .on_hover_text("Scrub; Left/Right step a frame")
                 .changed()
             {
                 self.set_frame(clip, frame);
@@ -213,7 +213,7 @@ impl Player {
             ui.painter().text(
                 rect.right_top() + egui::vec2(-8.0, 6.0),
                 egui::Align2::RIGHT_TOP,
-                "generated (bright) · real (dim)",
+                "generated (bright), real (dim)",
                 egui::FontId::proportional(12.0),
                 egui::Color32::from_gray(170),
             );

@@ -119,7 +119,7 @@ impl TrainingPanel {
             ui.label("Data set folder");
             ui.horizontal(|ui| {
                 ui.label(folder.map_or("none".into(), |f| f.display().to_string()));
-                if ui.button("Choose…").clicked()
+                if ui.button("Choose...").clicked()
                     && let Some(f) = rfd::FileDialog::new().pick_folder()
                 {
                     picked = Some(f);
@@ -133,7 +133,7 @@ impl TrainingPanel {
                         .as_ref()
                         .map_or("defaults".into(), |f| f.display().to_string()),
                 );
-                if ui.button("Choose…").clicked()
+                if ui.button("Choose...").clicked()
                     && let Some(f) = rfd::FileDialog::new()
                         .add_filter("toml", &["toml"])
                         .pick_file()
@@ -153,7 +153,7 @@ impl TrainingPanel {
             let running = self.is_running();
             let data = picked.as_deref().or(folder);
             if ui
-                .add_enabled(!running && data.is_some(), egui::Button::new("▶ Start"))
+                .add_enabled(!running && data.is_some(), egui::Button::new("Start"))
                 .clicked()
                 && let Some(d) = data
             {
@@ -163,14 +163,14 @@ impl TrainingPanel {
             if ui
                 .add_enabled(
                     running,
-                    egui::Button::new(if paused { "Resume" } else { "⏸ Pause" }),
+                    egui::Button::new(if paused { "Resume" } else { "Pause" }),
                 )
                 .clicked()
             {
                 self.toggle_pause();
             }
             if ui
-                .add_enabled(running, egui::Button::new("⏹ Stop"))
+                .add_enabled(running, egui::Button::new("Stop"))
                 .clicked()
             {
                 self.stop();
@@ -194,7 +194,7 @@ impl TrainingPanel {
                 0.0
             };
             ui.add(egui::ProgressBar::new(fraction).text(format!(
-                "{} step {step}/{total} · {:.0} s elapsed · ETA {:.0} s",
+                "{} step {step}/{total}, {:.0} s elapsed, ETA {:.0} s",
                 self.stage, elapsed, eta
             )));
         }

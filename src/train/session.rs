@@ -4,14 +4,14 @@
 //! appends every logged step to `<out>/log.jsonl`, writes `<out>/checkpoint.ckpt`
 //! atomically every `checkpoint_every` steps and at the end, and reports through a
 //! callback. Every step draws its batches and noise from an RNG seeded by (seed,
-//! step), so a resumed run continues exactly as if it had never stopped, and the
-//! same seed on the same data gives the same run.
+//! step) (`Trainer::next_step`), so a resumed run continues exactly as if it had
+//! never stopped, and the same seed on the same data gives the same run.
 //!
 //! `TrainingSession` runs `run` on its own thread, streams `TrainEvent`s through a
 //! channel, can be paused and cancelled, and turns a panic into a `Failed` event.
 
 use super::checkpoint::{Checkpoint, DataInfo};
-use super::data::{TrainClip, TrainingSet, seeded_rng};
+use super::data::{TrainClip, TrainingSet};
 use super::run_config::RunConfig;
 use super::{ModelError, Trainer};
 use crate::clip::Clip;
@@ -130,11 +130,6 @@ fn split_steps(total: usize, stage1: usize, stage2: usize) -> (usize, usize) {
     (s1, total - s1)
 }
 
-/// The RNG of one step.
-fn step_rng(seed: u64, step: u64) -> super::TrainRng {
-    seeded_rng(seed ^ step.wrapping_add(1).wrapping_mul(0x9E37_79B9_7F4A_7C15))
-}
-
 /// Runs a training request to its end, or until cancelled (a checkpoint is written)
 /// or failed (the last good checkpoint is kept). Returns the final checkpoint.
 pub fn run(
@@ -234,16 +229,8 @@ pub fn run(
             std::thread::sleep(Duration::from_millis(50));
             continue;
         }
-        let step = trainer.step;
-        let mut rng = step_rng(config.train.seed, step);
-        let stage1 = (step as usize) < s1;
-        let result = if stage1 {
-            trainer.stage1_iteration(&set, &mut rng)
-        } else {
-            trainer.stage2_iteration(&set, &mut rng)
-        };
-        let losses = match result {
-            Ok(l) => l,
+        let report = match trainer.next_step(&set) {
+            Ok(r) => r,
             Err(e) => {
                 return Err(format!(
                     "{e}; the last good checkpoint ({}) is kept",
@@ -255,10 +242,9 @@ pub fn run(
                 ));
             }
         };
-        trainer.step += 1;
-        let done = trainer.step as usize;
+        let (done, losses) = (report.step as usize, report.losses);
         if done % log_every == 0 || done == total || done == 1 {
-            let stage = if stage1 { "stage1" } else { "stage2" };
+            let stage = if report.stage == super::Stage::One { "stage1" } else { "stage2" };
             let elapsed = started.elapsed().as_secs_f64();
             let mut line = serde_json::Map::new();
             line.insert("step".into(), done.into());
