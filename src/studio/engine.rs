@@ -189,7 +189,8 @@ mod tests {
         let pca = Pca::from_points(&points, 3);
         let a = &pca.axes[0];
         assert!(
-            (a[0].abs() - 0.7071).abs() < 1e-3 && (a[1].abs() - 0.7071).abs() < 1e-3,
+            (a[0].abs() - std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-3
+                && (a[1].abs() - std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-3,
             "{a:?}"
         );
         assert!(pca.axes[1][2].abs() > 0.99, "{:?}", pca.axes[1]);

@@ -80,11 +80,7 @@ impl Player {
     /// follow, comparison.
     pub fn timeline_ui(&mut self, ui: &mut egui::Ui, clip: &Clip, has_real: bool) {
         ui.horizontal(|ui| {
-            let label = if self.playing {
-                "Pause"
-            } else {
-                "Play"
-            };
+            let label = if self.playing { "Pause" } else { "Play" };
             if ui.button(label).on_hover_text("Space").clicked() {
                 self.playing = !self.playing;
             }

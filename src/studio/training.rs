@@ -169,10 +169,7 @@ impl TrainingPanel {
             {
                 self.toggle_pause();
             }
-            if ui
-                .add_enabled(running, egui::Button::new("Stop"))
-                .clicked()
-            {
+            if ui.add_enabled(running, egui::Button::new("Stop")).clicked() {
                 self.stop();
             }
             if ui

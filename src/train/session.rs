@@ -244,7 +244,11 @@ pub fn run(
         };
         let (done, losses) = (report.step as usize, report.losses);
         if done % log_every == 0 || done == total || done == 1 {
-            let stage = if report.stage == super::Stage::One { "stage1" } else { "stage2" };
+            let stage = if report.stage == super::Stage::One {
+                "stage1"
+            } else {
+                "stage2"
+            };
             let elapsed = started.elapsed().as_secs_f64();
             let mut line = serde_json::Map::new();
             line.insert("step".into(), done.into());
