@@ -224,6 +224,14 @@ fn train(request: TrainRequest) -> Result<()> {
     );
     bar.set_message("loading");
     let control = session::Control::default();
+    // Without a terminal the bar is hidden: say the same in plain lines on stderr.
+    let say = |line: String| {
+        if bar.is_hidden() {
+            eprintln!("{line}");
+        } else {
+            bar.println(line);
+        }
+    };
     let mut emit = |event: TrainEvent| match event {
         TrainEvent::Started {
             total,
@@ -231,28 +239,33 @@ fn train(request: TrainRequest) -> Result<()> {
             clips,
         } => {
             bar.set_length(total as u64);
-            bar.println(format!(
+            say(format!(
                 "{} classes, {clips} train clips, {total} steps",
                 classes.len()
             ));
         }
         TrainEvent::Progress {
             step,
+            total,
             stage,
             losses,
-            ..
+            elapsed,
         } => {
             bar.set_position(step as u64);
-            bar.set_message(stage);
             let text: Vec<String> = losses.iter().map(|(n, v)| format!("{n} {v:.4}")).collect();
+            if bar.is_hidden() {
+                eprintln!(
+                    "{stage} step {step}/{total} {elapsed:.0} s: {}",
+                    text.join(" ")
+                );
+            }
+            bar.set_message(stage);
             bar.set_prefix(text.join(" "));
         }
         TrainEvent::Checkpoint { path, step } => {
-            bar.println(format!("step {step}: wrote {}", path.display()))
+            say(format!("step {step}: wrote {}", path.display()))
         }
-        TrainEvent::Finished { checkpoint } => {
-            bar.finish_with_message(format!("done: {}", checkpoint.display()))
-        }
+        TrainEvent::Finished { checkpoint } => say(format!("done: {}", checkpoint.display())),
         _ => {}
     };
     let result = session::run(&request, &control, &mut emit);

@@ -125,3 +125,79 @@ fn bad_input_exits_non_zero_with_one_line_and_writes_nothing() {
     assert!(!o.status.success());
     assert!(stderr(&o).contains("/proc/nope/out.json"), "{}", stderr(&o));
 }
+
+#[test]
+fn train_then_sample_a_mix_to_every_format() {
+    let dir = tempfile::tempdir().unwrap();
+    let run_dir = dir.path().join("run");
+    let o = run(&[
+        "train",
+        "--data",
+        common::hdm05().to_str().unwrap(),
+        "--out",
+        run_dir.to_str().unwrap(),
+        "--config",
+        common::fixture("tiny_train.toml").to_str().unwrap(),
+        "--steps",
+        "6",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let log = stderr(&o);
+    assert!(log.contains("11 classes") && log.contains("done:"), "{log}");
+    let model = run_dir.join("checkpoint.ckpt");
+    let model = model.to_str().unwrap();
+    let sample = |out: &Path, mix: &str| {
+        run(&[
+            "sample",
+            "--model",
+            model,
+            "--mix",
+            mix,
+            "--frames",
+            "24",
+            "--seed",
+            "7",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+    };
+    for ext in ["json", "bvh", "npy", "csv", "gif", "png"] {
+        let out = dir.path().join(format!("clip.{ext}"));
+        let o = sample(&out, "squat=0.5,kickLFront=0.5");
+        assert!(o.status.success(), "{ext}: {}", stderr(&o));
+        assert!(std::fs::metadata(&out).unwrap().len() > 100, "{ext}");
+    }
+    let clip = motion_studio::clip::Clip::read(&dir.path().join("clip.json")).unwrap();
+    assert_eq!(clip.frames(), 24);
+    assert_eq!(clip.extra["seed"], 7);
+    assert_eq!(clip.extra["mix"]["squat"], 0.5);
+    assert_eq!(clip.extra["latent"].as_array().unwrap().len(), 24);
+    // The same command gives the same clip.
+    let again = dir.path().join("again.json");
+    assert!(sample(&again, "squat=0.5,kickLFront=0.5").status.success());
+    assert_eq!(
+        std::fs::read(&again).unwrap(),
+        std::fs::read(dir.path().join("clip.json")).unwrap()
+    );
+    // An unknown class lists the model's classes.
+    let o = sample(&again, "walk");
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("unknown class `walk`") && e.contains("squat") && e.contains("throwBasketball"),
+        "{e}"
+    );
+    // A file that is not a checkpoint is a clear error naming it.
+    let fake = common::fixture("tiny.bvh");
+    let o = run(&[
+        "sample",
+        "--model",
+        fake.to_str().unwrap(),
+        "--mix",
+        "squat",
+        "--out",
+        again.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("tiny.bvh"), "{}", stderr(&o));
+}
