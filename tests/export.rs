@@ -260,3 +260,44 @@ fn failed_exports_leave_existing_files_alone() {
         "no temporary files left"
     );
 }
+
+#[test]
+fn generated_clips_round_trip_through_bvh() {
+    let dir = tempfile::tempdir().unwrap();
+    let ckpt = common::train_tiny(dir.path(), None);
+    let sampler = motion_studio::sample::Sampler::from_checkpoint(&ckpt).unwrap();
+    let rest = sampler
+        .rest_offsets()
+        .expect("checkpoints carry the rest pose");
+    let classes = sampler.classes().len();
+    let (mut sum, mut count, mut worst) = (0.0f64, 0usize, 0.0f32);
+    for seed in 0..20u64 {
+        let mut mix = vec![0.0; classes];
+        mix[seed as usize % classes] = 0.7;
+        mix[(seed as usize + 3) % classes] = 0.3;
+        let out = sampler.sample(&mix, 60, seed).unwrap();
+        let clip = sampler.to_clip(&out);
+        let text = export::clip_to_bvh(&clip, Some(&rest)).unwrap();
+        let back = bvh::parse(
+            text.as_bytes(),
+            std::path::Path::new("gen.bvh"),
+            bvh::BvhUnits::Auto,
+        )
+        .unwrap();
+        assert_eq!(back.motion.frames(), 60);
+        assert_continuous(&text);
+        let world = kinematics::forward(&back.skeleton, &back.motion);
+        let (mean, max) = bvh_fit::position_error(&clip.positions, &world);
+        sum += mean as f64;
+        count += 1;
+        worst = worst.max(max);
+    }
+    let mean_cm = sum / count as f64 * 100.0;
+    eprintln!(
+        "BVH fit on 20 generated clips (tiny test model): mean {mean_cm:.2} cm, max {:.2} cm",
+        worst * 100.0
+    );
+    // An untrained-ish tiny model's bones stretch freely; the fit still lands every
+    // joint within a bone's length of its target.
+    assert!(worst.is_finite() && worst < 0.5, "max {worst} m");
+}

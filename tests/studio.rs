@@ -181,3 +181,20 @@ fn a_training_run_starts_and_stops_from_the_train_tab() {
     h.run_steps(2);
     assert!(h.state().current.is_some());
 }
+
+#[test]
+fn the_window_matches_its_snapshot_on_a_fixed_seed() {
+    let mut h = harness();
+    h.state_mut().state.seed = 7;
+    h.state_mut().mark_dirty();
+    h.run_steps(2);
+    let clip = h.state().current.as_ref().unwrap().clip.clone();
+    h.state_mut().state.player.set_frame(&clip, 20);
+    h.run_steps(2);
+    // Lavapipe renders the same pixels run after run; the tolerance absorbs
+    // anti-aliasing differences between Mesa versions.
+    let options = egui_kittest::SnapshotOptions::new()
+        .threshold(2.0)
+        .max_failed_pixels(400);
+    h.snapshot_options("studio_seed_7_frame_20", &options);
+}

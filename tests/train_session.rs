@@ -184,3 +184,33 @@ fn the_training_thread_pauses_cancels_and_reports_failures() {
     std::thread::sleep(Duration::from_millis(100));
     assert!(session.is_finished());
 }
+
+#[test]
+fn the_classifier_learns_real_hdm05_classes_in_a_short_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("short.toml");
+    let tiny = std::fs::read_to_string(common::fixture("tiny_train.toml")).unwrap();
+    let model = &tiny[..tiny.find("[train]").unwrap()];
+    std::fs::write(
+        &config,
+        format!(
+            "{model}[train]\nstage1_steps = 10\nstage2_steps = 120\nstage2_lr = 2e-3\nstage2_batch = 16\nwindow = 16\nlog_every = 10\ncheckpoint_every = 1000\n"
+        ),
+    )
+    .unwrap();
+    let mut r = request(dir.path());
+    r.config = Some(config);
+    session::run(&r, &Control::default(), &mut |_| {}).unwrap();
+    let log = std::fs::read_to_string(dir.path().join("log.jsonl")).unwrap();
+    let acc: Vec<f64> = log
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["c_acc"].as_f64())
+        .collect();
+    let last: f64 = acc.iter().rev().take(4).sum::<f64>() / 4.0;
+    eprintln!("classifier train accuracy over the last logged steps: {last:.2}");
+    // 11 classes: chance is 0.09.
+    assert!(
+        last > 0.3,
+        "classifier train accuracy {last:.2} over the last logged steps ({acc:?})"
+    );
+}

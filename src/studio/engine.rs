@@ -2,7 +2,7 @@
 //! with its latent path in 2-D. The panels see only this, never the networks.
 
 use crate::clip::Clip;
-use crate::sample::Sampler;
+use crate::sample::{SampleRequest, Sampler};
 use std::path::{Path, PathBuf};
 
 /// A generated clip, and its latent path projected to the model's fixed 2-D plane.
@@ -60,13 +60,23 @@ impl Model {
         })
     }
 
-    /// Latent paths of other seeds, for context in the plot.
+    /// Latent paths of other seeds, for context in the plot: one batched pass.
     pub fn other_paths(&self, mix: &[f32], frames: usize, seeds: &[u64]) -> Vec<Vec<[f64; 2]>> {
-        seeds
+        let requests: Vec<SampleRequest> = seeds
             .iter()
-            .filter_map(|&s| self.sampler.sample(mix, frames, s).ok())
-            .map(|out| self.pca.project_path(&out.latent))
-            .collect()
+            .map(|&seed| SampleRequest {
+                mix: mix.to_vec(),
+                seed,
+            })
+            .collect();
+        self.sampler
+            .sample_batch(&requests, frames)
+            .map(|outs| {
+                outs.iter()
+                    .map(|o| self.pca.project_path(&o.latent))
+                    .collect()
+            })
+            .unwrap_or_default()
     }
 }
 

@@ -87,7 +87,7 @@ impl Player {
             let last = clip.frames().saturating_sub(1);
             let mut frame = self.frame(clip);
             let slider = egui::Slider::new(&mut frame, 0..=last).show_value(false);
-            let width = (ui.available_width() - 420.0).max(120.0);
+            let width = (ui.available_width() - 330.0).max(120.0);
             ui.spacing_mut().slider_width = width;
             if ui
                 .add(slider)
