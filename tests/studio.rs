@@ -58,6 +58,7 @@ fn moving_a_class_slider_regenerates_and_keeps_the_mixture_on_the_simplex() {
     let mut h = harness();
     assert!(h.state().error.is_none(), "{:?}", h.state().error);
     let before = positions(&h);
+    let others_before = h.state().others.clone();
     assert_eq!(h.state().state.mix[0], 1.0);
     // Click the middle of the third class's slider: its weight jumps to about half.
     h.get_by_label_contains("grabHighR").click();
@@ -67,6 +68,7 @@ fn moving_a_class_slider_regenerates_and_keeps_the_mixture_on_the_simplex() {
     assert!(mix[2] > 0.05 && mix[2] < 0.95, "{mix:?}");
     assert!(mix[0] > 0.0, "the others scale, not vanish: {mix:?}");
     assert_ne!(positions(&h), before, "the clip follows the mix");
+    assert_ne!(h.state().others, others_before, "so do the other seeds' paths, once let go");
 
     h.get_all_by_label("solo").nth(4).unwrap().click();
     h.run_steps(2);

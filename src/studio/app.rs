@@ -67,6 +67,8 @@ pub struct StudioApp {
     pub notice: Option<String>,
     pub training: TrainingPanel,
     dirty: bool,
+    /// The other-seed paths no longer match the clip.
+    others_stale: bool,
     screenshot: Option<(PathBuf, u32)>,
     screenshot_done: std::sync::Arc<std::sync::atomic::AtomicBool>,
 }
@@ -125,6 +127,7 @@ impl StudioApp {
             notice: None,
             training: TrainingPanel::default(),
             dirty: true,
+            others_stale: true,
             screenshot,
             screenshot_done: Default::default(),
         }
@@ -170,22 +173,33 @@ impl StudioApp {
     }
 
     /// Regenerates the clip when an input changed; the old clip stays on failure.
-    pub fn regenerate_if_needed(&mut self) {
+    ///
+    /// While a slider is held (`pointer_down`), only the clip itself is regenerated;
+    /// the faint other-seed paths of the latent plot follow when it is let go, so a
+    /// drag costs one generation per frame instead of five.
+    pub fn regenerate_if_needed(&mut self, pointer_down: bool) {
+        let frames = self
+            .state
+            .frames
+            .clamp(crate::sample::MIN_FRAMES, crate::sample::MAX_FRAMES);
+        if self.others_stale
+            && !pointer_down
+            && let Some(model) = &self.model
+        {
+            let seeds: Vec<u64> = (1..=4)
+                .map(|k| self.state.seed.wrapping_add(k * 7919))
+                .collect();
+            self.others = model.other_paths(&self.state.mix, frames, &seeds);
+            self.others_stale = false;
+        }
         if !self.dirty {
             return;
         }
         self.dirty = false;
         let Some(model) = &self.model else { return };
-        let frames = self
-            .state
-            .frames
-            .clamp(crate::sample::MIN_FRAMES, crate::sample::MAX_FRAMES);
         match model.generate(&self.state.mix, frames, self.state.seed) {
             Ok(g) => {
-                let seeds: Vec<u64> = (1..=4)
-                    .map(|k| self.state.seed.wrapping_add(k * 7919))
-                    .collect();
-                self.others = model.other_paths(&self.state.mix, frames, &seeds);
+                self.others_stale = true;
                 if self.state.player.frame(&g.clip) + 1 >= g.clip.frames()
                     && !self.state.player.playing
                 {
@@ -380,7 +394,8 @@ impl eframe::App for StudioApp {
         if let Some(path) = self.training.poll(ctx) {
             self.open_model(&path);
         }
-        self.regenerate_if_needed();
+        let pointer_down = ctx.input(|i| i.pointer.any_down());
+        self.regenerate_if_needed(pointer_down);
         if let Some(g) = &self.current {
             let dt = ctx.input(|i| i.stable_dt).min(0.1);
             self.state.player.advance(&g.clip, dt);
@@ -447,7 +462,12 @@ impl eframe::App for StudioApp {
             }
         }
 
-        if self.state.player.playing || self.training.is_running() {
+        // An input changed during this frame: show its clip on the next one.
+        if self.dirty
+            || self.others_stale
+            || self.state.player.playing
+            || self.training.is_running()
+        {
             ctx.request_repaint();
         }
         self.screenshot_step(ctx);
