@@ -68,7 +68,11 @@ fn moving_a_class_slider_regenerates_and_keeps_the_mixture_on_the_simplex() {
     assert!(mix[2] > 0.05 && mix[2] < 0.95, "{mix:?}");
     assert!(mix[0] > 0.0, "the others scale, not vanish: {mix:?}");
     assert_ne!(positions(&h), before, "the clip follows the mix");
-    assert_ne!(h.state().others, others_before, "so do the other seeds' paths, once let go");
+    assert_ne!(
+        h.state().others,
+        others_before,
+        "so do the other seeds' paths, once let go"
+    );
 
     h.get_all_by_label("solo").nth(4).unwrap().click();
     h.run_steps(2);

@@ -18,7 +18,7 @@ use crate::clip::Clip;
 use crate::dataset::{Dataset, Split, features};
 use crate::sample::Sampler;
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, mpsc};
 use std::time::{Duration, Instant};
@@ -365,11 +365,6 @@ impl Drop for TrainingSession {
     fn drop(&mut self) {
         self.cancel();
     }
-}
-
-/// Where a run folder keeps its checkpoint.
-pub fn checkpoint_in(out: &Path) -> PathBuf {
-    out.join(CHECKPOINT_FILE)
 }
 
 #[cfg(test)]
