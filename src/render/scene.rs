@@ -77,41 +77,38 @@ pub fn skeleton_instances(
 
 /// A ground grid of 1 m squares (every 5th line stronger) around `centre`.
 pub fn ground_grid(centre: Vec3, half_extent: i32) -> Vec<LineVertex> {
-    let cx = centre.x.round() as i32;
-    let cz = centre.z.round() as i32;
-    let mut out = Vec::new();
+    let (cx, cz) = (centre.x.round() as i32, centre.z.round() as i32);
+    let colour = |line: i32| {
+        if line.rem_euclid(5) == 0 {
+            [0.55, 0.58, 0.64, 1.0]
+        } else {
+            [0.36, 0.38, 0.42, 1.0]
+        }
+    };
     let (lo, hi) = (-half_extent, half_extent);
+    let mut out = Vec::with_capacity(4 * (2 * half_extent as usize + 1));
+    let mut line = |a: [f32; 3], b: [f32; 3], colour: [f32; 4]| {
+        out.push(LineVertex {
+            position: a,
+            colour,
+        });
+        out.push(LineVertex {
+            position: b,
+            colour,
+        });
+    };
     for k in lo..=hi {
-        let strong = (k + cx).rem_euclid(5) == 0;
-        let colour = if strong {
-            [0.55, 0.58, 0.64, 1.0]
-        } else {
-            [0.36, 0.38, 0.42, 1.0]
-        };
-        let x = (cx + k) as f32;
-        out.push(LineVertex {
-            position: [x, 0.0, (cz + lo) as f32],
-            colour,
-        });
-        out.push(LineVertex {
-            position: [x, 0.0, (cz + hi) as f32],
-            colour,
-        });
-        let strong = (k + cz).rem_euclid(5) == 0;
-        let colour = if strong {
-            [0.55, 0.58, 0.64, 1.0]
-        } else {
-            [0.36, 0.38, 0.42, 1.0]
-        };
-        let z = (cz + k) as f32;
-        out.push(LineVertex {
-            position: [(cx + lo) as f32, 0.0, z],
-            colour,
-        });
-        out.push(LineVertex {
-            position: [(cx + hi) as f32, 0.0, z],
-            colour,
-        });
+        let (x, z) = ((cx + k) as f32, (cz + k) as f32);
+        line(
+            [x, 0.0, (cz + lo) as f32],
+            [x, 0.0, (cz + hi) as f32],
+            colour(cx + k),
+        );
+        line(
+            [(cx + lo) as f32, 0.0, z],
+            [(cx + hi) as f32, 0.0, z],
+            colour(cz + k),
+        );
     }
     out
 }
