@@ -182,13 +182,13 @@ fn convert(
             export::EXTENSIONS.join(", .")
         );
     }
+    let options = export::ExportOptions {
+        sheet_every: every,
+        ..Default::default()
+    };
     let frames = if formats::extension(input).as_deref() == Some("json") {
         // Positions only: BVH output fits rotations to them.
         let clip = Clip::read(input)?;
-        let options = export::ExportOptions {
-            sheet_every: every,
-            ..Default::default()
-        };
         export::write_clip(output, &clip, &options)?;
         clip.frames()
     } else {
@@ -201,10 +201,6 @@ fn convert(
         } else {
             let positions = kinematics::forward(&loaded.skeleton, &loaded.motion);
             let clip = Clip::new(loaded.motion.fps, &loaded.skeleton, positions);
-            let options = export::ExportOptions {
-                sheet_every: every,
-                ..Default::default()
-            };
             export::write_clip(output, &clip, &options)?;
         }
         loaded.motion.frames()
