@@ -214,3 +214,44 @@ fn the_classifier_learns_real_hdm05_classes_in_a_short_run() {
         "classifier train accuracy {last:.2} over the last logged steps ({acc:?})"
     );
 }
+
+#[test]
+fn a_diverging_run_stops_with_a_clear_message_and_keeps_the_last_checkpoint() {
+    let dir = tempfile::tempdir().unwrap();
+    let tiny = std::fs::read_to_string(common::fixture("tiny_train.toml")).unwrap();
+    let model = &tiny[..tiny.find("[train]").unwrap()];
+    let write = |name: &str, lr: &str| {
+        let path = dir.path().join(name);
+        std::fs::write(
+            &path,
+            format!("{model}[train]\nstage1_steps = 20\nstage2_steps = 0\nstage1_lr = {lr}\ncheckpoint_every = 4\n"),
+        )
+        .unwrap();
+        path
+    };
+    // Four good steps and their checkpoint.
+    let mut r = request(dir.path());
+    r.config = Some(write("calm.toml", "1e-3"));
+    r.steps = Some(4);
+    let ckpt = session::run(&r, &Control::default(), &mut |_| {}).unwrap();
+    let good = std::fs::read(&ckpt).unwrap();
+    // Resumed with a learning rate of 1e12, the critic's loss is NaN at once.
+    r.config = Some(write("wild.toml", "1e12"));
+    r.steps = None;
+    r.resume = true;
+    let e = session::run(&r, &Control::default(), &mut |_| {}).unwrap_err();
+    assert!(
+        e.contains("stage1 step 5") && e.contains("not finite"),
+        "{e}"
+    );
+    assert!(
+        e.contains("last good checkpoint") && e.contains("checkpoint.ckpt"),
+        "{e}"
+    );
+    assert_eq!(
+        std::fs::read(&ckpt).unwrap(),
+        good,
+        "the good checkpoint is untouched"
+    );
+    assert!(Sampler::from_checkpoint(&ckpt).is_ok());
+}
