@@ -204,3 +204,25 @@ fn the_window_matches_its_snapshot_on_a_fixed_seed() {
         .max_failed_pixels(400);
     h.snapshot_options("studio_seed_7_frame_20", &options);
 }
+
+#[test]
+fn a_real_clip_of_the_main_class_can_stand_beside_the_generated_one() {
+    let mut h = harness();
+    assert!(h.state().real.is_none(), "no data folder, no real clip");
+    h.state_mut().state.data_folder = Some(common::hdm05());
+    h.state_mut().mark_dirty();
+    h.run_steps(2);
+    let real = h
+        .state()
+        .real
+        .clone()
+        .expect("a real clip once a folder is set");
+    assert_eq!(real.joints, h.state().current.as_ref().unwrap().clip.joints);
+    h.get_by_label("Real clip").click();
+    h.run_steps(2);
+    assert!(h.state().state.player.show_real);
+    // Soloing another class swaps the real clip for one of that class.
+    h.get_all_by_label("solo").nth(9).unwrap().click();
+    h.run_steps(2);
+    assert_ne!(h.state().real.as_ref().unwrap().positions, real.positions);
+}
