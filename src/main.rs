@@ -1,6 +1,6 @@
 //! The `motion-studio` command line: subcommands that call the library, nothing more.
 
-use anyhow::{Result, bail};
+use anyhow::Result;
 use clap::{Parser, Subcommand};
 use motion_studio::sample::Sampler;
 use motion_studio::train::session::{self, TrainEvent, TrainRequest};
@@ -174,14 +174,8 @@ fn convert(
     skeleton: Option<&Path>,
     every: Option<usize>,
 ) -> Result<()> {
-    let out_ext = formats::extension(output).unwrap_or_default();
-    if !export::EXTENSIONS.contains(&out_ext.as_str()) {
-        bail!(
-            "{}: unknown output format (expected .{})",
-            output.display(),
-            export::EXTENSIONS.join(", .")
-        );
-    }
+    // Checked before any reading, so a typo fails at once.
+    let out_ext = export::format_of(output)?;
     let options = export::ExportOptions {
         sheet_every: every,
         ..Default::default()
@@ -270,14 +264,7 @@ fn train(request: TrainRequest) -> Result<()> {
 }
 
 fn sample(model: &Path, mix: &str, frames: usize, seed: u64, out: &Path) -> Result<()> {
-    let ext = formats::extension(out).unwrap_or_default();
-    if !export::EXTENSIONS.contains(&ext.as_str()) {
-        bail!(
-            "{}: unknown output format (expected .{})",
-            out.display(),
-            export::EXTENSIONS.join(", .")
-        );
-    }
+    export::format_of(out)?;
     let sampler = Sampler::from_checkpoint(model)?;
     let weights = sampler.parse_mix(mix)?;
     let generated = sampler.sample(&weights, frames, seed)?;

@@ -71,12 +71,25 @@ pub fn clip_to_bvh(clip: &Clip, rest: Option<&[Vec3]>) -> Result<String> {
     bvh::write(&skeleton, &channels, &motion)
 }
 
+/// The output format a path's extension names, or an error listing the formats.
+pub fn format_of(path: &Path) -> Result<String> {
+    let ext = crate::formats::extension(path).unwrap_or_default();
+    if EXTENSIONS.contains(&ext.as_str()) {
+        Ok(ext)
+    } else {
+        Err(Error::Invalid(format!(
+            "{}: unknown output format (expected .{})",
+            path.display(),
+            EXTENSIONS.join(", .")
+        )))
+    }
+}
+
 /// Encodes a clip in the format its path's extension names.
 pub fn encode(path: &Path, clip: &Clip, options: &ExportOptions) -> Result<Vec<u8>> {
     clip.validate()
         .map_err(|m| Error::Invalid(format!("{}: {m}", path.display())))?;
-    let ext = crate::formats::extension(path).unwrap_or_default();
-    Ok(match ext.as_str() {
+    Ok(match format_of(path)?.as_str() {
         "json" => clip.to_json().into_bytes(),
         "bvh" => clip_to_bvh(clip, options.rest.as_deref())?.into_bytes(),
         "npy" => npy::encode(clip),
@@ -88,13 +101,7 @@ pub fn encode(path: &Path, clip: &Clip, options: &ExportOptions) -> Result<Vec<u
                 .unwrap_or_else(|| render2d::sheet_step(clip.frames(), 8));
             render2d::contact_sheet(clip, every)?
         }
-        _ => {
-            return Err(Error::Invalid(format!(
-                "{}: unknown output format (expected .{})",
-                path.display(),
-                EXTENSIONS.join(", .")
-            )));
-        }
+        _ => unreachable!("format_of only returns listed formats"),
     })
 }
 

@@ -64,7 +64,7 @@ impl<'a> Tokens<'a> {
         self.line
     }
 
-    /// The unread rest of the input, from the start of the current line.
+    /// Byte offset of the next unread byte.
     pub fn position(&self) -> usize {
         self.pos
     }

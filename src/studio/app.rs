@@ -439,14 +439,15 @@ impl eframe::App for StudioApp {
                             .unwrap_or(&[]);
                         latent_plot::ui(ui, path, &self.others, frame);
                     });
+                // Disjoint borrows: the player changes while the clip is only read,
+                // so the clip is not copied on every frame.
+                let (current, real, player) = (&self.current, &self.real, &mut self.state.player);
                 egui::CentralPanel::default().show(ui, |ui| {
-                    if let Some(g) = &self.current {
-                        let clip = g.clip.clone();
-                        let has_real = self.real.is_some();
+                    if let Some(g) = current {
                         egui::Panel::bottom("timeline").show(ui, |ui| {
-                            self.state.player.timeline_ui(ui, &clip, has_real);
+                            player.timeline_ui(ui, &g.clip, real.is_some());
                         });
-                        self.state.player.view_ui(ui, &clip, self.real.as_ref());
+                        player.view_ui(ui, &g.clip, real.as_ref());
                     } else {
                         ui.centered_and_justified(|ui| ui.label("No clip yet."));
                     }
