@@ -8,6 +8,7 @@
 pub mod clip;
 pub mod dataset;
 pub mod error;
+pub mod eval;
 pub mod export;
 pub mod formats;
 pub mod kinematics;

@@ -63,6 +63,33 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Score checkpoints against held-out real clips (MMD, FID, accuracy, diversity,
+    /// multimodality, 50/50 mixes) beside the real train-vs-test floor; writes
+    /// report.md, report.json and diversity plots to --out.
+    Eval {
+        /// The model to evaluate.
+        #[arg(long)]
+        model: PathBuf,
+        /// Baselines measured the same way (repeatable).
+        #[arg(long)]
+        baseline: Vec<PathBuf>,
+        /// The data set the model was trained on (its test split is used).
+        #[arg(long)]
+        data: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// At most this many clips per class.
+        #[arg(long, default_value_t = 200)]
+        samples: usize,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Repeats of the recogniser-based metrics (mean and 95% interval).
+        #[arg(long, default_value_t = 20)]
+        repeats: usize,
+        /// Training steps of the recogniser.
+        #[arg(long, default_value_t = 1500)]
+        recogniser_steps: usize,
+    },
     /// Look into data sets.
     Data {
         #[command(subcommand)]
@@ -143,6 +170,31 @@ fn run(cli: Cli) -> Result<()> {
             seed,
             out,
         } => sample(&model, &mix, frames, seed, &out)?,
+        Command::Eval {
+            model,
+            baseline,
+            data,
+            out,
+            samples,
+            seed,
+            repeats,
+            recogniser_steps,
+        } => {
+            let mut models = vec![model];
+            models.extend(baseline);
+            let request = motion_studio::eval::protocol::EvalRequest {
+                models,
+                data,
+                out: out.clone(),
+                samples,
+                seed,
+                repeats,
+                recogniser_steps,
+            };
+            motion_studio::eval::protocol::run(&request, &mut |line| eprintln!("{line}"))
+                .map_err(anyhow::Error::msg)?;
+            println!("wrote {}", out.join("report.md").display());
+        }
         Command::Data {
             command:
                 DataCommand::Inspect {

@@ -137,6 +137,24 @@ impl Sampler {
         requests: &[SampleRequest],
         frames: usize,
     ) -> Result<Vec<SampleOutput>, ModelError> {
+        let mut outputs = self.sample_batch_normalised(requests, frames)?;
+        for out in &mut outputs {
+            for frame in out.features.chunks_mut(self.model.pose_dim) {
+                for (k, v) in frame.iter_mut().enumerate() {
+                    *v = *v * self.data.norm_std[k] + self.data.norm_mean[k];
+                }
+            }
+        }
+        Ok(outputs)
+    }
+
+    /// [`sample_batch`](Self::sample_batch) with `features` left in the model's
+    /// normalised space, where evaluation measures.
+    pub fn sample_batch_normalised(
+        &self,
+        requests: &[SampleRequest],
+        frames: usize,
+    ) -> Result<Vec<SampleOutput>, ModelError> {
         if !(MIN_FRAMES..=MAX_FRAMES).contains(&frames) {
             return Err(ModelError::Sample(format!(
                 "frames must be in {MIN_FRAMES}..={MAX_FRAMES}, got {frames}"
@@ -167,6 +185,8 @@ impl Sampler {
             Tensor::from_data(TensorData::new(h0, [batch, latent]), device),
             Tensor::from_data(TensorData::new(xi, [batch, frames - 1, noise]), device),
         );
+        // L, or D for the pose-space baseline (its path is its poses).
+        let latent = out.latents.dims()[2];
         let poses = to_vec(out.poses);
         let latents = to_vec(out.latents);
         let dim = self.model.pose_dim;
@@ -174,20 +194,12 @@ impl Sampler {
             .into_iter()
             .zip(requests)
             .enumerate()
-            .map(|(i, (mix, request))| {
-                let mut features = poses[i * frames * dim..(i + 1) * frames * dim].to_vec();
-                for frame in features.chunks_mut(dim) {
-                    for (k, v) in frame.iter_mut().enumerate() {
-                        *v = *v * self.data.norm_std[k] + self.data.norm_mean[k];
-                    }
-                }
-                SampleOutput {
-                    frames,
-                    features,
-                    latent: latents[i * frames * latent..(i + 1) * frames * latent].to_vec(),
-                    mix,
-                    seed: request.seed,
-                }
+            .map(|(i, (mix, request))| SampleOutput {
+                frames,
+                features: poses[i * frames * dim..(i + 1) * frames * dim].to_vec(),
+                latent: latents[i * frames * latent..(i + 1) * frames * latent].to_vec(),
+                mix,
+                seed: request.seed,
             })
             .collect())
     }

@@ -153,3 +153,51 @@ fn a_model_of_another_size_is_a_clear_error() {
         "{text}"
     );
 }
+
+#[test]
+fn a_checkpoint_written_before_the_baseline_and_box_options_still_loads() {
+    // Format 1 as first shipped: the header had no `pose_space`, `latent_box_weight`
+    // or `finetune_decoder`. Rebuild such a file byte for byte from a current one.
+    let data = synthetic_set(2);
+    let info = DataInfo::from_training_set(&data);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("now.ckpt");
+    trained(&data).save_checkpoint(&path, &info).unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    let len = u64::from_le_bytes(bytes[8..16].try_into().unwrap()) as usize;
+    let mut header: serde_json::Value = serde_json::from_slice(&bytes[16..16 + len]).unwrap();
+    header["model"]
+        .as_object_mut()
+        .unwrap()
+        .remove("pose_space")
+        .unwrap();
+    let train = header["train"].as_object_mut().unwrap();
+    train.remove("latent_box_weight").unwrap();
+    train.remove("finetune_decoder").unwrap();
+    let header = serde_json::to_vec(&header).unwrap();
+    let mut old = bytes[..8].to_vec();
+    old.extend((header.len() as u64).to_le_bytes());
+    old.extend(&header);
+    old.extend(&bytes[16 + len..bytes.len() - 32]);
+    let hash = *blake3::hash(&old).as_bytes();
+    old.extend(hash);
+    let old_path = dir.path().join("old.ckpt");
+    std::fs::write(&old_path, old).unwrap();
+
+    let c = Checkpoint::read(&old_path).unwrap();
+    assert!(!c.header.model.pose_space);
+    assert_eq!(
+        c.header.train.latent_box_weight, 0.0,
+        "absent meant no box term"
+    );
+    assert!(!c.header.train.finetune_decoder);
+    let (a, b) = (
+        Sampler::from_checkpoint(&old_path).unwrap(),
+        Sampler::from_checkpoint(&path).unwrap(),
+    );
+    let mix = [1.0, 0.0, 0.0];
+    assert_eq!(
+        a.sample(&mix, 12, 4).unwrap(),
+        b.sample(&mix, 12, 4).unwrap()
+    );
+}

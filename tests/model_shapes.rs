@@ -52,6 +52,26 @@ fn generator_classifier_and_discriminator_shapes_at_several_lengths() {
 }
 
 #[test]
+fn the_pose_space_baseline_emits_poses_of_any_length() {
+    let device = inference_device();
+    let cfg = tiny_model().with_pose_space(true);
+    let generator = cfg.init_generator(&device);
+    for frames in [2, 9, 40] {
+        let (y, h0, xi) = inputs(2, frames, cfg.latent, cfg.noise, 3);
+        let out = generator.forward(y, h0, xi);
+        assert_eq!(out.poses.dims(), [2, frames, DIM]);
+        // No latent: its path is its poses, and steps are pose differences.
+        assert_eq!(values(out.latents.clone()), values(out.poses.clone()));
+        let poses = values(out.poses);
+        let v = values(out.velocities);
+        assert_eq!(v.len(), 2 * (frames - 1) * DIM);
+        let (t, k) = ((frames - 1) / 2, 1);
+        let expected = poses[(t + 1) * DIM + k] - poses[t * DIM + k];
+        assert!((v[t * DIM + k] - expected).abs() < 1e-6);
+    }
+}
+
+#[test]
 fn residual_latents_step_by_clipped_velocities_from_h0() {
     let device = inference_device();
     let cfg = tiny_model().with_v_clip(0.05);

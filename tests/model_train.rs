@@ -83,6 +83,39 @@ fn the_true_label_pairing_and_plain_latent_variants_train_too() {
     assert!(losses.values.iter().all(|(_, v)| v.is_finite()));
 }
 
+#[test]
+fn the_pose_space_baseline_trains_without_a_decoder_and_a_finetuned_decoder_moves() {
+    let data = synthetic_set(3);
+    let device = training_device();
+    // The pose-space RNN GAN: poses straight from the LSTM, no stage 1.
+    let model = tiny_model().with_pose_space(true);
+    let mut trainer = Trainer::new(model, tiny_train(), &device).unwrap();
+    let mut rng = seeded_rng(6);
+    let losses = trainer.stage2_iteration(&data, &mut rng).unwrap();
+    assert_eq!(
+        losses.get("latent_box"),
+        Some(0.0),
+        "no latent to keep in a box"
+    );
+    assert!(
+        losses.values.iter().all(|(_, v)| v.is_finite()),
+        "{losses:?}"
+    );
+
+    // finetune_decoder: stage 2 goes on training the pretrained decoder.
+    let config = tiny_train().with_finetune_decoder(true);
+    let mut trainer = Trainer::new(tiny_model(), config, &device).unwrap();
+    let mut rng = seeded_rng(7);
+    trainer.stage1_iteration(&data, &mut rng).unwrap();
+    let before = flat(&trainer.nets.generator.decoder);
+    trainer.stage2_iteration(&data, &mut rng).unwrap();
+    let after = flat(&trainer.nets.generator.decoder);
+    assert!(
+        before.iter().zip(&after).any(|(a, b)| a != b),
+        "the decoder stayed frozen"
+    );
+}
+
 fn flat<M: Module>(module: &M) -> Vec<Vec<f32>> {
     struct Collect(Vec<Vec<f32>>);
     impl burn::module::ModuleVisitor for Collect {

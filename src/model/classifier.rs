@@ -53,6 +53,14 @@ impl SequenceNetConfig {
 impl SequenceNet {
     /// features: [B, S, F] -> [B, outputs]
     pub fn forward(&self, features: Tensor<3>) -> Tensor<2> {
+        self.fc2.forward(self.embed(features))
+    }
+
+    /// The head's hidden layer, after its ReLU: the features evaluation compares
+    /// (FID, diversity) when this network is the recogniser.
+    ///
+    /// features: [B, S, F] -> [B, head_hidden]
+    pub fn embed(&self, features: Tensor<3>) -> Tensor<2> {
         let both = Tensor::cat(
             vec![
                 self.forward_lstm.forward(features.clone(), false),
@@ -61,7 +69,7 @@ impl SequenceNet {
             2,
         ); // [B, S, 2H]
         let pooled = both.mean_dim(1).squeeze_dim::<2>(1); // [B, 2H]
-        self.fc2.forward(self.act.forward(self.fc1.forward(pooled)))
+        self.act.forward(self.fc1.forward(pooled))
     }
 }
 
@@ -84,5 +92,10 @@ impl Classifier {
     /// x: [B, T, D] (T >= 2) -> logits [B, K]
     pub fn forward(&self, x: Tensor<3>) -> Tensor<2> {
         self.net.forward(motion_features(x))
+    }
+
+    /// x: [B, T, D] -> head features [B, head_hidden] (see [`SequenceNet::embed`])
+    pub fn embed(&self, x: Tensor<3>) -> Tensor<2> {
+        self.net.embed(motion_features(x))
     }
 }

@@ -55,6 +55,11 @@ pub struct ModelConfig {
     /// LSTM of eq. 2, h_{t+1} = Linear(o_t) (the ablation).
     #[config(default = true)]
     pub residual: bool,
+    /// true: the pose-space RNN GAN baseline: the LSTM's head emits poses directly (no
+    /// latent, the frame decoder unused, so no stage 1). h_0 ~ U(-1, 1)^L is fed to
+    /// the LSTM at every step beside the noise and the label, as this clip's seed.
+    #[config(default = false)]
+    pub pose_space: bool,
     /// |v_t| is clipped to this (per coordinate).
     #[config(default = 1.0)]
     pub v_clip: f64,
@@ -106,6 +111,7 @@ impl ModelConfig {
             hidden: self.generator_hidden,
             decoder_hidden: self.decoder_hidden,
             residual: self.residual,
+            pose_space: self.pose_space,
             v_clip: self.v_clip,
         }
         .init(device)
@@ -183,12 +189,26 @@ pub struct TrainConfig {
     /// sigma_2 of eq. 4: weight of sum_t ||x_{t+1} - x_t||^2.
     #[config(default = 1e-4)]
     pub pose_smooth_weight: f64,
-    /// sigma_1 of eq. 4: weight of sum_t ||h_{t+1} - h_t||^2.
+    /// sigma_1 of eq. 4: weight of sum_t ||h_{t+1} - h_t||^2 (per clip, averaged over
+    /// the batch; the authors' code sums over the batch, see `train::stage2`).
     #[config(default = 0.1)]
     pub latent_smooth_weight: f64,
+    /// Weight of sum_t ||max(|h_t| - 1, 0)||^2 (per clip, averaged over the batch): keeps
+    /// the latent path in the box U(-1, 1)^L the decoder was pretrained on. Not in the
+    /// paper (0 turns it off): without it the path can leave the decoder's domain,
+    /// where the frozen decoder extrapolates linearly and poses come apart.
+    #[config(default = 1.0)]
+    pub latent_box_weight: f64,
     /// Weight of the cycle loss of eq. 6 (plus C's cross-entropy on real clips).
     #[config(default = 0.01)]
     pub cycle_weight: f64,
+    /// false: stage 2 freezes the pretrained decoder (the authors' code); true: it goes
+    /// on training with G at the stage-2 learning rate. On HDM05 with the decoder
+    /// frozen, D told decoded frames from real ones within 500 iterations (its loss
+    /// fell from 1.3 to 0.02) while the pose-space baseline, with no decoder, held
+    /// D at 1.26: frozen, the decoder's pose manifold bounds what G can reach.
+    #[config(default = false)]
+    pub finetune_decoder: bool,
     /// true: pair real clips with the classifier's label y~ = C(x) (the paper's eq. 5);
     /// false: with their true label (the authors' code).
     #[config(default = true)]

@@ -23,6 +23,8 @@ pub struct GeneratorConfig {
     pub decoder_hidden: usize,
     /// Residual latent (eq. 3) or plain (eq. 2).
     pub residual: bool,
+    /// The pose-space baseline: the LSTM emits poses, no latent.
+    pub pose_space: bool,
     /// Clip of v_t.
     pub v_clip: f64,
 }
@@ -64,7 +66,7 @@ impl FrameDecoder {
 pub struct Generator {
     /// SLTC: input [xi_t, y] per step.
     pub lstm: Lstm,
-    /// o_t -> v_t (residual) or h_{t+1} (plain).
+    /// o_t -> v_t (residual) or h_{t+1} (plain); o_t -> x_t in the pose-space baseline.
     pub head: Linear,
     /// GSDC.
     pub decoder: FrameDecoder,
@@ -74,6 +76,8 @@ pub struct Generator {
     pub noise: usize,
     /// Residual latent (eq. 3) or plain (eq. 2).
     pub residual: bool,
+    /// The pose-space baseline (see [`ModelConfig::pose_space`](super::ModelConfig)).
+    pub pose_space: bool,
     /// Clip of v_t.
     pub v_clip: f64,
 }
@@ -83,9 +87,10 @@ pub struct Generator {
 pub struct GeneratorOutput {
     /// Decoded frames [B, T, D] (normalised feature space).
     pub poses: Tensor<3>,
-    /// Latent frames h_1..h_T [B, T, L].
+    /// Latent frames h_1..h_T [B, T, L]; the poses themselves in the pose-space
+    /// baseline, which has no latent ([B, T, D]).
     pub latents: Tensor<3>,
-    /// Latent steps [B, T-1, L]: v_t (residual) or h_{t+1} - h_t (plain).
+    /// Latent steps [B, T-1, L]: v_t (residual) or h_{t+1} - h_t (plain, pose space).
     pub velocities: Tensor<3>,
 }
 
@@ -103,9 +108,14 @@ impl GeneratorConfig {
             layer.bias = Some(burn::module::Param::from_tensor(Tensor::zeros([o], device)));
             layer
         };
+        let (lstm_input, head_output) = if self.pose_space {
+            (self.noise + self.classes + self.latent, self.pose_dim)
+        } else {
+            (self.noise + self.classes, self.latent)
+        };
         Generator {
-            lstm: LstmConfig::new(self.noise + self.classes, self.hidden).init(device),
-            head: dense(self.hidden, self.latent),
+            lstm: LstmConfig::new(lstm_input, self.hidden).init(device),
+            head: dense(self.hidden, head_output),
             decoder: FrameDecoder {
                 fc1: dense(self.latent + self.classes, self.decoder_hidden),
                 norm: BatchNormConfig::new(self.decoder_hidden).init(device),
@@ -115,6 +125,7 @@ impl GeneratorConfig {
             latent: self.latent,
             noise: self.noise,
             residual: self.residual,
+            pose_space: self.pose_space,
             v_clip: self.v_clip,
         }
     }
@@ -128,6 +139,9 @@ impl Generator {
     /// noise: [B, T-1, Z] (N(0, I)) -> poses [B, T, D], latents [B, T, L],
     /// velocities [B, T-1, L]
     pub fn forward(&self, y: Tensor<2>, h0: Tensor<2>, noise: Tensor<3>) -> GeneratorOutput {
+        if self.pose_space {
+            return self.forward_pose_space(y, h0, noise);
+        }
         let [batch, steps, _] = noise.dims();
         let classes = y.dims()[1];
         // [B, T-1, K]: the label is fed at every step.
@@ -164,6 +178,31 @@ impl Generator {
         GeneratorOutput {
             poses: poses.reshape([batch, frames, pose_dim]),
             latents,
+            velocities,
+        }
+    }
+
+    /// The pose-space baseline: T LSTM steps on [xi_t, y, h_0] (a zero noise step
+    /// first, so T frames come from T - 1 noise steps as in the latent model), each
+    /// output mapped to a pose.
+    ///
+    /// y: [B, K], h0: [B, L], noise: [B, T-1, Z] -> poses [B, T, D] (also as
+    /// `latents`), velocities [B, T-1, D]
+    fn forward_pose_space(&self, y: Tensor<2>, h0: Tensor<2>, noise: Tensor<3>) -> GeneratorOutput {
+        let [batch, steps, width] = noise.dims();
+        let frames = steps + 1;
+        let device = noise.device();
+        let noise = Tensor::cat(vec![Tensor::zeros([batch, 1, width], &device), noise], 1);
+        let per_step = |t: Tensor<2>| {
+            let w = t.dims()[1];
+            t.unsqueeze_dim::<3>(1).expand([batch, frames, w])
+        };
+        let input = Tensor::cat(vec![noise, per_step(y), per_step(h0)], 2); // [B, T, Z+K+L]
+        let poses = self.head.forward(self.lstm.forward(input, false)); // [B, T, D]
+        let velocities = poses.clone().narrow(1, 1, steps) - poses.clone().narrow(1, 0, steps);
+        GeneratorOutput {
+            latents: poses.clone(),
+            poses,
             velocities,
         }
     }

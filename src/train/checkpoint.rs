@@ -211,6 +211,26 @@ pub fn write_checkpoint(
     })
 }
 
+/// Model and training keys added after format version 1 first shipped, with the value
+/// that means what their absence meant, so that older checkpoints still load.
+fn later_keys() -> [(&'static str, &'static str, serde_json::Value); 3] {
+    [
+        ("model", "pose_space", false.into()),
+        ("train", "latent_box_weight", 0.0.into()),
+        ("train", "finetune_decoder", false.into()),
+    ]
+}
+
+/// A parsed header with the keys of [`later_keys`] filled in where missing.
+fn with_later_keys(mut header: serde_json::Value) -> serde_json::Value {
+    for (section, key, value) in later_keys() {
+        if let Some(table) = header.get_mut(section).and_then(|s| s.as_object_mut()) {
+            table.entry(key).or_insert(value);
+        }
+    }
+    header
+}
+
 impl Checkpoint {
     /// Reads and verifies a checkpoint (magic, lengths, checksum, version, header).
     pub fn read(path: &Path) -> Result<Self, ModelError> {
@@ -231,7 +251,9 @@ impl Checkpoint {
             .filter(|&e| e <= body.len() as u64);
         let header_end = header_end.ok_or_else(truncated)? as usize;
         // A header that parses tells the truncated file apart from a corrupted one.
-        let header: Result<CheckpointHeader, _> = serde_json::from_slice(&body[16..header_end]);
+        let header: Result<CheckpointHeader, _> =
+            serde_json::from_slice::<serde_json::Value>(&body[16..header_end])
+                .and_then(|v| serde_json::from_value(with_later_keys(v)));
         let expected: u64 = header
             .as_ref()
             .map(|h| h.sections.iter().map(|s| s.len).sum::<u64>())

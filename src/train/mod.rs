@@ -271,7 +271,7 @@ fn bce_with_logits(logits: Tensor<2>, target_one: bool) -> Tensor<1> {
 }
 
 /// Cross-entropy of logits [N, K] against (soft or one-hot) targets [N, K] -> [1].
-fn cross_entropy(logits: Tensor<2>, targets: Tensor<2>) -> Tensor<1> {
+pub(crate) fn cross_entropy(logits: Tensor<2>, targets: Tensor<2>) -> Tensor<1> {
     let log_p = burn::tensor::activation::log_softmax(logits, 1);
     (log_p * targets).sum_dim(1).mean().neg()
 }

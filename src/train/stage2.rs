@@ -72,7 +72,7 @@ impl Trainer {
     /// One stage-2 iteration on a batch of real windows [B, T, D] (T >= 2); the fake
     /// clips have the same B and T. Losses: `d` (D's loss), and of the last G step
     /// `g_adv`, `c_adv` (C's adversarial term, 0 with true-label pairing),
-    /// `pose_smooth`, `latent_smooth`, `cycle`, `g_total`; and `c_acc`, C's accuracy on
+    /// `pose_smooth`, `latent_smooth`, `latent_box`, `cycle`, `g_total`; and `c_acc`, C's accuracy on
     /// the real batch (a metric, not a loss).
     pub fn stage2_step(&mut self, real: &Batch, rng: &mut TrainRng) -> Result<Losses, ModelError> {
         let [batch, frames, _] = real.poses.dims();
@@ -81,7 +81,7 @@ impl Trainer {
                 "stage 2 needs windows of at least 2 frames, got {batch} x {frames}"
             )));
         }
-        if !self.decoder_frozen {
+        if !self.decoder_frozen && !self.config.finetune_decoder {
             // Stage 2 trains only the LSTM, the v head, C and D (PAPER-NOTES). Freezing
             // also puts the decoder's BatchNorm on its running statistics.
             self.nets.generator.decoder.sync_running_stats();
@@ -152,10 +152,22 @@ impl Trainer {
             };
 
             // Eq. 4, per clip summed over time and features, averaged over the batch.
+            // The authors' code sums the latent term over the batch instead (32 times
+            // stronger at batch 32): on HDM05 that froze the clips (||v||^2 per clip fell
+            // to 0.007 within 400 iterations, the figures stood still). With the batch
+            // mean alone, a 1,000-step run let the latent wander out of the box
+            // U(-1,1)^L the decoder was pretrained on (||v||^2 per clip grew to 9) and the
+            // poses came apart; the box term below keeps it in.
             let steps = frames - 1;
             let dx = out.poses.clone().narrow(1, 1, steps) - out.poses.clone().narrow(1, 0, steps);
             let pose_smooth = dx.square().sum().div_scalar(batch as f64);
             let latent_smooth = out.velocities.square().sum().div_scalar(batch as f64);
+            let latent_box = if self.model.pose_space {
+                Tensor::zeros([1], &device) // no latent to keep in a box
+            } else {
+                let outside = (out.latents.clone().abs() - 1.0).clamp_min(0.0);
+                outside.square().sum().div_scalar(batch as f64)
+            };
 
             // Eq. 6 (C must recover y from G's clips) plus C's cross-entropy on real clips.
             let fake_logits = self.nets.classifier.forward(out.poses);
@@ -166,6 +178,7 @@ impl Trainer {
                 + c_adv.clone()
                 + pose_smooth.clone().mul_scalar(cfg.pose_smooth_weight)
                 + latent_smooth.clone().mul_scalar(cfg.latent_smooth_weight)
+                + latent_box.clone().mul_scalar(cfg.latent_box_weight)
                 + cycle.clone().mul_scalar(cfg.cycle_weight);
             let mut grads = total.backward();
             let g_grads = GradientsParams::from_module(&mut grads, &self.nets.generator);
@@ -182,6 +195,7 @@ impl Trainer {
                 losses.push("c_adv", c_adv);
                 losses.push("pose_smooth", pose_smooth);
                 losses.push("latent_smooth", latent_smooth);
+                losses.push("latent_box", latent_box);
                 losses.push("cycle", cycle);
                 losses.push("g_total", total);
                 losses

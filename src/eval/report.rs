@@ -1,0 +1,246 @@
+//! What `eval` measured, as `report.json` and as the tables of `report.md`.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+
+use serde::Serialize;
+
+/// A mean over repeats with its 95% half-width.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Interval {
+    pub mean: f64,
+    pub ci95: f64,
+}
+
+impl Interval {
+    pub fn of(values: &[f64]) -> Self {
+        let (mean, ci95) = super::stats::mean_ci95(values);
+        Self { mean, ci95 }
+    }
+}
+
+/// Per-class figures of one model (or of real data for the floor).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ClassScores {
+    /// Clips compared (real test windows, and as many generated clips).
+    pub clips: usize,
+    pub mmd_avg: f64,
+    pub mmd_seq: f64,
+    /// The recogniser's accuracy on this class's clips.
+    pub recogniser_accuracy: f64,
+    /// The jointly trained classifier C's accuracy on this class's clips (none for
+    /// the floor: real data have no C of their own).
+    pub classifier_accuracy: Option<f64>,
+}
+
+/// The same metrics between real train and real test clips: the best a model can do.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FloorScores {
+    pub mmd_avg: f64,
+    pub mmd_seq: f64,
+    /// FID of real train vs real test features (mean over repeats).
+    pub fid: f64,
+    pub fid_interval: Interval,
+    /// The recogniser's accuracy on real test clips.
+    pub accuracy: f64,
+    /// Of real test features.
+    pub diversity: Interval,
+    pub multimodality: Interval,
+    pub per_class: BTreeMap<String, ClassScores>,
+}
+
+/// 50/50 mixes of two classes: the recogniser's average probability of each.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MixScore {
+    pub a: String,
+    pub b: String,
+    pub p_a: f64,
+    pub p_b: f64,
+}
+
+/// Everything measured of one model.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ModelScores {
+    pub checkpoint: String,
+    pub mmd_avg: f64,
+    pub mmd_seq: f64,
+    /// FID of generated vs real test features (mean over repeats).
+    pub fid: f64,
+    pub fid_interval: Interval,
+    /// The recogniser's accuracy on generated clips (mean over repeats).
+    pub accuracy: f64,
+    pub accuracy_interval: Interval,
+    pub diversity: f64,
+    pub diversity_interval: Interval,
+    pub multimodality: f64,
+    pub multimodality_interval: Interval,
+    /// Table 2: the model's own classifier C on real test clips and on generated clips.
+    pub classifier_accuracy_real: f64,
+    pub classifier_accuracy_generated: f64,
+    pub per_class: BTreeMap<String, ClassScores>,
+    pub mixes: Vec<MixScore>,
+    /// Mean over the mixes of the smaller of the two probabilities.
+    pub mix_min_probability: f64,
+}
+
+/// `report.json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Report {
+    pub classes: Vec<String>,
+    pub data: String,
+    pub fps: f32,
+    /// Frames per compared clip.
+    pub frames: usize,
+    pub seed: u64,
+    pub repeats: usize,
+    pub recogniser_steps: usize,
+    pub real_floor: FloorScores,
+    /// Model name (its file stem) -> scores; the first `--model` is `model_order[0]`.
+    pub models: BTreeMap<String, ModelScores>,
+    /// Names in the order given on the command line.
+    pub model_order: Vec<String>,
+}
+
+fn f(v: f64) -> String {
+    if v.abs() >= 100.0 {
+        format!("{v:.1}")
+    } else {
+        format!("{v:.3}")
+    }
+}
+
+fn pm(i: &Interval) -> String {
+    format!("{} +- {}", f(i.mean), f(i.ci95))
+}
+
+impl Report {
+    /// `report.md`: the paper's Table 1 (MMD) and Table 2 (accuracy), the field's
+    /// table, per-class figures and the mixing check.
+    pub fn markdown(&self) -> String {
+        let mut s = String::new();
+        let floor = &self.real_floor;
+        let _ = writeln!(s, "# Evaluation report\n");
+        let _ = writeln!(
+            s,
+            "Data `{}`: {} classes, clips of {} frames at {} fps, normalised space; seed {}, \
+             {} repeats (mean +- 95% interval), recogniser trained {} steps on real train clips.\n",
+            self.data,
+            self.classes.len(),
+            self.frames,
+            self.fps,
+            self.seed,
+            self.repeats,
+            self.recogniser_steps
+        );
+        let _ = writeln!(s, "## Table 1: MMD to real test clips (lower is better)\n");
+        let _ = writeln!(s, "| | MMD_avg | MMD_seq | x floor (avg / seq) |");
+        let _ = writeln!(s, "|---|---|---|---|");
+        let _ = writeln!(
+            s,
+            "| real train vs test (floor) | {} | {} | 1.00 / 1.00 |",
+            f(floor.mmd_avg),
+            f(floor.mmd_seq)
+        );
+        for (name, m) in self.ordered() {
+            let _ = writeln!(
+                s,
+                "| {name} | {} | {} | {:.2} / {:.2} |",
+                f(m.mmd_avg),
+                f(m.mmd_seq),
+                m.mmd_avg / floor.mmd_avg,
+                m.mmd_seq / floor.mmd_seq
+            );
+        }
+        let _ = writeln!(s, "\n## Table 2: classification accuracy\n");
+        let _ = writeln!(
+            s,
+            "| | own C on real test | own C on generated | recogniser on real test | recogniser on generated |"
+        );
+        let _ = writeln!(s, "|---|---|---|---|---|");
+        for (name, m) in self.ordered() {
+            let _ = writeln!(
+                s,
+                "| {name} | {} | {} | {} | {} |",
+                f(m.classifier_accuracy_real),
+                f(m.classifier_accuracy_generated),
+                f(floor.accuracy),
+                pm(&m.accuracy_interval)
+            );
+        }
+        let _ = writeln!(s, "\n## The field's protocol (recogniser features)\n");
+        let _ = writeln!(s, "| | FID | accuracy | diversity | multimodality |");
+        let _ = writeln!(s, "|---|---|---|---|---|");
+        let _ = writeln!(
+            s,
+            "| real (train vs test) | {} | {} | {} | {} |",
+            pm(&floor.fid_interval),
+            f(floor.accuracy),
+            pm(&floor.diversity),
+            pm(&floor.multimodality)
+        );
+        for (name, m) in self.ordered() {
+            let _ = writeln!(
+                s,
+                "| {name} | {} | {} | {} | {} |",
+                pm(&m.fid_interval),
+                pm(&m.accuracy_interval),
+                pm(&m.diversity_interval),
+                pm(&m.multimodality_interval)
+            );
+        }
+        let _ = writeln!(
+            s,
+            "\n## Per class: MMD_avg / MMD_seq / recogniser accuracy\n"
+        );
+        let mut header = String::from("| class | clips | floor |");
+        let mut rule = String::from("|---|---|---|");
+        for name in &self.model_order {
+            let _ = write!(header, " {name} |");
+            rule.push_str("---|");
+        }
+        let _ = writeln!(s, "{header}\n{rule}");
+        for class in &self.classes {
+            let Some(fc) = floor.per_class.get(class) else {
+                continue;
+            };
+            let cell = |c: &ClassScores| {
+                format!(
+                    "{} / {} / {}",
+                    f(c.mmd_avg),
+                    f(c.mmd_seq),
+                    f(c.recogniser_accuracy)
+                )
+            };
+            let mut row = format!("| {class} | {} | {} |", fc.clips, cell(fc));
+            for (_, m) in self.ordered() {
+                let c = m.per_class.get(class).map(cell).unwrap_or_default();
+                let _ = write!(row, " {c} |");
+            }
+            let _ = writeln!(s, "{row}");
+        }
+        let _ = writeln!(
+            s,
+            "\n## 50/50 mixes: the recogniser's mean probability of each class\n"
+        );
+        for (name, m) in self.ordered() {
+            let both = m
+                .mixes
+                .iter()
+                .filter(|x| x.p_a >= 0.25 && x.p_b >= 0.25)
+                .count();
+            let _ = writeln!(
+                s,
+                "- {name}: mean of the smaller probability {}; both classes at 0.25 or more in {both} of {} pairs",
+                f(m.mix_min_probability),
+                m.mixes.len()
+            );
+        }
+        s
+    }
+
+    fn ordered(&self) -> impl Iterator<Item = (&String, &ModelScores)> {
+        self.model_order
+            .iter()
+            .filter_map(|n| self.models.get(n).map(|m| (n, m)))
+    }
+}

@@ -1,0 +1,149 @@
+//! The evaluation protocol on real HDM05 data: the recogniser learns the actions, and
+//! `eval` writes the report a user reads, with the real floor beside the model.
+
+mod common;
+
+use motion_studio::dataset::{DataConfig, Dataset, Split};
+use motion_studio::eval::protocol::{EvalRequest, STRIDE, run};
+use motion_studio::eval::real::class_windows;
+use motion_studio::eval::recogniser::{Recogniser, RecogniserConfig};
+use motion_studio::train::checkpoint::DataInfo;
+use motion_studio::train::session::training_set;
+
+#[test]
+fn recogniser_trained_briefly_on_hdm05_train_beats_chance_on_test() {
+    let config = DataConfig {
+        fps: 15.0,
+        ..DataConfig::default()
+    };
+    let ds = Dataset::load(&common::hdm05(), &config).unwrap();
+    let frames = 32;
+    let set = training_set(&ds, frames).unwrap();
+    let info = DataInfo::from_training_set(&set);
+    let recogniser = Recogniser::train(
+        &set,
+        &RecogniserConfig {
+            steps: 250,
+            window: frames,
+            ..RecogniserConfig::default()
+        },
+        &mut |_, loss| assert!(loss.is_finite()),
+    );
+    let (mut clips, mut labels) = (Vec::new(), Vec::new());
+    for c in 0..ds.classes.len() {
+        let w = class_windows(&ds, Split::Test, c, frames, STRIDE, &info);
+        labels.extend(std::iter::repeat_n(c, w.len() / (frames * ds.dim())));
+        clips.extend(w);
+    }
+    let predicted = recogniser
+        .recognise(&clips, frames, ds.dim())
+        .predictions(ds.classes.len());
+    let hits = predicted
+        .iter()
+        .zip(&labels)
+        .filter(|(p, l)| p == l)
+        .count();
+    let accuracy = hits as f64 / labels.len() as f64;
+    let chance = 1.0 / ds.classes.len() as f64;
+    assert!(
+        accuracy > 4.0 * chance,
+        "test accuracy {accuracy:.3} over {} windows of other actors (chance {chance:.3})",
+        labels.len()
+    );
+}
+
+#[test]
+fn eval_writes_report_json_md_and_plots_with_the_real_floor() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = common::train_tiny(&dir.path().join("run"), None);
+    let baseline = dir.path().join("baseline.ckpt");
+    std::fs::copy(&model, &baseline).unwrap();
+    let out = dir.path().join("eval");
+    let request = EvalRequest {
+        models: vec![model, baseline],
+        data: common::hdm05(),
+        out: out.clone(),
+        samples: 12,
+        seed: 1,
+        repeats: 3,
+        recogniser_steps: 30,
+    };
+    let mut lines = Vec::new();
+    let report = run(&request, &mut |l| lines.push(l.to_string())).unwrap();
+    assert!(
+        lines.iter().any(|l| l.starts_with("real floor")),
+        "{lines:?}"
+    );
+
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(json["classes"].as_array().unwrap().len(), 11);
+    for key in ["mmd_avg", "mmd_seq", "fid"] {
+        let v = json["real_floor"][key].as_f64().unwrap();
+        assert!(v.is_finite() && v > 0.0, "floor {key} = {v}");
+    }
+    // The same weights under two names score identically: the generated sets depend
+    // on the seed only, not on the order of the models.
+    let (a, b) = (&json["models"]["checkpoint"], &json["models"]["baseline"]);
+    for key in [
+        "mmd_avg",
+        "mmd_seq",
+        "fid",
+        "accuracy",
+        "diversity",
+        "multimodality",
+    ] {
+        let v = a[key].as_f64().unwrap_or(f64::NAN);
+        assert!(v.is_finite(), "{key} = {v}");
+        assert_eq!(a[key], b[key], "{key}");
+    }
+    assert_eq!(a["per_class"].as_object().unwrap().len(), 11);
+    assert_eq!(
+        a["mixes"].as_array().unwrap().len(),
+        55,
+        "every pair of 11 classes"
+    );
+    assert_eq!(report.model_order, ["checkpoint", "baseline"]);
+
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    for needle in [
+        "Table 1",
+        "Table 2",
+        "real train vs test (floor)",
+        "| checkpoint |",
+        "| baseline |",
+        "squat",
+    ] {
+        assert!(md.contains(needle), "report.md lacks {needle:?}:\n{md}");
+    }
+    let png = image::open(out.join("diversity_checkpoint.png"))
+        .unwrap()
+        .to_rgb8();
+    assert_eq!(png.width(), 1280);
+    let inked = png.pixels().filter(|p| p.0 != [255, 255, 255]).count();
+    assert!(
+        inked > 10_000,
+        "the diversity plot is nearly blank ({inked} pixels)"
+    );
+}
+
+#[test]
+fn eval_on_another_data_set_names_both_class_lists() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = common::train_tiny(&dir.path().join("run"), Some(2));
+    let request = EvalRequest {
+        models: vec![model],
+        data: common::bandai2(),
+        out: dir.path().join("eval"),
+        samples: 4,
+        seed: 0,
+        repeats: 1,
+        recogniser_steps: 1,
+    };
+    let err = run(&request, &mut |_| {}).unwrap_err();
+    assert!(
+        err.contains("bandai2") && err.contains("squat"),
+        "unclear error: {err}"
+    );
+    assert!(!dir.path().join("eval/report.json").exists());
+}
