@@ -106,6 +106,24 @@ fn bad_input_exits_non_zero_with_one_line_and_writes_nothing() {
         vec!["convert", dir.path().to_str().unwrap(), "x.json"],
         vec!["convert", bad.to_str().unwrap(), "x.txt"],
         vec!["data", "inspect", "/no/such/folder"],
+        vec![
+            "eval",
+            "--model",
+            "/no/such.ckpt",
+            "--data",
+            "/no/such/folder",
+            "--out",
+            "/tmp/x",
+        ],
+        vec![
+            "eval",
+            "--model",
+            bad.to_str().unwrap(),
+            "--data",
+            "/no/such/folder",
+            "--out",
+            "/tmp/x",
+        ],
     ] {
         let o = run(&args);
         assert!(!o.status.success(), "{args:?}");

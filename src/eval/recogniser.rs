@@ -19,7 +19,9 @@ use crate::model::classifier::SequenceNetConfig;
 use crate::train::data::{one_hot, seeded_rng};
 use crate::train::{TrainingSet, cross_entropy};
 
-/// How the recogniser is trained.
+/// How the recogniser is trained. It sees velocities scaled to unit rms (see
+/// [`ModelConfig::velocity_scale`](crate::model::ModelConfig)), so it tells moving
+/// clips from still ones.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RecogniserConfig {
     /// BiLSTM units per direction.
@@ -97,7 +99,9 @@ impl Recogniser {
         let device = training_device();
         device.seed(config.seed);
         let classes = set.classes();
+        let velocity_scale = 1.0 / set.velocity_rms().max(1e-6);
         let mut net = Classifier {
+            velocity_scale,
             net: SequenceNetConfig {
                 d_input: 2 * set.dim,
                 hidden: config.hidden,

@@ -73,12 +73,13 @@ impl SequenceNet {
     }
 }
 
-/// Per-step positions and velocities: x: [B, T, D] -> [B, T-1, 2D] = [x_t, x_{t+1} - x_t].
-pub fn motion_features(x: Tensor<3>) -> Tensor<3> {
+/// Per-step positions and velocities, the velocities times `velocity_scale`:
+/// x: [B, T, D] -> [B, T-1, 2D] = [x_t, s (x_{t+1} - x_t)].
+pub fn motion_features(x: Tensor<3>, velocity_scale: f64) -> Tensor<3> {
     let steps = x.dims()[1] - 1;
     let now = x.clone().narrow(1, 0, steps);
     let next = x.narrow(1, 1, steps);
-    Tensor::cat(vec![now.clone(), next - now], 2)
+    Tensor::cat(vec![now.clone(), (next - now).mul_scalar(velocity_scale)], 2)
 }
 
 /// C: sequence -> class logits.
@@ -86,16 +87,18 @@ pub fn motion_features(x: Tensor<3>) -> Tensor<3> {
 pub struct Classifier {
     /// BiLSTM + head with K outputs.
     pub net: SequenceNet,
+    /// See [`ModelConfig::velocity_scale`](super::ModelConfig).
+    pub velocity_scale: f64,
 }
 
 impl Classifier {
     /// x: [B, T, D] (T >= 2) -> logits [B, K]
     pub fn forward(&self, x: Tensor<3>) -> Tensor<2> {
-        self.net.forward(motion_features(x))
+        self.net.forward(motion_features(x, self.velocity_scale))
     }
 
     /// x: [B, T, D] -> head features [B, head_hidden] (see [`SequenceNet::embed`])
     pub fn embed(&self, x: Tensor<3>) -> Tensor<2> {
-        self.net.embed(motion_features(x))
+        self.net.embed(motion_features(x, self.velocity_scale))
     }
 }

@@ -60,6 +60,14 @@ pub struct ModelConfig {
     /// the LSTM at every step beside the noise and the label, as this clip's seed.
     #[config(default = false)]
     pub pose_space: bool,
+    /// C and D see [x_t, s (x_{t+1} - x_t)] with this s. 1 is the paper's raw
+    /// difference; 0 asks `train` to measure s = 1 / rms(x_{t+1} - x_t) on the train
+    /// clips, so velocities reach C and D at the scale of the (z-scored) poses. At 15 fps
+    /// HDM05's frame differences have an rms of 0.14: at s = 1, D was slow to notice
+    /// that G's clips stood still (theirs moved 80 times less than real ones, and
+    /// D's loss stayed at 1.33).
+    #[config(default = 1.0)]
+    pub velocity_scale: f64,
     /// |v_t| is clipped to this (per coordinate).
     #[config(default = 1.0)]
     pub v_clip: f64,
@@ -94,6 +102,12 @@ impl ModelConfig {
         ];
         if let Some((name, _)) = sizes.iter().find(|(_, v)| *v == 0) {
             return Err(format!("model size `{name}` must be at least 1"));
+        }
+        if !(self.velocity_scale.is_finite() && self.velocity_scale > 0.0) {
+            return Err(format!(
+                "velocity_scale must be positive, got {}",
+                self.velocity_scale
+            ));
         }
         if !(self.v_clip.is_finite() && self.v_clip > 0.0) {
             return Err(format!("v_clip must be positive, got {}", self.v_clip));
@@ -130,9 +144,11 @@ impl ModelConfig {
             generator: self.init_generator(device),
             classifier: Classifier {
                 net: seq(0, self.classes).init(device),
+                velocity_scale: self.velocity_scale,
             },
             discriminator: Discriminator {
                 net: seq(self.classes, 1).init(device),
+                velocity_scale: self.velocity_scale,
             },
             critic: CriticConfig {
                 pose_dim: self.pose_dim,

@@ -169,6 +169,22 @@ impl TrainingSet {
         self.class_names.len()
     }
 
+    /// The root mean square of x_{t+1} - x_t over every pair of consecutive frames of
+    /// every clip (normalised features).
+    pub fn velocity_rms(&self) -> f64 {
+        let (mut sum, mut n) = (0.0f64, 0usize);
+        for clip in &self.clips {
+            let frames: Vec<&[f32]> = clip.features.chunks(self.dim).collect();
+            for pair in frames.windows(2) {
+                for (a, b) in pair[0].iter().zip(pair[1]) {
+                    sum += ((b - a) as f64).powi(2);
+                    n += 1;
+                }
+            }
+        }
+        (sum / n.max(1) as f64).sqrt()
+    }
+
     /// Checks the invariants the batch samplers rely on.
     pub fn validate(&self) -> Result<(), ModelError> {
         let bad = |m: String| Err(ModelError::Data(m));

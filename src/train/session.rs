@@ -153,7 +153,11 @@ pub fn run(
     let set = training_set(&ds, config.train.window).map_err(|e| e.to_string())?;
     let mut data_info = DataInfo::from_training_set(&set);
     data_info.rest_offsets = ds.rest_offsets().iter().map(|v| v.to_array()).collect();
-    let model = config.model_config(set.classes(), set.dim)?;
+    let mut model = config.model_config(set.classes(), set.dim)?;
+    if model.velocity_scale == 0.0 {
+        // Measured, so the same data give the same value and --resume finds it again.
+        model.velocity_scale = 1.0 / set.velocity_rms().max(1e-6);
+    }
 
     std::fs::create_dir_all(&request.out).map_err(|e| format!("{}: {e}", request.out.display()))?;
     let checkpoint = request.out.join(CHECKPOINT_FILE);
