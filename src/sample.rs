@@ -19,6 +19,11 @@ use crate::train::ModelError;
 use crate::train::checkpoint::{Checkpoint, DataInfo};
 use crate::train::data::{seeded_rng, standard_normal, uniform};
 
+/// The sampler holds a residual model's latent path in [-1, 1]^L, the box its decoder
+/// was pretrained on (see [`Generator::forward_bounded`]): training windows are short
+/// (16 frames for the shipped model) and past them the path can leave the box.
+pub const LATENT_BOUND: f64 = 1.0;
+
 /// Shortest clip [`Sampler::sample`] makes.
 pub const MIN_FRAMES: usize = 8;
 /// Longest clip [`Sampler::sample`] makes.
@@ -180,10 +185,11 @@ impl Sampler {
             xi.extend(standard_normal(&mut rng, (frames - 1) * noise));
         }
         let device = &self.device;
-        let out = self.generator.forward(
+        let out = self.generator.forward_bounded(
             Tensor::from_data(TensorData::new(y, [batch, classes]), device),
             Tensor::from_data(TensorData::new(h0, [batch, latent]), device),
             Tensor::from_data(TensorData::new(xi, [batch, frames - 1, noise]), device),
+            Some(LATENT_BOUND),
         );
         // L, or D for the pose-space baseline (its path is its poses).
         let latent = out.latents.dims()[2];

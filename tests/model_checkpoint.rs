@@ -156,8 +156,8 @@ fn a_model_of_another_size_is_a_clear_error() {
 
 #[test]
 fn a_checkpoint_written_before_the_baseline_and_box_options_still_loads() {
-    // Format 1 as first shipped: the header had no `pose_space`, `latent_box_weight`
-    // or `finetune_decoder`. Rebuild such a file byte for byte from a current one.
+    // Format 1 as first shipped: the header had no `pose_space`, `velocity_scale`,
+    // `latent_box_weight` or `finetune_decoder`. Rebuild such a file from a current one.
     let data = synthetic_set(2);
     let info = DataInfo::from_training_set(&data);
     let dir = tempfile::tempdir().unwrap();
@@ -166,11 +166,9 @@ fn a_checkpoint_written_before_the_baseline_and_box_options_still_loads() {
     let bytes = std::fs::read(&path).unwrap();
     let len = u64::from_le_bytes(bytes[8..16].try_into().unwrap()) as usize;
     let mut header: serde_json::Value = serde_json::from_slice(&bytes[16..16 + len]).unwrap();
-    header["model"]
-        .as_object_mut()
-        .unwrap()
-        .remove("pose_space")
-        .unwrap();
+    let model = header["model"].as_object_mut().unwrap();
+    model.remove("pose_space").unwrap();
+    model.remove("velocity_scale").unwrap();
     let train = header["train"].as_object_mut().unwrap();
     train.remove("latent_box_weight").unwrap();
     train.remove("finetune_decoder").unwrap();
@@ -186,6 +184,10 @@ fn a_checkpoint_written_before_the_baseline_and_box_options_still_loads() {
 
     let c = Checkpoint::read(&old_path).unwrap();
     assert!(!c.header.model.pose_space);
+    assert_eq!(
+        c.header.model.velocity_scale, 1.0,
+        "absent meant raw differences"
+    );
     assert_eq!(
         c.header.train.latent_box_weight, 0.0,
         "absent meant no box term"

@@ -113,6 +113,42 @@ fn residual_latents_step_by_clipped_velocities_from_h0() {
 }
 
 #[test]
+fn a_bounded_path_stays_in_the_box_and_matches_the_free_one_inside_it() {
+    let device = inference_device();
+    let cfg = tiny_model(); // v_clip 1: a free path of 60 steps leaves [-1, 1]
+    let mut generator = cfg.init_generator(&device);
+    generator.head.weight =
+        burn::module::Param::from_tensor(generator.head.weight.val().mul_scalar(50.0));
+    let (y, h0, xi) = inputs(2, 60, cfg.latent, cfg.noise, 8);
+    let free = generator.forward(y.clone(), h0.clone(), xi.clone());
+    let bounded = generator.forward_bounded(y, h0, xi, Some(1.0));
+    let (hf, hb) = (values(free.latents), values(bounded.latents));
+    assert!(
+        hf.iter().any(|v| v.abs() > 1.0),
+        "the free path must leave the box"
+    );
+    assert!(
+        hb.iter().all(|v| v.abs() <= 1.0),
+        "the bounded path stays in it"
+    );
+    // Until the free path first leaves the box, both paths (and poses) agree.
+    let latent = cfg.latent;
+    let first_out = (0..60)
+        .find(|&t| (0..latent).any(|l| hf[t * latent + l].abs() > 1.0))
+        .unwrap();
+    assert!(first_out > 0);
+    let (pf, pb) = (values(free.poses), values(bounded.poses));
+    for t in 0..first_out {
+        for k in 0..DIM {
+            assert!(
+                (pf[t * DIM + k] - pb[t * DIM + k]).abs() < 1e-5,
+                "frame {t}"
+            );
+        }
+    }
+}
+
+#[test]
 fn plain_latents_report_their_differences_as_velocities() {
     let device = inference_device();
     let cfg = tiny_model().with_residual(false);

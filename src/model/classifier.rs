@@ -79,7 +79,10 @@ pub fn motion_features(x: Tensor<3>, velocity_scale: f64) -> Tensor<3> {
     let steps = x.dims()[1] - 1;
     let now = x.clone().narrow(1, 0, steps);
     let next = x.narrow(1, 1, steps);
-    Tensor::cat(vec![now.clone(), (next - now).mul_scalar(velocity_scale)], 2)
+    Tensor::cat(
+        vec![now.clone(), (next - now).mul_scalar(velocity_scale)],
+        2,
+    )
 }
 
 /// C: sequence -> class logits.

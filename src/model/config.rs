@@ -63,7 +63,7 @@ pub struct ModelConfig {
     /// C and D see [x_t, s (x_{t+1} - x_t)] with this s. 1 is the paper's raw
     /// difference; 0 asks `train` to measure s = 1 / rms(x_{t+1} - x_t) on the train
     /// clips, so velocities reach C and D at the scale of the (z-scored) poses. At 15 fps
-    /// HDM05's frame differences have an rms of 0.14: at s = 1, D was slow to notice
+    /// HDM05's frame differences have an rms of 0.13: at s = 1, D was slow to notice
     /// that G's clips stood still (theirs moved 80 times less than real ones, and
     /// D's loss stayed at 1.33).
     #[config(default = 1.0)]

@@ -139,6 +139,21 @@ impl Generator {
     /// noise: [B, T-1, Z] (N(0, I)) -> poses [B, T, D], latents [B, T, L],
     /// velocities [B, T-1, L]
     pub fn forward(&self, y: Tensor<2>, h0: Tensor<2>, noise: Tensor<3>) -> GeneratorOutput {
+        self.forward_bounded(y, h0, noise, None)
+    }
+
+    /// [`forward`](Self::forward), with the residual latent path held inside
+    /// [-bound, bound]^L step by step, h_{t+1} = clamp(h_t + v_t), when `bound` is
+    /// given; `velocities` are then the steps taken, h_{t+1} - h_t. Sampling uses it:
+    /// beyond the training window nothing keeps the path in the box the decoder
+    /// knows, and outside it the decoder extrapolates linearly (figures grow limbs).
+    pub fn forward_bounded(
+        &self,
+        y: Tensor<2>,
+        h0: Tensor<2>,
+        noise: Tensor<3>,
+        bound: Option<f64>,
+    ) -> GeneratorOutput {
         if self.pose_space {
             return self.forward_pose_space(y, h0, noise);
         }
@@ -158,9 +173,20 @@ impl Generator {
         let h0_3 = h0.unsqueeze_dim::<3>(1); // [B, 1, L]
         let (latents, velocities) = if self.residual {
             let v = step.clamp(-self.v_clip, self.v_clip);
-            // h_{t+1} = h_t + v_t, i.e. h_0 plus the running sum of the steps.
-            let path = h0_3.clone() + v.clone().cumsum(1);
-            (Tensor::cat(vec![h0_3, path], 1), v)
+            if let Some(b) = bound {
+                let mut path = vec![h0_3.clamp(-b, b)];
+                for t in 0..steps {
+                    let next = (path[t].clone() + v.clone().narrow(1, t, 1)).clamp(-b, b);
+                    path.push(next);
+                }
+                let latents = Tensor::cat(path, 1);
+                let v = latents.clone().narrow(1, 1, steps) - latents.clone().narrow(1, 0, steps);
+                (latents, v)
+            } else {
+                // h_{t+1} = h_t + v_t, i.e. h_0 plus the running sum of the steps.
+                let path = h0_3.clone() + v.clone().cumsum(1);
+                (Tensor::cat(vec![h0_3, path], 1), v)
+            }
         } else {
             let latents = Tensor::cat(vec![h0_3, step], 1);
             let v = latents.clone().narrow(1, 1, steps) - latents.clone().narrow(1, 0, steps);
