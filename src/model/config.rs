@@ -219,10 +219,9 @@ pub struct TrainConfig {
     #[config(default = 0.01)]
     pub cycle_weight: f64,
     /// false: stage 2 freezes the pretrained decoder (the authors' code); true: it goes
-    /// on training with G at the stage-2 learning rate. On HDM05 with the decoder
-    /// frozen, D told decoded frames from real ones within 500 iterations (its loss
-    /// fell from 1.3 to 0.02) while the pose-space baseline, with no decoder, held
-    /// D at 1.26: frozen, the decoder's pose manifold bounds what G can reach.
+    /// on training with G at the stage-2 learning rate (needed when stage 1 is
+    /// skipped, the no-pretraining ablation). Tried on HDM05 after pretraining, it
+    /// kept D and G balanced but the figures lost their shape within 750 iterations.
     #[config(default = false)]
     pub finetune_decoder: bool,
     /// true: pair real clips with the classifier's label y~ = C(x) (the paper's eq. 5);
