@@ -30,8 +30,10 @@ fn recogniser_trained_briefly_on_hdm05_train_beats_chance_on_test() {
         &mut |_, loss| assert!(loss.is_finite()),
     );
     let (mut clips, mut labels) = (Vec::new(), Vec::new());
-    for c in 0..ds.classes.len() {
-        let w = class_windows(&ds, Split::Test, c, frames, STRIDE, &info);
+    for (c, w) in class_windows(&ds, Split::Test, frames, STRIDE, &info)
+        .into_iter()
+        .enumerate()
+    {
         labels.extend(std::iter::repeat_n(c, w.len() / (frames * ds.dim())));
         clips.extend(w);
     }

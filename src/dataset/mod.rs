@@ -286,6 +286,19 @@ impl Dataset {
     /// `frames` give one window, padded by holding their last pose.
     /// Returns `(windows * frames * dim values, class of each window)`.
     pub fn windows(&self, split: Split, frames: usize, stride: usize) -> (Vec<f32>, Vec<usize>) {
+        let (mut data, labels) = self.raw_windows(split, frames, stride);
+        self.stats.normalise(&mut data);
+        (data, labels)
+    }
+
+    /// [`windows`](Self::windows) left un-normalised, for a caller with statistics of
+    /// its own (a model's). Empty clips give no window.
+    pub fn raw_windows(
+        &self,
+        split: Split,
+        frames: usize,
+        stride: usize,
+    ) -> (Vec<f32>, Vec<usize>) {
         let dim = self.dim();
         let stride = stride.max(1);
         let mut data = Vec::new();
@@ -293,14 +306,15 @@ impl Dataset {
         for s in self.split(split) {
             let padded = features::pad_by_holding(&s.features, dim, frames);
             let have = padded.len() / dim;
+            if have < frames {
+                continue;
+            }
             let mut starts: Vec<usize> = (0..=have - frames).step_by(stride).collect();
-            if *starts.last().expect("at least one start") != have - frames {
+            if starts.last() != Some(&(have - frames)) {
                 starts.push(have - frames);
             }
             for start in starts {
-                let mut w = padded[start * dim..(start + frames) * dim].to_vec();
-                self.stats.normalise(&mut w);
-                data.extend(w);
+                data.extend_from_slice(&padded[start * dim..(start + frames) * dim]);
                 labels.push(s.class);
             }
         }

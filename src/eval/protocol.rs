@@ -132,6 +132,25 @@ fn accuracy(predicted: &[usize], labels: &[usize]) -> f64 {
     hits as f64 / labels.len().max(1) as f64
 }
 
+/// The accuracy on the clips labelled `class` alone.
+fn class_accuracy(predicted: &[usize], labels: &[usize], class: usize) -> f64 {
+    let (mut hits, mut n) = (0usize, 0usize);
+    for (p, l) in predicted.iter().zip(labels).filter(|(_, l)| **l == class) {
+        n += 1;
+        hits += usize::from(p == l);
+    }
+    hits as f64 / n.max(1) as f64
+}
+
+/// The real test clips every model is compared with, pooled over classes.
+struct TestSet<'a> {
+    /// Normalised clips, class-major.
+    clips: &'a [f32],
+    labels: &'a [usize],
+    /// The recogniser's features of `clips`.
+    features: &'a [f32],
+}
+
 /// Class-major concatenation and labels.
 fn pooled(sets: &[Vec<f32>], per_clip: usize) -> (Vec<f32>, Vec<usize>) {
     let mut all = Vec::new();
@@ -246,13 +265,7 @@ pub fn run(request: &EvalRequest, progress: &mut dyn FnMut(&str)) -> Result<Repo
         let seq = e(mmd::mmd_seq(&real.train[c], &real.test[c], frames, dim))?;
         floor_avg.push(avg);
         floor_seq.push(seq);
-        let mine: Vec<usize> = (0..test_labels.len())
-            .filter(|&i| test_labels[i] == c)
-            .collect();
-        let class_acc = accuracy(
-            &mine.iter().map(|&i| test_pred[i]).collect::<Vec<_>>(),
-            &vec![c; mine.len()],
-        );
+        let class_acc = class_accuracy(&test_pred, &test_labels, c);
         floor_class.insert(
             ds.classes[c].clone(),
             ClassScores {
@@ -313,7 +326,11 @@ pub fn run(request: &EvalRequest, progress: &mut dyn FnMut(&str)) -> Result<Repo
             &counts,
             frames,
             &recogniser,
-            (&test_rec.features, &test_all),
+            &TestSet {
+                clips: &test_all,
+                labels: &test_labels,
+                features: &test_rec.features,
+            },
             &ds.classes,
         )?;
         progress(&format!(
@@ -350,14 +367,12 @@ fn real_sets(
     let per_clip = frames * ds.dim();
     let mut test = Vec::new();
     let mut train = Vec::new();
-    let mut train_pool = Vec::new();
-    for c in 0..ds.classes.len() {
-        let all_test = class_windows(ds, Split::Test, c, frames, STRIDE, info);
-        let n = (all_test.len() / per_clip).min(samples);
-        let t = subset(&all_test, per_clip, n, rng);
-        let all_train = class_windows(ds, Split::Train, c, frames, STRIDE, info);
-        train.push(subset(&all_train, per_clip, n, rng));
-        train_pool.push(all_train);
+    let all_test = class_windows(ds, Split::Test, frames, STRIDE, info);
+    let train_pool = class_windows(ds, Split::Train, frames, STRIDE, info);
+    for (class_test, class_train) in all_test.iter().zip(&train_pool) {
+        let n = (class_test.len() / per_clip).min(samples);
+        let t = subset(class_test, per_clip, n, rng);
+        train.push(subset(class_train, per_clip, n, rng));
         test.push(t);
     }
     RealSets {
@@ -383,16 +398,15 @@ fn score_model(
     counts: &[usize],
     frames: usize,
     recogniser: &Recogniser,
-    (test_features, test_all): (&[f32], &[f32]),
+    test: &TestSet,
     class_names: &[String],
 ) -> Result<ModelScores, String> {
     let classes = counts.len();
     let dim = cand.sampler.model.pose_dim;
     let per_clip = frames * dim;
-    let (_, test_labels) = pooled(&real.test, per_clip);
     let own_real = accuracy(
-        &classify(&cand.classifier, test_all, frames, dim),
-        &test_labels,
+        &classify(&cand.classifier, test.clips, frames, dim),
+        test.labels,
     );
     let mut per_class = BTreeMap::new();
     let (mut avgs, mut seqs) = (Vec::new(), Vec::new());
@@ -404,7 +418,7 @@ fn score_model(
         let rec = recogniser.recognise(&all, frames, dim);
         let pred = rec.predictions(classes);
         let mut rr = seeded_rng(request.seed ^ (0xd1e5_0000 + r as u64));
-        fids.push(e(fid::fid(&rec.features, test_features, rec.feature_dim))?);
+        fids.push(e(fid::fid(&rec.features, test.features, rec.feature_dim))?);
         accs.push(accuracy(&pred, &labels));
         divs.push(e(stats::diversity(
             &rec.features,
@@ -434,17 +448,14 @@ fn score_model(
             let seq = e(mmd::mmd_seq(&generated[c], &real.test[c], frames, dim))?;
             avgs.push(avg);
             seqs.push(seq);
-            let mine: Vec<usize> = (0..labels.len()).filter(|&i| labels[i] == c).collect();
-            let pick = |p: &[usize]| mine.iter().map(|&i| p[i]).collect::<Vec<_>>();
-            let target = vec![c; mine.len()];
             per_class.insert(
                 class_names[c].clone(),
                 ClassScores {
                     clips: counts[c],
                     mmd_avg: avg,
                     mmd_seq: seq,
-                    recogniser_accuracy: accuracy(&pick(&pred), &target),
-                    classifier_accuracy: Some(accuracy(&pick(&own), &target)),
+                    recogniser_accuracy: class_accuracy(&pred, &labels, c),
+                    classifier_accuracy: Some(class_accuracy(&own, &labels, c)),
                 },
             );
             bands.push(Band {

@@ -3,41 +3,32 @@
 
 use rand::seq::SliceRandom;
 
-use crate::dataset::{Dataset, Split, features};
+use crate::dataset::{Dataset, Split};
 use crate::train::TrainRng;
 use crate::train::checkpoint::DataInfo;
 
-/// Every window of `frames` frames of `class` in `split`, starting every `stride`
-/// frames (the clip's end always included; a shorter clip padded by holding its last
-/// pose), normalised with the model's statistics: `windows * frames * dim` values.
+/// Per class, every window of `frames` frames of `split` ([`Dataset::raw_windows`]:
+/// starting every `stride` frames, the clip's end included, a shorter clip padded by
+/// holding its last pose), normalised with the model's statistics:
+/// `windows * frames * dim` values each.
 pub fn class_windows(
     ds: &Dataset,
     split: Split,
-    class: usize,
     frames: usize,
     stride: usize,
     info: &DataInfo,
-) -> Vec<f32> {
+) -> Vec<Vec<f32>> {
     let dim = ds.dim();
-    let mut out = Vec::new();
-    for sample in ds.split(split).filter(|s| s.class == class) {
-        let padded = features::pad_by_holding(&sample.features, dim, frames);
-        let have = padded.len() / dim;
-        if have < frames {
-            continue; // an empty clip
-        }
-        let mut starts: Vec<usize> = (0..=have - frames).step_by(stride.max(1)).collect();
-        if starts.last() != Some(&(have - frames)) {
-            starts.push(have - frames);
-        }
-        for start in starts {
-            out.extend(
-                padded[start * dim..(start + frames) * dim]
-                    .iter()
-                    .enumerate()
-                    .map(|(i, v)| (v - info.norm_mean[i % dim]) / info.norm_std[i % dim]),
-            );
-        }
+    let per_window = frames * dim;
+    let (raw, labels) = ds.raw_windows(split, frames, stride);
+    let mut out = vec![Vec::new(); ds.classes.len()];
+    for (window, &class) in raw.chunks(per_window).zip(&labels) {
+        out[class].extend(
+            window
+                .iter()
+                .enumerate()
+                .map(|(i, v)| (v - info.norm_mean[i % dim]) / info.norm_std[i % dim]),
+        );
     }
     out
 }
