@@ -7,17 +7,15 @@
 
 pub mod clip;
 pub mod dataset;
-pub mod error;
 pub mod eval;
 pub mod export;
-pub mod formats;
-pub mod kinematics;
 pub mod render;
-pub mod rotation;
-pub mod skeleton;
 pub mod studio;
 
-pub use error::{Error, ParseError, Result};
+// The readers, skeleton and kinematics live in their own crate (fast to build and
+// fuzz); re-exported so `motion_studio::formats` and `crate::formats` keep working.
+pub use motion_formats::{Error, ParseError, Result};
+pub use motion_formats::{error, formats, kinematics, rotation, skeleton};
 pub mod device;
 pub mod model;
 pub mod sample;
