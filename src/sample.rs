@@ -14,7 +14,7 @@ use burn::prelude::*;
 
 use crate::clip::Clip;
 use crate::device::inference_device;
-use crate::model::{Generator, ModelConfig};
+use crate::model::{Generator, InferenceGenerator, ModelConfig};
 use crate::train::ModelError;
 use crate::train::checkpoint::{Checkpoint, DataInfo};
 use crate::train::data::{seeded_rng, standard_normal, uniform};
@@ -57,6 +57,8 @@ pub struct SampleRequest {
 #[derive(Debug, Clone)]
 pub struct Sampler {
     generator: Generator,
+    /// The same weights as plain arrays, for the dedicated CPU path (latent models).
+    fast: Option<InferenceGenerator>,
     /// The model's sizes.
     pub model: ModelConfig,
     /// Classes, normalisation, skeleton and fps of the data it learnt.
@@ -83,6 +85,7 @@ impl Sampler {
         let device = inference_device();
         let generator = generator.valid().to_device(&device);
         Sampler {
+            fast: InferenceGenerator::from_generator(&generator),
             generator,
             model,
             data,
@@ -133,10 +136,11 @@ impl Sampler {
         Ok(self.sample_batch(&[request], frames)?.remove(0))
     }
 
-    /// Many clips of one length in one generator pass. Each clip depends only on its
-    /// own request, and is deterministic for the same batch; a batch of several may
-    /// differ from single calls in the last bits, as matmuls of other shapes sum in
-    /// another order.
+    /// Many clips of one length. Each clip depends only on its own request: a latent
+    /// model's clips run one by one on the dedicated CPU path (in parallel), so a
+    /// clip is the same bit for bit alone or in any batch. The pose-space baseline
+    /// runs as one burn pass, where a batch may differ from single calls in the last
+    /// bits (matmuls of other shapes sum in another order).
     pub fn sample_batch(
         &self,
         requests: &[SampleRequest],
@@ -183,6 +187,28 @@ impl Sampler {
             let mut rng = seeded_rng(request.seed);
             h0.extend(uniform(&mut rng, latent, -1.0, 1.0));
             xi.extend(standard_normal(&mut rng, (frames - 1) * noise));
+        }
+        if let Some(fast) = &self.fast {
+            use rayon::prelude::*;
+            let steps = (frames - 1) * noise;
+            return Ok((0..batch)
+                .into_par_iter()
+                .map(|i| {
+                    let out = fast.generate(
+                        &y[i * classes..(i + 1) * classes],
+                        &h0[i * latent..(i + 1) * latent],
+                        &xi[i * steps..(i + 1) * steps],
+                        Some(LATENT_BOUND as f32),
+                    );
+                    SampleOutput {
+                        frames,
+                        features: out.poses,
+                        latent: out.latents,
+                        mix: mixes[i].clone(),
+                        seed: requests[i].seed,
+                    }
+                })
+                .collect());
         }
         let device = &self.device;
         let out = self.generator.forward_bounded(

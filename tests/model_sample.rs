@@ -109,9 +109,7 @@ fn batches_are_deterministic_and_match_single_samples() {
     let a = s.sample_batch(&requests, 20).unwrap();
     assert_eq!(a, s.sample_batch(&requests, 20).unwrap());
     for (request, out) in requests.iter().zip(&a) {
-        let single = s.sample(&request.mix, 20, request.seed).unwrap();
-        for (x, y) in single.features.iter().zip(&out.features) {
-            assert!((x - y).abs() < 1e-4);
-        }
+        // Clips run one by one on the fused path: alone or batched, the same bits.
+        assert_eq!(&s.sample(&request.mix, 20, request.seed).unwrap(), out);
     }
 }

@@ -6,6 +6,7 @@ pub mod config;
 pub mod critic;
 pub mod discriminator;
 pub mod generator;
+pub mod inference;
 pub mod lstm;
 
 pub use classifier::Classifier;
@@ -13,3 +14,4 @@ pub use config::{ModelConfig, Networks, TrainConfig};
 pub use critic::Critic;
 pub use discriminator::Discriminator;
 pub use generator::{FrameDecoder, Generator, GeneratorOutput};
+pub use inference::InferenceGenerator;

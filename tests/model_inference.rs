@@ -1,0 +1,90 @@
+//! The dedicated CPU inference path (src/model/inference.rs) gives the numbers burn's
+//! generator gives, on the shipped model's trained weights.
+
+use std::path::Path;
+
+use burn::module::Module;
+use burn::prelude::*;
+use motion_studio::device::inference_device;
+use motion_studio::model::{Generator, InferenceGenerator};
+use motion_studio::sample::LATENT_BOUND;
+use motion_studio::train::checkpoint::Checkpoint;
+use motion_studio::train::data::{seeded_rng, standard_normal, uniform};
+
+fn shipped() -> (Generator, Device) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/hdm05.ckpt");
+    let device = inference_device();
+    let checkpoint = Checkpoint::read(&path).expect("the shipped model loads");
+    let generator = checkpoint.generator(&device).expect("its generator");
+    (generator.valid(), device)
+}
+
+fn flat<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+    t.into_data().try_into_vec::<f32>().unwrap()
+}
+
+fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max)
+}
+
+#[test]
+fn the_fused_path_gives_burns_numbers_on_the_shipped_model() {
+    let (generator, device) = shipped();
+    let fast = InferenceGenerator::from_generator(&generator).expect("a latent model");
+    let (classes, latent, noise) = (11, generator.latent, generator.noise);
+    let mut one_hot = vec![0.0; classes];
+    one_hot[3] = 1.0;
+    let mut half = vec![0.0; classes];
+    half[0] = 0.5;
+    half[7] = 0.5;
+    let even = vec![1.0 / classes as f32; classes];
+    for (case, (mix, frames, bound)) in [
+        (&one_hot, 8, Some(LATENT_BOUND)),
+        (&half, 64, Some(LATENT_BOUND)),
+        (&even, 200, Some(LATENT_BOUND)),
+        (&half, 48, None),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let mut rng = seeded_rng(case as u64);
+        let h0 = uniform(&mut rng, latent, -1.0, 1.0);
+        let xi = standard_normal(&mut rng, (frames - 1) * noise);
+        let ours = fast.generate(mix, &h0, &xi, bound.map(|b| b as f32));
+        let burn = generator.forward_bounded(
+            Tensor::from_data(TensorData::new(mix.clone(), [1, classes]), &device),
+            Tensor::from_data(TensorData::new(h0, [1, latent]), &device),
+            Tensor::from_data(TensorData::new(xi, [1, frames - 1, noise]), &device),
+            bound,
+        );
+        let (poses, latents) = (flat(burn.poses), flat(burn.latents));
+        assert_eq!(ours.poses.len(), poses.len());
+        let scale = poses.iter().map(|v| v.abs()).fold(0.0, f32::max);
+        let (dp, dl) = (
+            max_abs_diff(&ours.poses, &poses),
+            max_abs_diff(&ours.latents, &latents),
+        );
+        eprintln!(
+            "case {case}: {frames} frames, max |diff| poses {dp:.2e} (of {scale:.2}), latents {dl:.2e}"
+        );
+        // Float sums in another order, fused multiply-adds and a polynomial exp:
+        // measured 2e-6 on poses (1e-5 on the unbounded path, whose poses reach 12)
+        // in units of the data's standard deviation, and no growth over 200 frames.
+        assert!(
+            dp < 1e-4 && dl < 1e-5,
+            "case {case}: poses {dp}, latents {dl}"
+        );
+    }
+}
+
+#[test]
+fn the_pose_space_baseline_has_no_fused_path() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/baselines/hdm05-pose-rnn.ckpt");
+    let checkpoint = Checkpoint::read(&path).expect("the baseline loads");
+    let generator = checkpoint.generator(&inference_device()).unwrap();
+    assert!(InferenceGenerator::from_generator(&generator).is_none());
+}
