@@ -7,6 +7,11 @@
 //! than 10 units is read as centimetres, anything smaller as metres (`BvhUnits`).
 //! Frames are one line each, as every exporter writes them, so a short line is
 //! reported where it is instead of shifting every later value.
+//!
+//! Lengths (offsets, position channels) beyond ±1e12 file units and frame times
+//! outside 1 µs to 1 hour are errors: past those bounds lengths stop fitting the f32
+//! that joint transforms are stored in, or the frame rate stops surviving a write,
+//! and no capture comes anywhere near them.
 
 use crate::error::ParseError;
 use crate::formats::text::{self, Tokens};
@@ -64,6 +69,14 @@ pub struct Bvh {
     pub scale: f32,
 }
 
+/// The largest offset or position value accepted, in file units (a million km in
+/// centimetres): far beyond any capture, far inside f32 even after unit scaling.
+pub const MAX_LENGTH: f64 = 1e12;
+/// The frame time range accepted, seconds.
+pub const FRAME_TIME_RANGE: std::ops::RangeInclusive<f64> = 1e-6..=3600.0;
+/// The largest `BvhUnits::Scale` accepted.
+const MAX_SCALE: f32 = 1e6;
+
 pub fn read_file(path: &Path, units: BvhUnits) -> crate::error::Result<Bvh> {
     let bytes = crate::error::read_file(path)?;
     Ok(parse(&bytes, path, units)?)
@@ -71,6 +84,15 @@ pub fn read_file(path: &Path, units: BvhUnits) -> crate::error::Result<Bvh> {
 
 pub fn parse(bytes: &[u8], path: &Path, units: BvhUnits) -> Result<Bvh, ParseError> {
     let err = |line: usize, msg: String| ParseError::new(path, Some(line), msg);
+    if let BvhUnits::Scale(s) = units
+        && !(s > 0.0 && s <= MAX_SCALE)
+    {
+        return Err(ParseError::new(
+            path,
+            None,
+            format!("unit scale must be in (0, {MAX_SCALE}], got {s}"),
+        ));
+    }
     let mut tokens = Tokens::new(bytes);
     match tokens.next_token() {
         Some((w, _)) if w.eq_ignore_ascii_case(b"HIERARCHY") => {}
@@ -194,6 +216,15 @@ pub fn parse(bytes: &[u8], path: &Path, units: BvhUnits) -> Result<Bvh, ParseErr
                         .next_token()
                         .ok_or_else(|| err(line, "OFFSET needs 3 numbers".into()))?;
                     *c = text::number(w, path, l)?;
+                    if c.abs() > MAX_LENGTH {
+                        return Err(err(
+                            l,
+                            format!(
+                                "OFFSET value `{}` is out of range (beyond ±{MAX_LENGTH:e})",
+                                text::show(w)
+                            ),
+                        ));
+                    }
                 }
                 let v = Vec3::new(v[0] as f32, v[1] as f32, v[2] as f32);
                 match stack.last() {
@@ -299,10 +330,28 @@ pub fn parse(bytes: &[u8], path: &Path, units: BvhUnits) -> Result<Bvh, ParseErr
             format!("frame time must be positive, found {frame_time}"),
         ));
     }
+    if !FRAME_TIME_RANGE.contains(&frame_time) {
+        return Err(err(
+            line_of(4),
+            format!(
+                "frame time {frame_time} s is out of range ({:e} to {} s)",
+                FRAME_TIME_RANGE.start(),
+                FRAME_TIME_RANGE.end()
+            ),
+        ));
+    }
+    // As written, for the messages: a count past `usize` saturates when converted.
+    let declared_text = text::show(word(1));
     let declared = declared as usize;
 
     // Frame data: one line per frame.
     let total: usize = channels.iter().map(Vec::len).sum();
+    // Which values of a frame line are positions (lengths, bounded like offsets).
+    let is_position: Vec<bool> = channels
+        .iter()
+        .flatten()
+        .map(|c| matches!(c, Channel::Position(_)))
+        .collect();
     let data_start = tokens.position();
     let mut values: Vec<f64> = Vec::new();
     let mut frames = 0usize;
@@ -312,7 +361,18 @@ pub fn parse(bytes: &[u8], path: &Path, units: BvhUnits) -> Result<Bvh, ParseErr
         let line = first_data_line + offset - 1;
         let before = values.len();
         for w in text::words(line_bytes) {
-            values.push(text::number(w, path, line)?);
+            let v = text::number(w, path, line)?;
+            if v.abs() > MAX_LENGTH && is_position.get(values.len() - before) == Some(&true) {
+                return Err(err(
+                    line,
+                    format!(
+                        "frame {}: position value `{}` is out of range (beyond ±{MAX_LENGTH:e})",
+                        frames + 1,
+                        text::show(w)
+                    ),
+                ));
+            }
+            values.push(v);
         }
         let got = values.len() - before;
         if got == 0 {
@@ -321,7 +381,7 @@ pub fn parse(bytes: &[u8], path: &Path, units: BvhUnits) -> Result<Bvh, ParseErr
         if frames == declared {
             return Err(err(
                 line,
-                format!("more frame lines than the {declared} that `Frames:` declares"),
+                format!("more frame lines than the {declared_text} that `Frames:` declares"),
             ));
         }
         if got != total {
@@ -339,7 +399,9 @@ pub fn parse(bytes: &[u8], path: &Path, units: BvhUnits) -> Result<Bvh, ParseErr
     if frames < declared {
         return Err(err(
             last_line,
-            format!("truncated: `Frames:` declares {declared} frames, the file holds {frames}"),
+            format!(
+                "truncated: `Frames:` declares {declared_text} frames, the file holds {frames}"
+            ),
         ));
     }
 
