@@ -4,7 +4,7 @@
 //! data than the file holds, which must fail with a clear error (and at once: the
 //! readers only allocate for data they have read).
 
-use motion_formats::formats::asf_amc;
+use motion_formats::formats::asf_amc::{self, Asf};
 use motion_formats::formats::bvh::{self, BvhUnits};
 use std::path::{Path, PathBuf};
 
@@ -14,6 +14,15 @@ fn regression(name: &str) -> (PathBuf, Vec<u8>) {
         .join(name);
     let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     (path, bytes)
+}
+
+/// The skeleton the `amc` fuzz target reads every input against.
+fn fuzz_skeleton() -> Asf {
+    asf_amc::parse_asf(
+        include_bytes!("../../../fuzz/skeletons/acclaim31.asf"),
+        Path::new("acclaim31.asf"),
+    )
+    .expect("the fuzz target's skeleton parses")
 }
 
 /// Checks an error's `path:line: message` form and its message.
@@ -67,10 +76,26 @@ fn a_frame_time_beyond_the_writer_is_an_error() {
     );
 }
 
+/// Frame number `usize::MAX` followed by another frame overflowed `prev + 1` (a
+/// panic with overflow checks on, as the fuzz build has them).
+#[test]
+fn the_largest_frame_number_followed_by_another_is_an_error() {
+    let (path, bytes) = regression("amc-frame-number-overflow.amc");
+    let e = asf_amc::parse_amc(&bytes, &path, &fuzz_skeleton(), 120.0)
+        .expect_err("frame 0 does not follow frame usize::MAX");
+    assert_error(
+        e,
+        "amc-frame-number-overflow.amc",
+        Some(33),
+        "frame 0 follows frame 18446744073709551615",
+    );
+}
+
 /// Every regression input goes through the reader of its extension without a panic.
 #[test]
 fn every_kept_input_is_read_without_a_panic() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fuzz-regressions");
+    let asf = fuzz_skeleton();
     let mut seen = 0;
     for entry in std::fs::read_dir(&dir).unwrap() {
         let path = entry.unwrap().path();
@@ -78,11 +103,12 @@ fn every_kept_input_is_read_without_a_panic() {
         match path.extension().and_then(|e| e.to_str()) {
             Some("bvh") => drop(bvh::parse(&bytes, &path, BvhUnits::Auto)),
             Some("asf") => drop(asf_amc::parse_asf(&bytes, &path)),
+            Some("amc") => drop(asf_amc::parse_amc(&bytes, &path, &asf, 120.0)),
             _ => continue,
         }
         seen += 1;
     }
-    assert!(seen >= 3, "only {seen} inputs in {}", dir.display());
+    assert!(seen >= 4, "only {seen} inputs in {}", dir.display());
 }
 
 const ONE_JOINT: &str = "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 0\n  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n  End Site\n  {\n    OFFSET 0 10 0\n  }\n}\nMOTION\n";
@@ -133,5 +159,23 @@ fn a_huge_channel_count_is_an_error() {
         "huge.bvh",
         Some(5),
         "CHANNELS declares 64 channels, the file ends after 1",
+    );
+}
+
+/// A huge AMC frame number with nothing behind it: an error for the missing bones.
+#[test]
+fn a_huge_amc_frame_number_without_data_is_an_error() {
+    let e = asf_amc::parse_amc(
+        b":FULLY-SPECIFIED\n:DEGREES\n4294967295\n",
+        Path::new("huge.amc"),
+        &fuzz_skeleton(),
+        120.0,
+    )
+    .unwrap_err();
+    assert_error(
+        e,
+        "huge.amc",
+        Some(3),
+        "frame 4294967295 has no values for bone `root` (truncated?)",
     );
 }

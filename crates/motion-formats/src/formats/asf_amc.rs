@@ -524,11 +524,12 @@ pub fn parse_amc(bytes: &[u8], path: &Path, asf: &Asf, fps: f32) -> Result<Motio
         Ok(())
     };
 
+    // The last line with anything on it: where a truncated last frame is reported.
     let mut last_line = 1;
     for (line, bytes) in text::lines(bytes) {
-        last_line = line;
         let mut words = text::words(bytes);
         let Some(first) = words.next() else { continue };
+        last_line = line;
         if first.starts_with(b"#") {
             continue;
         }
@@ -546,7 +547,7 @@ pub fn parse_amc(bytes: &[u8], path: &Path, asf: &Asf, fps: f32) -> Result<Motio
                 .map_err(|_| err(line, format!("bad frame number `{}`", show(first))))?;
             if let Some((prev, prev_line)) = frame_start {
                 finish(&mut frame, prev, prev_line, degrees)?;
-                if number != prev + 1 {
+                if prev.checked_add(1) != Some(number) {
                     return Err(err(line, format!("frame {number} follows frame {prev}")));
                 }
             }
