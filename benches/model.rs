@@ -1,16 +1,22 @@
-//! One stage-2 iteration (1 D step + 2 G steps) at batch 32 and T = 32, and sampling 64
-//! frames at batch 1, at HDM05's shape (11 classes, D = 57), on the CPU backend.
+//! One stage-2 iteration (1 D step + 2 G steps) at batch 32 and T = 32 at HDM05's shape
+//! (11 classes, D = 57), and sampling a 64-frame clip at batch 1 from the shipped model
+//! (`assets/hdm05.ckpt`), on the dedicated CPU path and on burn's, on the CPU backend.
 //!
 //! `cargo bench --bench model`; `MODEL_BENCH_PAPER=1` adds the authors' BiLSTM and
 //! head sizes (256 per direction, 1024) for comparison with the defaults.
+//! `benches/reference/run.sh` runs this beside the PyTorch reference (BENCHMARKS.md).
 
 use std::hint::black_box;
+use std::path::Path;
 
+use burn::module::Module;
+use burn::prelude::*;
 use criterion::{Criterion, SamplingMode, criterion_group, criterion_main};
-use motion_studio::device::training_device;
+use motion_studio::device::{inference_device, training_device};
 use motion_studio::model::{ModelConfig, TrainConfig};
-use motion_studio::sample::Sampler;
-use motion_studio::train::checkpoint::DataInfo;
+use motion_studio::sample::{LATENT_BOUND, Sampler};
+use motion_studio::train::checkpoint::Checkpoint;
+use motion_studio::train::data::{standard_normal, uniform};
 use motion_studio::train::{TrainClip, Trainer, TrainingSet, seeded_rng};
 
 const CLASSES: usize = 11;
@@ -68,13 +74,17 @@ fn benches(c: &mut Criterion) {
         stage2(c, "stage2_iteration_b32_t32_paper_sizes", paper, &data);
     }
 
-    let trainer = Trainer::new(model.clone(), TrainConfig::new(), &training_device()).unwrap();
-    let sampler = Sampler::from_generator(
-        trainer.nets.generator.clone(),
-        model,
-        DataInfo::from_training_set(&data),
-    );
-    let mut mix = vec![0.0; CLASSES];
+    sampling(c);
+}
+
+/// A 64-frame clip of a 50/50 mix from the shipped model: through the `Sampler` (the
+/// dedicated path, seeding and un-normalising included), and the same generator pass
+/// on burn's ops for comparison.
+fn sampling(c: &mut Criterion) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/hdm05.ckpt");
+    let sampler = Sampler::from_checkpoint(&path).expect("the shipped model");
+    let classes = sampler.model.classes;
+    let mut mix = vec![0.0; classes];
     mix[0] = 0.5;
     mix[3] = 0.5;
     let mut seed = 0;
@@ -82,6 +92,25 @@ fn benches(c: &mut Criterion) {
         b.iter(|| {
             seed += 1;
             black_box(sampler.sample(&mix, 64, seed).unwrap())
+        })
+    });
+
+    let device = inference_device();
+    let checkpoint = Checkpoint::read(&path).unwrap();
+    let generator = checkpoint.generator(&device).unwrap().valid();
+    let (latent, noise) = (sampler.model.latent, sampler.model.noise);
+    let mut rng = seeded_rng(0);
+    let h0 = uniform(&mut rng, latent, -1.0, 1.0);
+    let xi = standard_normal(&mut rng, 63 * noise);
+    c.bench_function("sample_64_frames_b1_burn_ops", |b| {
+        b.iter(|| {
+            let out = generator.forward_bounded(
+                Tensor::from_data(TensorData::new(mix.clone(), [1, classes]), &device),
+                Tensor::from_data(TensorData::new(h0.clone(), [1, latent]), &device),
+                Tensor::from_data(TensorData::new(xi.clone(), [1, 63, noise]), &device),
+                Some(LATENT_BOUND),
+            );
+            black_box(out.poses.into_data())
         })
     });
 }

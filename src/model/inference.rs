@@ -352,7 +352,7 @@ fn exp(x: f32) -> f32 {
     let p = p * r + 8.333_452e-3;
     let p = p * r + 4.166_579_6e-2;
     let p = p * r + 1.666_666_5e-1;
-    let p = p * r + 5.000_000_1e-1;
+    let p = p * r + 0.5;
     let er = p * r * r + r + 1.0;
     // 2^k for k in -126..=127 as exponent bits; the clamp keeps k in that range.
     let two_k = f32::from_bits(((k as i32 + 127) as u32) << 23);
