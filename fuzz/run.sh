@@ -82,7 +82,7 @@ seed_amc() {
     awk '/^[0-9]+[ \t\r]*$/ && $1 + 0 > 3 { exit } { print }' "$f" >"$dir/seed-$n.amc"
   done
   local first
-  first=$(find "$DATA/hdm05/test" -name '*.amc' 2>/dev/null | sort | head -1)
+  first=$(find "$DATA/hdm05/test" -name '*.amc' 2>/dev/null | sort | awk 'NR == 1')
   [ -n "$first" ] && head -c 8192 "$first" >"$dir/seed-truncated.amc"
   return 0
 }
