@@ -65,6 +65,26 @@ impl Lstm {
     ///
     /// x: [B, S, d_input] -> hidden outputs [B, S, H]
     pub fn forward(&self, x: Tensor<3>, reverse: bool) -> Tensor<3> {
+        if let Some(bias) = &self.input.bias {
+            let inputs = super::lstm_op::LstmInputs {
+                x: x.clone(),
+                input: self.input.weight.val(),
+                bias: bias.val(),
+                recurrent: self.recurrent.weight.val(),
+            };
+            if let Some(out) = super::lstm_op::fused_lstm(inputs, reverse) {
+                return out;
+            }
+        }
+        self.forward_steps(x, reverse)
+    }
+
+    /// [`forward`](Self::forward) built from burn's ops, step by step: what runs on
+    /// backends other than the CPU one, and the reference the fused op is tested
+    /// against.
+    ///
+    /// x: [B, S, d_input] -> hidden outputs [B, S, H]
+    pub fn forward_steps(&self, x: Tensor<3>, reverse: bool) -> Tensor<3> {
         let [batch, steps, _] = x.dims();
         let device = x.device();
         let mut hidden: Tensor<2> = Tensor::zeros([batch, self.d_hidden], &device);

@@ -5,9 +5,12 @@ pub mod classifier;
 pub mod config;
 pub mod critic;
 pub mod discriminator;
+mod fastmath;
 pub mod generator;
 pub mod inference;
 pub mod lstm;
+pub mod lstm_kernel;
+pub mod lstm_op;
 
 pub use classifier::Classifier;
 pub use config::{ModelConfig, Networks, TrainConfig};

@@ -1,0 +1,72 @@
+//! Branch-free sigmoid, tanh and exp that the compiler vectorises: libm's are a call
+//! per value, and an LSTM evaluates them a few thousand times a step.
+
+/// 1 / (1 + e^-x).
+#[inline(always)]
+pub fn sigmoid(x: f32) -> f32 {
+    1.0 / (1.0 + exp(-x))
+}
+
+/// tanh x = 1 - 2 / (e^{2x} + 1): exact at both ends (e^{2x} overflows to inf or
+/// underflows to 0), and within a few float steps of libm in between.
+#[inline(always)]
+pub fn tanh(x: f32) -> f32 {
+    1.0 - 2.0 / (exp(2.0 * x) + 1.0)
+}
+
+/// e^x to within 2 ulp, branch-free so the gate loops vectorise (libm's expf is a
+/// call per value). Range reduction x = k ln2 + r, |r| <= ln2 / 2, then a degree-6
+/// polynomial for e^r (Cephes' coefficients) and 2^k put into the exponent bits.
+#[inline(always)]
+pub fn exp(x: f32) -> f32 {
+    const LOG2E: f32 = std::f32::consts::LOG2_E;
+    // ln 2 in two parts, so k ln2 is subtracted without rounding error.
+    const LN2_HI: f32 = 0.693_359_4;
+    const LN2_LO: f32 = -2.121_944_4e-4;
+    // e^-87.3 is the smallest normal float's neighbour, e^88 the largest's.
+    let x = x.clamp(-87.3, 88.0);
+    let k = (x * LOG2E).round_ties_even();
+    let r = x - k * LN2_HI - k * LN2_LO;
+    let p = 1.987_569_1e-4;
+    let p = p * r + 1.398_199_9e-3;
+    let p = p * r + 8.333_452e-3;
+    let p = p * r + 4.166_579_6e-2;
+    let p = p * r + 1.666_666_5e-1;
+    let p = p * r + 0.5;
+    let er = p * r * r + r + 1.0;
+    // 2^k for k in -126..=127 as exponent bits; the clamp keeps k in that range.
+    let two_k = f32::from_bits(((k as i32 + 127) as u32) << 23);
+    er * two_k
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exp_is_within_a_few_ulp_of_std_over_the_gates_range() {
+        let mut worst = 0.0f32;
+        for i in -80_000..=80_000 {
+            let x = i as f32 * 1e-3;
+            let (ours, std) = (exp(x), x.exp());
+            worst = worst.max(((ours - std) / std).abs());
+        }
+        assert!(worst < 4.0 * f32::EPSILON, "relative error {worst}");
+    }
+
+    #[test]
+    fn sigmoid_and_tanh_match_std_and_saturate() {
+        for i in -2_000..=2_000 {
+            let x = i as f32 * 0.01;
+            assert!((tanh(x) - x.tanh()).abs() < 1e-6, "tanh({x})");
+            assert!(
+                (sigmoid(x) - 1.0 / (1.0 + (-x).exp())).abs() < 1e-6,
+                "sigmoid({x})"
+            );
+        }
+        assert_eq!(tanh(1e4), 1.0);
+        assert_eq!(tanh(-1e4), -1.0);
+        assert!(sigmoid(-1e4) < 1e-30);
+        assert_eq!(sigmoid(1e4), 1.0);
+    }
+}

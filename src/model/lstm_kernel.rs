@@ -1,0 +1,372 @@
+//! One LSTM direction over a whole sequence, forward and backward through time, on
+//! plain `f32` buffers: the arithmetic behind [`Lstm`](super::lstm::Lstm)'s fused
+//! autodiff op (src/model/lstm_op.rs).
+//!
+//! Built step by step from burn's ops, an LSTM step is about fifteen tensor ops
+//! forward and as many backward, each allocating and recording a graph node; a
+//! training iteration runs some 1,500 steps, and the bookkeeping cost more than the
+//! arithmetic. Here the input projection of every step is one GEMM before the loop,
+//! a step is one GEMM plus the gates in place, and the backward pass is one GEMM per
+//! step plus three over the whole sequence for the weight and input gradients.
+//!
+//! Layout: sequences are batch-major, [B, S, *], as burn's tensors are; the gates of
+//! (b, t) are row b * S + t of [B * S, 4H], in the gate order (i, f, g, o).
+
+use gemm::{Parallelism, gemm};
+
+use super::fastmath::{sigmoid, tanh};
+
+/// Sizes of one LSTM direction over a batch of sequences.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LstmShape {
+    /// B.
+    pub batch: usize,
+    /// S.
+    pub steps: usize,
+    /// I, features per input step.
+    pub input: usize,
+    /// H.
+    pub hidden: usize,
+}
+
+/// Weights as burn's `Linear` holds them: y = x W + b.
+#[derive(Debug, Clone, Copy)]
+pub struct LstmWeights<'a> {
+    /// [I, 4H].
+    pub input: &'a [f32],
+    /// [4H].
+    pub bias: &'a [f32],
+    /// [H, 4H].
+    pub recurrent: &'a [f32],
+}
+
+/// What the forward pass keeps for the backward pass.
+#[derive(Debug, Clone)]
+pub struct LstmTape {
+    /// Gate activations [B * S, 4H]: sigmoid(i), sigmoid(f), tanh(g), sigmoid(o).
+    gates: Vec<f32>,
+    /// Cell states [B * S, H].
+    cells: Vec<f32>,
+    /// tanh of the cell states [B * S, H].
+    cells_tanh: Vec<f32>,
+}
+
+/// Gradients of everything the layer reads.
+#[derive(Debug, Clone)]
+pub struct LstmGrads {
+    /// [B, S, I].
+    pub x: Vec<f32>,
+    /// [I, 4H].
+    pub input: Vec<f32>,
+    /// [4H].
+    pub bias: Vec<f32>,
+    /// [H, 4H].
+    pub recurrent: Vec<f32>,
+}
+
+impl LstmShape {
+    fn rows(&self) -> usize {
+        self.batch * self.steps
+    }
+
+    /// The time steps in the order they are processed.
+    fn order(&self, reverse: bool) -> Vec<usize> {
+        if reverse {
+            (0..self.steps).rev().collect()
+        } else {
+            (0..self.steps).collect()
+        }
+    }
+}
+
+/// Runs the layer (zero initial state), backwards in time when `reverse`.
+///
+/// x: [B, S, I] -> hidden outputs [B, S, H], and the tape for [`backward`]
+pub fn forward(
+    shape: LstmShape,
+    w: LstmWeights<'_>,
+    x: &[f32],
+    reverse: bool,
+) -> (Vec<f32>, LstmTape) {
+    let LstmShape {
+        batch,
+        steps,
+        input,
+        hidden: h,
+    } = shape;
+    let (rows, g4) = (shape.rows(), 4 * h);
+    assert_eq!(x.len(), rows * input, "x is [B, S, I]");
+    // Every step's input projection at once: [B*S, I] x [I, 4H], plus the bias.
+    let mut gates = vec![0.0; rows * g4];
+    for row in gates.chunks_mut(g4) {
+        row.copy_from_slice(w.bias);
+    }
+    matmul(
+        Mat::rows(&mut gates, g4),
+        Src::rows(x, input),
+        Src::rows(w.input, g4),
+        (rows, input, g4),
+        true,
+    );
+    let mut out = vec![0.0; rows * h];
+    let mut cells = vec![0.0; rows * h];
+    let mut cells_tanh = vec![0.0; rows * h];
+    let (step_gates, step_h) = (steps * g4, steps * h); // row strides of one step's rows
+    let mut previous: Option<usize> = None;
+    for t in shape.order(reverse) {
+        if let Some(p) = previous {
+            // gates(t) += h(p) U: [B, H] x [H, 4H], rows b * S + t.
+            matmul(
+                Mat::strided(&mut gates[t * g4..], step_gates),
+                Src::strided(&out[p * h..], step_h),
+                Src::rows(w.recurrent, g4),
+                (batch, h, g4),
+                true,
+            );
+        }
+        for b in 0..batch {
+            let row = b * steps + t;
+            let gate = &mut gates[row * g4..(row + 1) * g4];
+            activate(gate, h);
+            let prev = previous.map(|p| (b * steps + p) * h);
+            for k in 0..h {
+                let c_prev = prev.map_or(0.0, |p| cells[p + k]);
+                let c = gate[h + k] * c_prev + gate[k] * gate[2 * h + k];
+                let tc = tanh(c);
+                cells[row * h + k] = c;
+                cells_tanh[row * h + k] = tc;
+                out[row * h + k] = gate[3 * h + k] * tc;
+            }
+        }
+        previous = Some(t);
+    }
+    (
+        out,
+        LstmTape {
+            gates,
+            cells,
+            cells_tanh,
+        },
+    )
+}
+
+/// Backpropagation through time: the gradients of a loss with respect to x and the
+/// weights, given its gradient with respect to the outputs.
+///
+/// d_out: [B, S, H] -> [`LstmGrads`]
+pub fn backward(
+    shape: LstmShape,
+    w: LstmWeights<'_>,
+    x: &[f32],
+    reverse: bool,
+    tape: &LstmTape,
+    out: &[f32],
+    d_out: &[f32],
+) -> LstmGrads {
+    let LstmShape {
+        batch,
+        steps,
+        input,
+        hidden: h,
+    } = shape;
+    let (rows, g4) = (shape.rows(), 4 * h);
+    assert_eq!(d_out.len(), rows * h, "d_out is [B, S, H]");
+    let order = shape.order(reverse);
+    // Pre-activation gate gradients [B*S, 4H], and the state gradients flowing back.
+    let mut d_gates = vec![0.0; rows * g4];
+    let mut d_h = vec![0.0; batch * h]; // from step t+1 (in processing order) into h(t)
+    let mut d_c = vec![0.0; batch * h];
+    for (k, &t) in order.iter().enumerate().rev() {
+        let previous = k.checked_sub(1).map(|j| order[j]);
+        for b in 0..batch {
+            let row = b * steps + t;
+            let gate = &tape.gates[row * g4..(row + 1) * g4];
+            let dg = &mut d_gates[row * g4..(row + 1) * g4];
+            for j in 0..h {
+                let (i, f, g, o) = (gate[j], gate[h + j], gate[2 * h + j], gate[3 * h + j]);
+                let c_prev = previous.map_or(0.0, |p| tape.cells[(b * steps + p) * h + j]);
+                let tc = tape.cells_tanh[row * h + j];
+                let dh = d_out[row * h + j] + d_h[b * h + j];
+                let dc = dh * o * (1.0 - tc * tc) + d_c[b * h + j];
+                dg[j] = dc * g * i * (1.0 - i);
+                dg[h + j] = dc * c_prev * f * (1.0 - f);
+                dg[2 * h + j] = dc * i * (1.0 - g * g);
+                dg[3 * h + j] = dh * tc * o * (1.0 - o);
+                d_c[b * h + j] = dc * f;
+            }
+        }
+        if previous.is_some() {
+            // d h(previous) = d gates(t) U^T: [B, 4H] x [4H, H].
+            matmul(
+                Mat::rows(&mut d_h, h),
+                Src::strided(&d_gates[t * g4..], steps * g4),
+                Src::transposed(w.recurrent, g4),
+                (batch, g4, h),
+                false,
+            );
+        }
+    }
+    // h(previous step) per row, zero where there is none: U's gradient is its
+    // transpose times the gate gradients, summed over every row.
+    let mut h_prev = vec![0.0; rows * h];
+    for k in 1..steps {
+        let (t, p) = (order[k], order[k - 1]);
+        for b in 0..batch {
+            let (row, prow) = (b * steps + t, b * steps + p);
+            h_prev[row * h..(row + 1) * h].copy_from_slice(&out[prow * h..(prow + 1) * h]);
+        }
+    }
+    let mut d_recurrent = vec![0.0; h * g4];
+    matmul(
+        Mat::rows(&mut d_recurrent, g4),
+        Src::transposed(&h_prev, h),
+        Src::rows(&d_gates, g4),
+        (h, rows, g4),
+        false,
+    );
+    let mut d_input = vec![0.0; input * g4];
+    matmul(
+        Mat::rows(&mut d_input, g4),
+        Src::transposed(x, input),
+        Src::rows(&d_gates, g4),
+        (input, rows, g4),
+        false,
+    );
+    let mut d_x = vec![0.0; rows * input];
+    matmul(
+        Mat::rows(&mut d_x, input),
+        Src::rows(&d_gates, g4),
+        Src::transposed(w.input, g4),
+        (rows, g4, input),
+        false,
+    );
+    let mut d_bias = vec![0.0; g4];
+    for row in d_gates.chunks(g4) {
+        for (s, v) in d_bias.iter_mut().zip(row) {
+            *s += v;
+        }
+    }
+    LstmGrads {
+        x: d_x,
+        input: d_input,
+        bias: d_bias,
+        recurrent: d_recurrent,
+    }
+}
+
+/// sigmoid on the i, f, o gates and tanh on g, in place on one row [4H].
+fn activate(gate: &mut [f32], h: usize) {
+    let (ifg, o) = gate.split_at_mut(3 * h);
+    let (i_f, g) = ifg.split_at_mut(2 * h);
+    for v in i_f.iter_mut().chain(o) {
+        *v = sigmoid(*v);
+    }
+    for v in g {
+        *v = tanh(*v);
+    }
+}
+
+/// A destination matrix: row-major with the given row stride.
+struct Mat<'a> {
+    data: &'a mut [f32],
+    row_stride: usize,
+}
+
+impl<'a> Mat<'a> {
+    fn rows(data: &'a mut [f32], cols: usize) -> Self {
+        Self::strided(data, cols)
+    }
+    fn strided(data: &'a mut [f32], row_stride: usize) -> Self {
+        Mat { data, row_stride }
+    }
+}
+
+/// A source matrix as strides over a slice: element (r, c) at r * row + c * col.
+struct Src<'a> {
+    data: &'a [f32],
+    row: usize,
+    col: usize,
+}
+
+impl<'a> Src<'a> {
+    fn rows(data: &'a [f32], cols: usize) -> Self {
+        Src {
+            data,
+            row: cols,
+            col: 1,
+        }
+    }
+    fn strided(data: &'a [f32], row_stride: usize) -> Self {
+        Src {
+            data,
+            row: row_stride,
+            col: 1,
+        }
+    }
+    /// The transpose of a row-major matrix with `cols` columns.
+    fn transposed(data: &'a [f32], cols: usize) -> Self {
+        Src {
+            data,
+            row: 1,
+            col: cols,
+        }
+    }
+
+    fn last_index(&self, rows: usize, cols: usize) -> usize {
+        (rows - 1) * self.row + (cols - 1) * self.col
+    }
+}
+
+/// dst (+)= a b for a [m, k] and b [k, n], through the `gemm` crate (the kernels
+/// burn-flex's matmul uses), on rayon's threads.
+fn matmul(
+    dst: Mat<'_>,
+    a: Src<'_>,
+    b: Src<'_>,
+    (m, k, n): (usize, usize, usize),
+    accumulate: bool,
+) {
+    if m == 0 || n == 0 {
+        return;
+    }
+    if k == 0 {
+        if !accumulate {
+            for r in 0..m {
+                dst.data[r * dst.row_stride..r * dst.row_stride + n].fill(0.0);
+            }
+        }
+        return;
+    }
+    // The bounds gemm will touch, checked here so the unsafe call below stays in them.
+    assert!(a.last_index(m, k) < a.data.len(), "lhs out of bounds");
+    assert!(b.last_index(k, n) < b.data.len(), "rhs out of bounds");
+    assert!(
+        (m - 1) * dst.row_stride + n <= dst.data.len(),
+        "dst out of bounds"
+    );
+    // SAFETY: every index gemm reads or writes is inside its slice (checked above);
+    // dst is a &mut borrow, so it aliases neither source.
+    unsafe {
+        gemm(
+            m,
+            n,
+            k,
+            dst.data.as_mut_ptr(),
+            1,
+            dst.row_stride as isize,
+            accumulate,
+            a.data.as_ptr(),
+            a.col as isize,
+            a.row as isize,
+            b.data.as_ptr(),
+            b.col as isize,
+            b.row as isize,
+            1.0,
+            1.0,
+            false,
+            false,
+            false,
+            Parallelism::Rayon(0),
+        );
+    }
+}

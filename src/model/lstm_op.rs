@@ -1,0 +1,188 @@
+//! The whole-sequence LSTM as one burn op on the CPU backend: forward and backward
+//! through time by [`lstm_kernel`](super::lstm_kernel), one autodiff node instead of
+//! some thirty per step.
+//!
+//! Used when the tensors live on burn-flex (with or without autodiff); on any other
+//! device (a GPU backend behind a feature flag) [`Lstm`](super::lstm::Lstm) falls back
+//! to its step-by-step form, which any backend runs. tests/model_lstm_op.rs checks the
+//! two give the same outputs and gradients.
+
+use std::sync::Arc;
+
+use burn::backend::autodiff::checkpoint::base::Checkpointer;
+use burn::backend::autodiff::checkpoint::strategy::NoCheckpointing;
+use burn::backend::autodiff::grads::Gradients;
+use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
+use burn::backend::flex::FlexTensor;
+use burn::backend::{Autodiff, Flex};
+use burn::prelude::*;
+
+use super::lstm_kernel::{self, LstmShape, LstmTape, LstmWeights};
+
+/// A tensor of the CPU backend with autodiff.
+type AdTensor = <Autodiff<Flex> as burn::backend::BackendTypes>::FloatTensorPrimitive;
+
+/// The LSTM's four inputs as burn tensors: x [B, S, I], W [I, 4H], b [4H], U [H, 4H].
+pub struct LstmInputs {
+    pub x: Tensor<3>,
+    pub input: Tensor<2>,
+    pub bias: Tensor<1>,
+    pub recurrent: Tensor<2>,
+}
+
+/// The fused forward, or `None` when the tensors are not on the CPU backend.
+///
+/// -> hidden outputs [B, S, H]
+pub fn fused_lstm(inputs: LstmInputs, reverse: bool) -> Option<Tensor<3>> {
+    let LstmInputs {
+        x,
+        input,
+        bias,
+        recurrent,
+    } = inputs;
+    if x.dtype() != burn::tensor::DType::F32 {
+        return None;
+    }
+    let [batch, steps, d_in] = x.dims();
+    let hidden = recurrent.dims()[0];
+    let shape = LstmShape {
+        batch,
+        steps,
+        input: d_in,
+        hidden,
+    };
+    if let Ok(x) = x.clone().try_into_primitive::<Autodiff<Flex>>() {
+        let parts = [
+            input.try_into_primitive::<Autodiff<Flex>>().ok()?,
+            bias.try_into_primitive::<Autodiff<Flex>>().ok()?,
+            recurrent.try_into_primitive::<Autodiff<Flex>>().ok()?,
+        ];
+        return Some(tracked(shape, x, parts, reverse));
+    }
+    let x = flex_vec(x.try_into_primitive::<Flex>().ok()?);
+    let w: Vec<Vec<f32>> = [input, recurrent]
+        .into_iter()
+        .map(|t| t.try_into_primitive::<Flex>().ok().map(flex_vec))
+        .collect::<Option<_>>()?;
+    let b = flex_vec(bias.try_into_primitive::<Flex>().ok()?);
+    let weights = LstmWeights {
+        input: &w[0],
+        bias: &b,
+        recurrent: &w[1],
+    };
+    let (out, _) = lstm_kernel::forward(shape, weights, &x, reverse);
+    Some(Tensor::from_primitive::<Flex>(flex_tensor(
+        out,
+        vec![batch, steps, hidden],
+    )))
+}
+
+/// The op on the autodiff backend: records one node whose backward is BPTT.
+fn tracked(
+    shape: LstmShape,
+    x: AdTensor,
+    [input, bias, recurrent]: [AdTensor; 3],
+    reverse: bool,
+) -> Tensor<3> {
+    let nodes = [x.node(), input.node(), bias.node(), recurrent.node()];
+    let values = [
+        x.primitive().clone(),
+        input.primitive().clone(),
+        bias.primitive().clone(),
+        recurrent.primitive().clone(),
+    ]
+    .map(flex_vec);
+    let [x_data, w_data, b_data, u_data] = values;
+    let weights = LstmWeights {
+        input: &w_data,
+        bias: &b_data,
+        recurrent: &u_data,
+    };
+    let (out, tape) = lstm_kernel::forward(shape, weights, &x_data, reverse);
+    let output = flex_tensor(out.clone(), vec![shape.batch, shape.steps, shape.hidden]);
+    let result = match FusedLstm
+        .prepare::<NoCheckpointing>(nodes)
+        .compute_bound()
+        .stateful()
+    {
+        OpsKind::Tracked(prep) => {
+            let state = FusedLstmState(Arc::new(Saved {
+                shape,
+                reverse,
+                x: x_data,
+                input: w_data,
+                bias: b_data,
+                recurrent: u_data,
+                tape,
+                out,
+            }));
+            prep.finish(state, output)
+        }
+        OpsKind::UnTracked(prep) => prep.finish(output),
+    };
+    Tensor::from_primitive::<Autodiff<Flex>>(result)
+}
+
+#[derive(Debug)]
+struct FusedLstm;
+
+/// What the backward pass needs, shared (the state is cloned by the graph).
+#[derive(Debug, Clone)]
+struct FusedLstmState(Arc<Saved>);
+
+#[derive(Debug)]
+struct Saved {
+    shape: LstmShape,
+    reverse: bool,
+    x: Vec<f32>,
+    input: Vec<f32>,
+    bias: Vec<f32>,
+    recurrent: Vec<f32>,
+    tape: LstmTape,
+    out: Vec<f32>,
+}
+
+impl Backward<Flex, 4> for FusedLstm {
+    type State = FusedLstmState;
+
+    fn backward(self, ops: Ops<Self::State, 4>, grads: &mut Gradients, _: &mut Checkpointer) {
+        let s = &ops.state.0;
+        let d_out = flex_vec(grads.consume::<Flex>(&ops.node));
+        let weights = LstmWeights {
+            input: &s.input,
+            bias: &s.bias,
+            recurrent: &s.recurrent,
+        };
+        let g = lstm_kernel::backward(s.shape, weights, &s.x, s.reverse, &s.tape, &s.out, &d_out);
+        let LstmShape {
+            batch,
+            steps,
+            input,
+            hidden,
+        } = s.shape;
+        let [px, pw, pb, pu] = ops.parents;
+        let outputs = [
+            (px, g.x, vec![batch, steps, input]),
+            (pw, g.input, vec![input, 4 * hidden]),
+            (pb, g.bias, vec![4 * hidden]),
+            (pu, g.recurrent, vec![hidden, 4 * hidden]),
+        ];
+        for (parent, values, dims) in outputs {
+            if let Some(node) = parent {
+                grads.register::<Flex>(node.id, flex_tensor(values, dims));
+            }
+        }
+    }
+}
+
+/// The values of a CPU tensor, row-major (a copy only when it is a strided view).
+/// The caller has checked it holds f32.
+fn flex_vec(t: FlexTensor) -> Vec<f32> {
+    t.into_data()
+        .try_into_vec::<f32>()
+        .expect("checked f32 on entry")
+}
+
+fn flex_tensor(values: Vec<f32>, dims: Vec<usize>) -> FlexTensor {
+    FlexTensor::from_data(TensorData::new(values, dims))
+}
