@@ -13,8 +13,12 @@
 
 use burn::prelude::*;
 
-use super::fastmath::{sigmoid, tanh};
+mod panels;
+mod recurrence;
+
 use super::generator::Generator;
+use panels::{Panels, matvec_acc};
+use recurrence::LstmHalf;
 
 /// Matrix row-major [rows, cols] with its bias [cols]: y = x W + b.
 #[derive(Debug, Clone)]
@@ -65,20 +69,41 @@ pub struct InferenceGenerator {
     pose_dim: usize,
     residual: bool,
     v_clip: f32,
-    /// [Z + H, 4H]: the noise rows of the LSTM's input projection, then its recurrent
-    /// projection, so x_t = [xi_t, hidden_t] meets all four gates in one sweep.
-    step_weight: Vec<f32>,
-    /// [K, 4H] the label rows of the input projection; [4H] its bias.
-    label_weight: Vec<f32>,
-    gate_bias: Vec<f32>,
-    /// o_t -> v_t (or h_{t+1}): [H, L].
-    head: Dense,
+    /// The LSTM's weights split by hidden unit into two halves, so two threads can
+    /// each run the recurrence for one half (see [`LstmHalf`]).
+    halves: [LstmHalf; 2],
+    /// o_t -> v_t (or h_{t+1}): [H, L], and its bias.
+    head: Panels,
+    head_bias: Vec<f32>,
     /// [L, DH] and [K, DH]: the decoder's first layer with BatchNorm folded in.
-    decoder_latent: Vec<f32>,
-    decoder_label: Vec<f32>,
+    decoder_latent: Panels,
+    decoder_label: Panels,
     decoder_bias: Vec<f32>,
-    /// [DH, D].
-    decoder_out: Dense,
+    /// [DH, D], and its bias.
+    decoder_out: Panels,
+    decoder_out_bias: Vec<f32>,
+}
+
+/// How many threads one clip's LSTM recurrence runs on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ClipThreads {
+    /// The calling thread only (what a batch of clips, already run in parallel, wants).
+    One,
+    /// The calling thread and one more, each with half the hidden units.
+    Two,
+}
+
+impl ClipThreads {
+    /// Two where the machine has a second core and the clip is long enough to repay
+    /// starting a thread (tens of microseconds): 16 steps or more.
+    pub fn auto(steps: usize) -> Self {
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        if cores >= 2 && steps >= 16 {
+            ClipThreads::Two
+        } else {
+            ClipThreads::One
+        }
+    }
 }
 
 /// What [`InferenceGenerator::generate`] returns for one clip.
@@ -104,6 +129,17 @@ impl InferenceGenerator {
         let classes = lstm_in.rows() - noise;
         let mut step_weight = lstm_in.row_block(0..noise);
         step_weight.extend_from_slice(&recurrent.weight);
+        let label_weight = lstm_in.row_block(noise..noise + classes);
+        let half = |units: std::ops::Range<usize>| {
+            LstmHalf::new(
+                units,
+                hidden,
+                (&step_weight, noise + hidden),
+                (&label_weight, classes),
+                &lstm_in.bias,
+            )
+        };
+        let halves = [half(0..hidden / 2), half(hidden / 2..hidden)];
 
         let fc1 = dense(&generator.decoder.fc1);
         let norm = &generator.decoder.norm;
@@ -128,23 +164,25 @@ impl InferenceGenerator {
             .collect();
         let latent = generator.latent;
         let decoder_out = dense(&generator.decoder.fc2);
+        let head = dense(&generator.head);
+        let pose_dim = decoder_out.cols;
         Some(Self {
             noise,
             classes,
             hidden,
             latent,
             decoder_hidden: width,
-            pose_dim: decoder_out.cols,
+            pose_dim,
             residual: generator.residual,
             v_clip: generator.v_clip as f32,
-            step_weight,
-            label_weight: lstm_in.row_block(noise..noise + classes),
-            gate_bias: lstm_in.bias,
-            head: dense(&generator.head),
-            decoder_latent: folded[..latent * width].to_vec(),
-            decoder_label: folded[latent * width..].to_vec(),
+            halves,
+            head: Panels::new(&head.weight, hidden, latent),
+            head_bias: head.bias,
+            decoder_latent: Panels::new(&folded[..latent * width], latent, width),
+            decoder_label: Panels::new(&folded[latent * width..], classes, width),
             decoder_bias,
-            decoder_out,
+            decoder_out: Panels::new(&decoder_out.weight, width, pose_dim),
+            decoder_out_bias: decoder_out.bias,
         })
     }
 
@@ -159,11 +197,25 @@ impl InferenceGenerator {
     }
 
     /// One clip of `noise.len() / Z + 1` frames, as
-    /// [`Generator::forward_bounded`] computes it.
+    /// [`Generator::forward_bounded`] computes it, on the threads
+    /// [`ClipThreads::auto`] picks.
     ///
     /// y: [K], h0: [L], noise: [T-1, Z] frame-major -> poses [T, D], latents [T, L]
     pub fn generate(
         &self,
+        y: &[f32],
+        h0: &[f32],
+        noise: &[f32],
+        bound: Option<f32>,
+    ) -> InferenceOutput {
+        let threads = ClipThreads::auto(noise.len() / self.noise.max(1));
+        self.generate_on(threads, y, h0, noise, bound)
+    }
+
+    /// [`generate`](Self::generate) on the given threads (the same bits either way).
+    pub fn generate_on(
+        &self,
+        threads: ClipThreads,
         y: &[f32],
         h0: &[f32],
         noise: &[f32],
@@ -175,9 +227,9 @@ impl InferenceGenerator {
         #[cfg(target_arch = "x86_64")]
         if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
             // SAFETY: the CPU has both features, checked just above.
-            return unsafe { self.generate_avx2(y, h0, noise, bound) };
+            return unsafe { self.generate_avx2(threads, y, h0, noise, bound) };
         }
-        self.generate_with::<false>(y, h0, noise, bound)
+        self.generate_with::<false>(threads, y, h0, noise, bound)
     }
 
     /// The same code compiled for AVX2 and FMA (8 floats a lane, fused multiply-add):
@@ -186,29 +238,31 @@ impl InferenceGenerator {
     #[target_feature(enable = "avx2,fma")]
     unsafe fn generate_avx2(
         &self,
+        threads: ClipThreads,
         y: &[f32],
         h0: &[f32],
         noise: &[f32],
         bound: Option<f32>,
     ) -> InferenceOutput {
-        self.generate_with::<true>(y, h0, noise, bound)
+        self.generate_with::<true>(threads, y, h0, noise, bound)
     }
 
     #[inline(always)]
     fn generate_with<const FMA: bool>(
         &self,
+        threads: ClipThreads,
         y: &[f32],
         h0: &[f32],
         noise: &[f32],
         bound: Option<f32>,
     ) -> InferenceOutput {
-        let (z, hdim, l) = (self.noise, self.hidden, self.latent);
-        let steps = noise.len() / z;
+        let l = self.latent;
+        let steps = noise.len() / self.noise;
         let frames = steps + 1;
-        // The label's share of the gates, the same at every step.
-        let mut label_gates = self.gate_bias.clone();
-        matvec_acc::<FMA>(&mut label_gates, y, &self.label_weight);
-
+        // The LSTM's input is noise and label only, so its recurrence runs alone
+        // first; the head, the latent path and the decoder then read its outputs.
+        let two = threads == ClipThreads::Two;
+        let hidden = recurrence::run::<FMA>(&self.halves, y, noise, self.noise, two);
         let mut latents = Vec::with_capacity(frames * l);
         let clamp = |v: f32| match bound {
             Some(b) => v.clamp(-b, b),
@@ -219,17 +273,10 @@ impl InferenceGenerator {
         } else {
             latents.extend_from_slice(h0);
         }
-        let mut input = vec![0.0; z + hdim]; // [xi_t, hidden_t]
-        let mut cell = vec![0.0; hdim];
-        let mut gates = vec![0.0; 4 * hdim];
         let mut step = vec![0.0; l];
-        for t in 0..steps {
-            input[..z].copy_from_slice(&noise[t * z..(t + 1) * z]);
-            gates.copy_from_slice(&label_gates);
-            matvec_acc::<FMA>(&mut gates, &input, &self.step_weight);
-            lstm_cell(&gates, &mut cell, &mut input[z..]);
-            step.copy_from_slice(&self.head.bias);
-            matvec_acc::<FMA>(&mut step, &input[z..], &self.head.weight);
+        for o_t in hidden.chunks(self.hidden) {
+            step.copy_from_slice(&self.head_bias);
+            matvec_acc::<FMA>(&mut step, o_t, &self.head);
             let previous = latents.len() - l;
             for k in 0..l {
                 let next = if self.residual {
@@ -261,87 +308,10 @@ impl InferenceGenerator {
             for a in &mut act {
                 *a = a.max(0.0);
             }
-            pose.copy_from_slice(&self.decoder_out.bias);
-            matvec_acc::<FMA>(&mut pose, &act, &self.decoder_out.weight);
+            pose.copy_from_slice(&self.decoder_out_bias);
+            matvec_acc::<FMA>(&mut pose, &act, &self.decoder_out);
             poses.extend_from_slice(&pose);
         }
         poses
-    }
-}
-
-/// out += x W for W row-major [x.len(), out.len()].
-///
-/// Walks W row by row (its natural layout, so every load is contiguous) and keeps a
-/// block of `out` in registers across all rows: each weight is used once, as it
-/// must be, and `out` is loaded and stored once per block instead of once per row.
-#[inline(always)]
-fn matvec_acc<const FMA: bool>(out: &mut [f32], x: &[f32], w: &[f32]) {
-    const BLOCK: usize = 64;
-    let n = out.len();
-    debug_assert_eq!(w.len(), x.len() * n);
-    let mut start = 0;
-    while start + BLOCK <= n {
-        let mut acc = [0.0f32; BLOCK];
-        acc.copy_from_slice(&out[start..start + BLOCK]);
-        for (i, &a) in x.iter().enumerate() {
-            let row = &w[i * n + start..i * n + start + BLOCK];
-            for (s, &wv) in acc.iter_mut().zip(row) {
-                *s = madd::<FMA>(a, wv, *s);
-            }
-        }
-        out[start..start + BLOCK].copy_from_slice(&acc);
-        start += BLOCK;
-    }
-    if start < n {
-        for (i, &a) in x.iter().enumerate() {
-            let row = &w[i * n + start..(i + 1) * n];
-            for (s, &wv) in out[start..].iter_mut().zip(row) {
-                *s = madd::<FMA>(a, wv, *s);
-            }
-        }
-    }
-}
-
-/// a b + c, fused where the CPU has it (without FMA, `mul_add` is a slow libm call).
-#[inline(always)]
-fn madd<const FMA: bool>(a: f32, b: f32, c: f32) -> f32 {
-    if FMA { a.mul_add(b, c) } else { a * b + c }
-}
-
-/// The LSTM cell from its gate pre-activations [4H] (i, f, g, o): updates the cell
-/// and writes the new hidden state.
-#[inline(always)]
-fn lstm_cell(gates: &[f32], cell: &mut [f32], hidden: &mut [f32]) {
-    let h = cell.len();
-    let (i, rest) = gates.split_at(h);
-    let (f, rest) = rest.split_at(h);
-    let (g, o) = rest.split_at(h);
-    for k in 0..h {
-        let c = sigmoid(f[k]) * cell[k] + sigmoid(i[k]) * tanh(g[k]);
-        cell[k] = c;
-        hidden[k] = sigmoid(o[k]) * tanh(c);
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn matvec_matches_a_plain_loop_on_ragged_sizes() {
-        for (rows, cols) in [(3, 5), (7, 64), (5, 130), (1, 1024)] {
-            let w: Vec<f32> = (0..rows * cols)
-                .map(|k| ((k * 37 % 11) as f32 - 5.0) * 0.1)
-                .collect();
-            let x: Vec<f32> = (0..rows).map(|k| k as f32 * 0.5 - 1.0).collect();
-            let mut out: Vec<f32> = (0..cols).map(|k| k as f32).collect();
-            let expected: Vec<f32> = (0..cols)
-                .map(|j| j as f32 + (0..rows).map(|i| x[i] * w[i * cols + j]).sum::<f32>())
-                .collect();
-            matvec_acc::<false>(&mut out, &x, &w);
-            for (a, b) in out.iter().zip(&expected) {
-                assert!((a - b).abs() < 1e-4, "{rows}x{cols}: {a} vs {b}");
-            }
-        }
     }
 }

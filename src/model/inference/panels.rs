@@ -1,0 +1,84 @@
+//! Matrix-vector products for batch-1 inference: weights in column panels, outputs
+//! in registers, fused multiply-adds where the CPU has them.
+
+/// Columns of each panel of a [`Panels`] matrix: 8 AVX registers of 8 floats.
+pub const BLOCK: usize = 64;
+
+/// A matrix [rows, cols] stored as column panels of BLOCK columns, each panel
+/// row-major and contiguous ([rows, BLOCK], the last one zero-padded).
+///
+/// A matrix-vector product walks one panel at a time with the panel's BLOCK outputs
+/// in registers. In plain row-major order the same walk would jump a whole row
+/// (4 KB for 4H = 1024) between consecutive loads, a new page each time, where the
+/// hardware prefetcher stops; panels make every load sequential.
+#[derive(Debug, Clone)]
+pub struct Panels {
+    rows: usize,
+    cols: usize,
+    data: Vec<f32>,
+}
+
+impl Panels {
+    /// From a row-major [rows, cols] matrix.
+    pub fn new(w: &[f32], rows: usize, cols: usize) -> Self {
+        assert_eq!(w.len(), rows * cols, "a [rows, cols] matrix");
+        let panels = cols.div_ceil(BLOCK);
+        let mut data = vec![0.0; panels * rows * BLOCK];
+        for p in 0..panels {
+            let width = BLOCK.min(cols - p * BLOCK);
+            for r in 0..rows {
+                let dst = (p * rows + r) * BLOCK;
+                let src = r * cols + p * BLOCK;
+                data[dst..dst + width].copy_from_slice(&w[src..src + width]);
+            }
+        }
+        Panels { rows, cols, data }
+    }
+}
+
+/// out += x W, for W [x.len(), out.len()] in panels.
+#[inline(always)]
+pub fn matvec_acc<const FMA: bool>(out: &mut [f32], x: &[f32], w: &Panels) {
+    debug_assert_eq!((x.len(), out.len()), (w.rows, w.cols));
+    for (p, panel) in w.data.chunks_exact(w.rows * BLOCK).enumerate() {
+        let start = p * BLOCK;
+        let width = BLOCK.min(w.cols - start);
+        let mut acc = [0.0f32; BLOCK];
+        acc[..width].copy_from_slice(&out[start..start + width]);
+        for (&a, row) in x.iter().zip(panel.chunks_exact(BLOCK)) {
+            for (s, &wv) in acc.iter_mut().zip(row) {
+                *s = madd::<FMA>(a, wv, *s);
+            }
+        }
+        out[start..start + width].copy_from_slice(&acc[..width]);
+    }
+}
+
+/// a b + c, fused where the CPU has it (without FMA, `mul_add` is a slow libm call).
+#[inline(always)]
+pub fn madd<const FMA: bool>(a: f32, b: f32, c: f32) -> f32 {
+    if FMA { a.mul_add(b, c) } else { a * b + c }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn matvec_matches_a_plain_loop_on_ragged_sizes() {
+        for (rows, cols) in [(3, 5), (7, 64), (5, 130), (1, 1024)] {
+            let w: Vec<f32> = (0..rows * cols)
+                .map(|k| ((k * 37 % 11) as f32 - 5.0) * 0.1)
+                .collect();
+            let x: Vec<f32> = (0..rows).map(|k| k as f32 * 0.5 - 1.0).collect();
+            let mut out: Vec<f32> = (0..cols).map(|k| k as f32).collect();
+            let expected: Vec<f32> = (0..cols)
+                .map(|j| j as f32 + (0..rows).map(|i| x[i] * w[i * cols + j]).sum::<f32>())
+                .collect();
+            matvec_acc::<false>(&mut out, &x, &Panels::new(&w, rows, cols));
+            for (a, b) in out.iter().zip(&expected) {
+                assert!((a - b).abs() < 1e-4, "{rows}x{cols}: {a} vs {b}");
+            }
+        }
+    }
+}
