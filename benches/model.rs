@@ -13,7 +13,7 @@ use burn::module::Module;
 use burn::prelude::*;
 use criterion::{Criterion, SamplingMode, criterion_group, criterion_main};
 use motion_studio::device::{inference_device, training_device};
-use motion_studio::model::{ClipThreads, InferenceGenerator, ModelConfig, TrainConfig};
+use motion_studio::model::{InferenceGenerator, ModelConfig, TrainConfig};
 use motion_studio::sample::{LATENT_BOUND, Sampler};
 use motion_studio::train::checkpoint::Checkpoint;
 use motion_studio::train::data::{standard_normal, uniform};
@@ -102,17 +102,12 @@ fn sampling(c: &mut Criterion) {
     let mut rng = seeded_rng(0);
     let h0 = uniform(&mut rng, latent, -1.0, 1.0);
     let xi = standard_normal(&mut rng, 63 * noise);
-    // The dedicated path alone (no seeding or un-normalising), on one thread and on two.
+    // The dedicated path alone, without seeding and un-normalising.
     let fused = InferenceGenerator::from_generator(&generator).expect("a latent model");
     let bound = Some(LATENT_BOUND as f32);
-    for (name, threads) in [
-        ("one_thread", ClipThreads::One),
-        ("two_threads", ClipThreads::Two),
-    ] {
-        c.bench_function(&format!("generate_64_frames_b1_{name}"), |b| {
-            b.iter(|| black_box(fused.generate_on(threads, &mix, &h0, &xi, bound)))
-        });
-    }
+    c.bench_function("generate_64_frames_b1", |b| {
+        b.iter(|| black_box(fused.generate(&mix, &h0, &xi, bound)))
+    });
     c.bench_function("sample_64_frames_b1_burn_ops", |b| {
         b.iter(|| {
             let out = generator.forward_bounded(

@@ -14,7 +14,7 @@ use burn::prelude::*;
 
 use crate::clip::Clip;
 use crate::device::inference_device;
-use crate::model::{ClipThreads, Generator, InferenceGenerator, ModelConfig};
+use crate::model::{Generator, InferenceGenerator, ModelConfig};
 use crate::train::ModelError;
 use crate::train::checkpoint::{Checkpoint, DataInfo};
 use crate::train::data::{seeded_rng, standard_normal, uniform};
@@ -191,17 +191,10 @@ impl Sampler {
         if let Some(fast) = &self.fast {
             use rayon::prelude::*;
             let steps = (frames - 1) * noise;
-            // One clip takes both cores (the studio's case); a batch takes one per clip.
-            let threads = if batch == 1 {
-                ClipThreads::auto(frames - 1)
-            } else {
-                ClipThreads::One
-            };
             return Ok((0..batch)
                 .into_par_iter()
                 .map(|i| {
-                    let out = fast.generate_on(
-                        threads,
+                    let out = fast.generate(
                         &y[i * classes..(i + 1) * classes],
                         &h0[i * latent..(i + 1) * latent],
                         &xi[i * steps..(i + 1) * steps],

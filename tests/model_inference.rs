@@ -6,7 +6,7 @@ use std::path::Path;
 use burn::module::Module;
 use burn::prelude::*;
 use motion_studio::device::inference_device;
-use motion_studio::model::{ClipThreads, Generator, InferenceGenerator};
+use motion_studio::model::{Generator, InferenceGenerator};
 use motion_studio::sample::LATENT_BOUND;
 use motion_studio::train::checkpoint::Checkpoint;
 use motion_studio::train::data::{seeded_rng, standard_normal, uniform};
@@ -78,25 +78,6 @@ fn the_fused_path_gives_burns_numbers_on_the_shipped_model() {
             dp < 1e-4 && dl < 1e-5,
             "case {case}: poses {dp}, latents {dl}"
         );
-    }
-}
-
-#[test]
-fn one_thread_and_two_give_the_same_clip_bit_for_bit() {
-    let (generator, _) = shipped();
-    let fast = InferenceGenerator::from_generator(&generator).unwrap();
-    let mut mix = vec![0.0; 11];
-    mix[2] = 0.3;
-    mix[9] = 0.7;
-    for frames in [9, 64, 300] {
-        let mut rng = seeded_rng(frames as u64);
-        let h0 = uniform(&mut rng, generator.latent, -1.0, 1.0);
-        let xi = standard_normal(&mut rng, (frames - 1) * generator.noise);
-        let bound = Some(LATENT_BOUND as f32);
-        let one = fast.generate_on(ClipThreads::One, &mix, &h0, &xi, bound);
-        let two = fast.generate_on(ClipThreads::Two, &mix, &h0, &xi, bound);
-        assert_eq!(one, two, "{frames} frames");
-        assert!(one.poses.iter().all(|v| v.is_finite()));
     }
 }
 

@@ -25,7 +25,11 @@ pub fn exp(x: f32) -> f32 {
     const LN2_LO: f32 = -2.121_944_4e-4;
     // e^-87.3 is the smallest normal float's neighbour, e^88 the largest's.
     let x = x.clamp(-87.3, 88.0);
-    let k = (x * LOG2E).round_ties_even();
+    // Round to nearest by adding and subtracting 1.5 * 2^23: plain float adds, which
+    // vectorise on any x86-64 (`round_ties_even` is a libm call without SSE4.1, and
+    // the training kernels are built for the baseline target).
+    const ROUND: f32 = 12_582_912.0;
+    let k = (x * LOG2E + ROUND) - ROUND;
     let r = x - k * LN2_HI - k * LN2_LO;
     let p = 1.987_569_1e-4;
     let p = p * r + 1.398_199_9e-3;

@@ -17,4 +17,4 @@ pub use config::{ModelConfig, Networks, TrainConfig};
 pub use critic::Critic;
 pub use discriminator::Discriminator;
 pub use generator::{FrameDecoder, Generator, GeneratorOutput};
-pub use inference::{ClipThreads, InferenceGenerator};
+pub use inference::InferenceGenerator;

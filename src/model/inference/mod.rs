@@ -69,9 +69,8 @@ pub struct InferenceGenerator {
     pose_dim: usize,
     residual: bool,
     v_clip: f32,
-    /// The LSTM's weights split by hidden unit into two halves, so two threads can
-    /// each run the recurrence for one half (see [`LstmHalf`]).
-    halves: [LstmHalf; 2],
+    /// The LSTM's weights, gathered for the recurrence (see [`LstmHalf`]).
+    lstm: LstmHalf,
     /// o_t -> v_t (or h_{t+1}): [H, L], and its bias.
     head: Panels,
     head_bias: Vec<f32>,
@@ -82,28 +81,6 @@ pub struct InferenceGenerator {
     /// [DH, D], and its bias.
     decoder_out: Panels,
     decoder_out_bias: Vec<f32>,
-}
-
-/// How many threads one clip's LSTM recurrence runs on.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ClipThreads {
-    /// The calling thread only (what a batch of clips, already run in parallel, wants).
-    One,
-    /// The calling thread and one more, each with half the hidden units.
-    Two,
-}
-
-impl ClipThreads {
-    /// Two where the machine has a second core and the clip is long enough to repay
-    /// starting a thread (tens of microseconds): 16 steps or more.
-    pub fn auto(steps: usize) -> Self {
-        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        if cores >= 2 && steps >= 16 {
-            ClipThreads::Two
-        } else {
-            ClipThreads::One
-        }
-    }
 }
 
 /// What [`InferenceGenerator::generate`] returns for one clip.
@@ -130,16 +107,13 @@ impl InferenceGenerator {
         let mut step_weight = lstm_in.row_block(0..noise);
         step_weight.extend_from_slice(&recurrent.weight);
         let label_weight = lstm_in.row_block(noise..noise + classes);
-        let half = |units: std::ops::Range<usize>| {
-            LstmHalf::new(
-                units,
-                hidden,
-                (&step_weight, noise + hidden),
-                (&label_weight, classes),
-                &lstm_in.bias,
-            )
-        };
-        let halves = [half(0..hidden / 2), half(hidden / 2..hidden)];
+        let lstm = LstmHalf::new(
+            0..hidden,
+            hidden,
+            (&step_weight, noise + hidden),
+            (&label_weight, classes),
+            &lstm_in.bias,
+        );
 
         let fc1 = dense(&generator.decoder.fc1);
         let norm = &generator.decoder.norm;
@@ -175,7 +149,7 @@ impl InferenceGenerator {
             pose_dim,
             residual: generator.residual,
             v_clip: generator.v_clip as f32,
-            halves,
+            lstm,
             head: Panels::new(&head.weight, hidden, latent),
             head_bias: head.bias,
             decoder_latent: Panels::new(&folded[..latent * width], latent, width),
@@ -197,25 +171,11 @@ impl InferenceGenerator {
     }
 
     /// One clip of `noise.len() / Z + 1` frames, as
-    /// [`Generator::forward_bounded`] computes it, on the threads
-    /// [`ClipThreads::auto`] picks.
+    /// [`Generator::forward_bounded`] computes it.
     ///
     /// y: [K], h0: [L], noise: [T-1, Z] frame-major -> poses [T, D], latents [T, L]
     pub fn generate(
         &self,
-        y: &[f32],
-        h0: &[f32],
-        noise: &[f32],
-        bound: Option<f32>,
-    ) -> InferenceOutput {
-        let threads = ClipThreads::auto(noise.len() / self.noise.max(1));
-        self.generate_on(threads, y, h0, noise, bound)
-    }
-
-    /// [`generate`](Self::generate) on the given threads (the same bits either way).
-    pub fn generate_on(
-        &self,
-        threads: ClipThreads,
         y: &[f32],
         h0: &[f32],
         noise: &[f32],
@@ -227,9 +187,9 @@ impl InferenceGenerator {
         #[cfg(target_arch = "x86_64")]
         if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
             // SAFETY: the CPU has both features, checked just above.
-            return unsafe { self.generate_avx2(threads, y, h0, noise, bound) };
+            return unsafe { self.generate_avx2(y, h0, noise, bound) };
         }
-        self.generate_with::<false>(threads, y, h0, noise, bound)
+        self.generate_with::<false>(y, h0, noise, bound)
     }
 
     /// The same code compiled for AVX2 and FMA (8 floats a lane, fused multiply-add):
@@ -238,19 +198,17 @@ impl InferenceGenerator {
     #[target_feature(enable = "avx2,fma")]
     unsafe fn generate_avx2(
         &self,
-        threads: ClipThreads,
         y: &[f32],
         h0: &[f32],
         noise: &[f32],
         bound: Option<f32>,
     ) -> InferenceOutput {
-        self.generate_with::<true>(threads, y, h0, noise, bound)
+        self.generate_with::<true>(y, h0, noise, bound)
     }
 
     #[inline(always)]
     fn generate_with<const FMA: bool>(
         &self,
-        threads: ClipThreads,
         y: &[f32],
         h0: &[f32],
         noise: &[f32],
@@ -261,8 +219,7 @@ impl InferenceGenerator {
         let frames = steps + 1;
         // The LSTM's input is noise and label only, so its recurrence runs alone
         // first; the head, the latent path and the decoder then read its outputs.
-        let two = threads == ClipThreads::Two;
-        let hidden = recurrence::run::<FMA>(&self.halves, y, noise, self.noise, two);
+        let hidden = recurrence::run::<FMA>(&self.lstm, y, noise, self.noise);
         let mut latents = Vec::with_capacity(frames * l);
         let clamp = |v: f32| match bound {
             Some(b) => v.clamp(-b, b),
