@@ -19,11 +19,10 @@
 //! in the header, or a model of other sizes than the caller expects) is a
 //! [`ModelError::Checkpoint`] naming the file, never a panic.
 
-use std::io::Write;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 
-use burn::module::Module;
+use burn::module::{Module, ModuleVisitor, Param};
 use burn::optim::ModuleOptimizer;
 use burn::prelude::*;
 use burn::store::ModuleRecord;
@@ -128,6 +127,14 @@ impl Trainer {
         let record = |m: ModuleRecord| m.into_bytes().map(|b| b.to_vec());
         let optim = |o: &ModuleOptimizer| o.into_bytes().map(|b| b.to_vec());
         let nets = &self.nets;
+        // A step that failed (a NaN in its batch, say) has already applied its update:
+        // never let such weights replace the last good checkpoint.
+        if let Some(name) = non_finite_network(nets) {
+            return Err(error(
+                path,
+                format!("not written: the {name}'s weights are not finite"),
+            ));
+        }
         nets.generator.decoder.sync_running_stats();
         let parts = [
             ("generator", record(nets.generator.clone().into_record())),
@@ -186,29 +193,36 @@ pub fn write_checkpoint(
     }
     let checksum = blake3::hash(&buf);
     buf.extend_from_slice(checksum.as_bytes());
-
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .ok_or_else(|| error(path, "not a file path"))?;
-    let tmp = dir.join(format!(
-        ".{}.tmp-{}",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
-    let write = || -> std::io::Result<()> {
-        let mut file = std::fs::File::create(&tmp)?;
-        file.write_all(&buf)?;
-        file.sync_all()?;
-        std::fs::rename(&tmp, path)
-    };
-    write().map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        error(path, format!("writing: {e}"))
+    crate::error::write_atomic(path, &buf).map_err(|e| match e {
+        crate::Error::Io { source, .. } => error(path, format!("writing: {source}")),
+        other => error(path, other.to_string()),
     })
+}
+
+/// The first network with a NaN or infinite parameter, if any.
+fn non_finite_network(nets: &Networks) -> Option<&'static str> {
+    struct AllFinite(bool);
+    impl ModuleVisitor for AllFinite {
+        fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+            self.0 = self.0 && param.val().is_finite().all().into_scalar::<bool>();
+        }
+    }
+    fn finite<M: Module>(module: &M) -> bool {
+        let mut visitor = AllFinite(true);
+        module.visit(&mut visitor);
+        visitor.0
+    }
+    let checks = [
+        finite(&nets.generator),
+        finite(&nets.classifier),
+        finite(&nets.discriminator),
+        finite(&nets.critic),
+    ];
+    NETWORKS
+        .into_iter()
+        .zip(checks)
+        .find(|(_, ok)| !ok)
+        .map(|(name, _)| name)
 }
 
 /// Model and training keys added after format version 1 first shipped, with the value
@@ -232,10 +246,56 @@ fn with_later_keys(mut header: serde_json::Value) -> serde_json::Value {
     header
 }
 
+/// What sampling and playing a clip rely on: a skeleton whose features fill the
+/// model's pose (3 per joint), parents before children, and usable statistics. A file
+/// that passes the checksum but breaks these would otherwise panic far from here.
+fn check_data(data: &DataInfo, model: &ModelConfig) -> Result<(), String> {
+    let joints = data.joint_names.len();
+    if data.dim != model.pose_dim || 3 * joints != data.dim {
+        return Err(format!(
+            "{} features for {joints} joints, the model makes {}",
+            data.dim, model.pose_dim
+        ));
+    }
+    if data.class_names.len() != model.classes {
+        return Err(format!(
+            "{} class names for {} classes",
+            data.class_names.len(),
+            model.classes
+        ));
+    }
+    let parents_ok = data.joint_parents.len() == joints
+        && (data.joint_parents.iter().enumerate()).all(|(j, &p)| p >= -1 && p < j as i32);
+    if !parents_ok {
+        return Err("the joint parents do not form a skeleton".into());
+    }
+    if !data.rest_offsets.is_empty() && data.rest_offsets.len() != joints {
+        return Err(format!(
+            "{} rest offsets for {joints} joints",
+            data.rest_offsets.len()
+        ));
+    }
+    let usable = data.norm_mean.len() == data.dim
+        && data.norm_std.len() == data.dim
+        && data.norm_mean.iter().all(|v| v.is_finite())
+        && data.norm_std.iter().all(|v| v.is_finite() && *v > 0.0)
+        && data.fps.is_finite()
+        && data.fps > 0.0;
+    if !usable {
+        return Err("the normalisation or the frame rate is unusable".into());
+    }
+    Ok(())
+}
+
 impl Checkpoint {
-    /// Reads and verifies a checkpoint (magic, lengths, checksum, version, header).
+    /// Reads and verifies a checkpoint (magic, version, lengths, checksum, header).
     pub fn read(path: &Path) -> Result<Self, ModelError> {
         let bytes = std::fs::read(path).map_err(|e| error(path, format!("reading: {e}")))?;
+        Self::from_bytes(path, &bytes)
+    }
+
+    /// Verifies and parses the bytes of a checkpoint file; `path` names it in errors.
+    pub fn from_bytes(path: &Path, bytes: &[u8]) -> Result<Self, ModelError> {
         let truncated = || {
             error(
                 path,
@@ -251,15 +311,34 @@ impl Checkpoint {
             .checked_add(header_len)
             .filter(|&e| e <= body.len() as u64);
         let header_end = header_end.ok_or_else(truncated)? as usize;
+        let json = serde_json::from_slice::<serde_json::Value>(&body[16..header_end]);
+        // The version before anything else: a newer format may change the header's
+        // fields and what follows it, and only the version says so clearly.
+        let version = json
+            .as_ref()
+            .ok()
+            .and_then(|v| v["format_version"].as_u64());
+        if let Some(version) = version.filter(|&v| v != u64::from(FORMAT_VERSION)) {
+            let newer = if version > u64::from(FORMAT_VERSION) {
+                ": it was written by a newer motion-studio"
+            } else {
+                ""
+            };
+            let reads = format!("this build reads format version {FORMAT_VERSION}");
+            return Err(error(
+                path,
+                format!("format version {version}, but {reads}{newer}"),
+            ));
+        }
         // A header that parses tells the truncated file apart from a corrupted one.
         let header: Result<CheckpointHeader, _> =
-            serde_json::from_slice::<serde_json::Value>(&body[16..header_end])
-                .and_then(|v| serde_json::from_value(with_later_keys(v)));
-        let expected: u64 = header
-            .as_ref()
-            .map(|h| h.sections.iter().map(|s| s.len).sum::<u64>())
-            .unwrap_or(0);
-        if header.is_ok() && header_end as u64 + expected != body.len() as u64 {
+            json.and_then(|v| serde_json::from_value(with_later_keys(v)));
+        // Checked: lengths that overflow (a crafted header) once wrapped round to the
+        // file's size and then sliced past its end.
+        let expected: Option<u64> = header.as_ref().ok().map_or(Some(0), |h| {
+            (h.sections.iter()).try_fold(header_end as u64, |at, s| at.checked_add(s.len))
+        });
+        if header.is_ok() && expected != Some(body.len() as u64) {
             return Err(truncated());
         }
         if blake3::hash(body).as_bytes() != checksum {
@@ -269,30 +348,16 @@ impl Checkpoint {
             ));
         }
         let header = header.map_err(|e| error(path, format!("bad header: {e}")))?;
-        if header.format_version != FORMAT_VERSION {
-            return Err(error(
-                path,
-                format!(
-                    "format version {} (this build reads {FORMAT_VERSION})",
-                    header.format_version
-                ),
-            ));
-        }
         header
             .model
             .validate()
             .map_err(|e| error(path, format!("header: {e}")))?;
-        let data = &header.data;
-        if data.dim != header.model.pose_dim
-            || data.norm_mean.len() != data.dim
-            || data.norm_std.len() != data.dim
-            || data.class_names.len() != header.model.classes
-        {
-            return Err(error(
+        check_data(&header.data, &header.model).map_err(|e| {
+            error(
                 path,
-                "header: the data description does not fit the model",
-            ));
-        }
+                format!("header: the data description does not fit the model: {e}"),
+            )
+        })?;
         let mut sections = Vec::with_capacity(header.sections.len());
         let mut at = header_end;
         for section in &header.sections {

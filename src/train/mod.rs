@@ -42,6 +42,22 @@ pub enum ModelError {
         /// Its value.
         value: f32,
     },
+    /// A loss grew past [`DIVERGED`]: the run blew up (a learning rate far too high)
+    /// even though every number is still finite; training must stop.
+    #[error(
+        "{stage} step {step}: loss `{name}` is {value:e}, beyond {DIVERGED:e}: training diverged \
+         (is the learning rate too high?); stopping"
+    )]
+    Diverged {
+        /// "stage1" or "stage2".
+        stage: &'static str,
+        /// The trainer's step counter when it happened.
+        step: u64,
+        /// Which loss.
+        name: &'static str,
+        /// Its value.
+        value: f32,
+    },
     /// A checkpoint could not be written or read.
     #[error("checkpoint {}: {message}", path.display())]
     Checkpoint {
@@ -54,6 +70,12 @@ pub enum ModelError {
     #[error("sampling: {0}")]
     Sample(String),
 }
+
+/// The largest loss magnitude a run may report. The losses are means over z-scored
+/// features and a latent in [-1, 1]^L, and stay within a few hundred in healthy runs;
+/// with a learning rate of 1e6 they reached 1e29 at the first step yet stayed finite,
+/// and the run went on to overwrite its good checkpoint with the wreck.
+pub const DIVERGED: f32 = 1e10;
 
 /// Named losses (and metrics) of one step, in a fixed order.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -75,10 +97,19 @@ impl Losses {
         self.values.push((name, tensor.into_scalar::<f32>()));
     }
 
-    /// Errors on the first NaN or infinite value.
+    /// Errors on the first NaN or infinite value, else on the first beyond
+    /// [`DIVERGED`].
     fn check(self, stage: &'static str, step: u64) -> Result<Self, ModelError> {
-        match self.values.iter().find(|(_, v)| !v.is_finite()) {
-            Some(&(name, value)) => Err(ModelError::NonFinite {
+        if let Some(&(name, value)) = self.values.iter().find(|(_, v)| !v.is_finite()) {
+            return Err(ModelError::NonFinite {
+                stage,
+                step,
+                name,
+                value,
+            });
+        }
+        match self.values.iter().find(|(_, v)| v.abs() > DIVERGED) {
+            Some(&(name, value)) => Err(ModelError::Diverged {
                 stage,
                 step,
                 name,
