@@ -220,38 +220,121 @@ fn a_diverging_run_stops_with_a_clear_message_and_keeps_the_last_checkpoint() {
     let dir = tempfile::tempdir().unwrap();
     let tiny = std::fs::read_to_string(common::fixture("tiny_train.toml")).unwrap();
     let model = &tiny[..tiny.find("[train]").unwrap()];
-    let write = |name: &str, lr: &str| {
+    let write = |name: &str, train: &str| {
         let path = dir.path().join(name);
         std::fs::write(
             &path,
-            format!("{model}[train]\nstage1_steps = 20\nstage2_steps = 0\nstage1_lr = {lr}\ncheckpoint_every = 4\n"),
+            format!("{model}[train]\n{train}\ncritic_steps = 2\ncheckpoint_every = 4\n"),
         )
         .unwrap();
         path
     };
     // Four good steps and their checkpoint.
     let mut r = request(dir.path());
-    r.config = Some(write("calm.toml", "1e-3"));
-    r.steps = Some(4);
+    r.config = Some(write(
+        "calm.toml",
+        "stage1_steps = 4\nstage2_steps = 0\nstage1_lr = 1e-3",
+    ));
     let ckpt = session::run(&r, &Control::default(), &mut |_| {}).unwrap();
     let good = std::fs::read(&ckpt).unwrap();
-    // Resumed with a learning rate of 1e12, the critic's loss is NaN at once.
-    r.config = Some(write("wild.toml", "1e12"));
-    r.steps = None;
-    r.resume = true;
+    // Resumed with wild learning rates: at 1e12 the critic's loss is NaN at once; at
+    // 1e6 every loss stays finite (near 1e29), which once ran to the end and wrote
+    // the wreck over the good checkpoint.
+    let cases = [
+        (
+            "stage1_steps = 20\nstage1_lr = 1e12",
+            "stage1 step 5",
+            "not finite",
+        ),
+        (
+            "stage1_steps = 20\nstage1_lr = 1e6",
+            "stage1 step 5",
+            "diverged",
+        ),
+        (
+            "stage1_steps = 4\nstage2_steps = 20\nstage2_lr = 1e6",
+            "stage2 step",
+            "diverged",
+        ),
+    ];
+    for (train, step, what) in cases {
+        r.config = Some(write("wild.toml", train));
+        r.resume = true;
+        let e = session::run(&r, &Control::default(), &mut |_| {}).unwrap_err();
+        assert!(e.contains(step) && e.contains(what), "{train}: {e}");
+        assert!(
+            e.contains("last good checkpoint") && e.contains("checkpoint.ckpt"),
+            "{e}"
+        );
+        assert_eq!(
+            std::fs::read(&ckpt).unwrap(),
+            good,
+            "{train}: the good checkpoint is untouched"
+        );
+    }
+    assert!(Sampler::from_checkpoint(&ckpt).is_ok());
+}
+
+#[test]
+fn a_fresh_run_never_overwrites_the_model_in_its_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut r = request(dir.path());
+    r.steps = Some(2);
+    let ckpt = session::run(&r, &Control::default(), &mut |_| {}).unwrap();
+    let (model, config) = (
+        std::fs::read(&ckpt).unwrap(),
+        std::fs::read(dir.path().join("config.toml")).unwrap(),
+    );
+    // The same command again (say, from the shell's history) without --resume.
     let e = session::run(&r, &Control::default(), &mut |_| {}).unwrap_err();
     assert!(
-        e.contains("stage1 step 5") && e.contains("not finite"),
+        e.contains("checkpoint.ckpt")
+            && e.contains("already holds a model")
+            && e.contains("resume"),
         "{e}"
     );
-    assert!(
-        e.contains("last good checkpoint") && e.contains("checkpoint.ckpt"),
-        "{e}"
-    );
+    assert_eq!(std::fs::read(&ckpt).unwrap(), model);
     assert_eq!(
-        std::fs::read(&ckpt).unwrap(),
-        good,
-        "the good checkpoint is untouched"
+        std::fs::read(dir.path().join("config.toml")).unwrap(),
+        config
     );
-    assert!(Sampler::from_checkpoint(&ckpt).is_ok());
+}
+
+#[test]
+fn a_run_killed_after_its_last_checkpoint_resumes_with_one_whole_log_line_per_step() {
+    let dir = tempfile::tempdir().unwrap();
+    let side = tempfile::tempdir().unwrap();
+    let saved = side.path().join("step-8.ckpt");
+    let mut r = request(dir.path());
+    session::run(&r, &Control::default(), &mut |e| {
+        if let TrainEvent::Checkpoint { path, step: 8 } = e {
+            std::fs::copy(path, &saved).unwrap();
+        }
+    })
+    .unwrap();
+    // What a kill during step 11 leaves: the checkpoint of step 8, the log through
+    // step 10, and half a line.
+    std::fs::copy(&saved, dir.path().join("checkpoint.ckpt")).unwrap();
+    let log_path = dir.path().join("log.jsonl");
+    let log = std::fs::read_to_string(&log_path).unwrap();
+    let mut cut: String = log
+        .split_inclusive('\n')
+        .take_while(|l| !l.contains("\"step\":12"))
+        .collect();
+    assert!(cut.contains("\"step\":10"), "{log}");
+    cut.push_str("{\"step\":11,\"sta");
+    std::fs::write(&log_path, cut).unwrap();
+
+    r.resume = true;
+    session::run(&r, &Control::default(), &mut |_| {}).unwrap();
+    let log = std::fs::read_to_string(&log_path).unwrap();
+    let steps: Vec<u64> = log
+        .lines()
+        .map(|l| {
+            let v: serde_json::Value =
+                serde_json::from_str(l).unwrap_or_else(|e| panic!("{e}: {l}"));
+            v["step"].as_u64().unwrap()
+        })
+        .collect();
+    assert_eq!(steps, [1, 2, 4, 6, 8, 10, 12], "{log}");
 }

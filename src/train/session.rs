@@ -18,7 +18,7 @@ use crate::clip::Clip;
 use crate::dataset::{Dataset, Split, features};
 use crate::sample::Sampler;
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, mpsc};
 use std::time::{Duration, Instant};
@@ -123,11 +123,38 @@ fn split_steps(total: usize, stage1: usize, stage2: usize) -> (usize, usize) {
         return (0, 0);
     }
     let s1 = ((total as f64) * stage1 as f64 / (stage1 + stage2).max(1) as f64).round() as usize;
-    let s1 = s1.clamp(
-        usize::from(stage1 > 0),
-        total.saturating_sub(usize::from(stage2 > 0)),
-    );
+    // At least one step of each stage the config has, where the total allows; a total
+    // of 1 goes to stage 1, which comes first (a range of 1..=0 panicked here).
+    let lo = usize::from(stage1 > 0);
+    let hi = total.saturating_sub(usize::from(stage2 > 0)).max(lo);
+    let s1 = s1.clamp(lo, hi);
     (s1, total - s1)
+}
+
+/// Opens the log for appending: a fresh run (`resume_at` None) starts it empty; a
+/// resumed one keeps the lines up to its checkpoint's step. A run killed mid-run had
+/// logged steps past its last checkpoint (they are run again) and perhaps half a line,
+/// which the next line would have run into.
+fn open_log(path: &Path, resume_at: Option<u64>) -> Result<std::fs::File, String> {
+    let old = match resume_at {
+        Some(_) => std::fs::read_to_string(path).unwrap_or_default(),
+        None => String::new(),
+    };
+    let kept: String = old
+        .split_inclusive('\n')
+        .filter(|line| line.ends_with('\n'))
+        .filter(|line| {
+            let step = serde_json::from_str::<serde_json::Value>(line)
+                .ok()
+                .and_then(|v| v["step"].as_u64());
+            step.zip(resume_at).is_some_and(|(s, at)| s <= at)
+        })
+        .collect();
+    crate::error::write_atomic(path, kept.as_bytes()).map_err(|e| e.to_string())?;
+    std::fs::OpenOptions::new()
+        .append(true)
+        .open(path)
+        .map_err(|e| format!("{}: {e}", path.display()))
 }
 
 /// Runs a training request to its end, or until cancelled (a checkpoint is written)
@@ -161,6 +188,13 @@ pub fn run(
 
     std::fs::create_dir_all(&request.out).map_err(|e| format!("{}: {e}", request.out.display()))?;
     let checkpoint = request.out.join(CHECKPOINT_FILE);
+    // A fresh run would overwrite the model already there at its first checkpoint.
+    if !request.resume && checkpoint.exists() {
+        return Err(format!(
+            "{} already holds a model: resume it (--resume), or train into another folder",
+            checkpoint.display()
+        ));
+    }
     let device = crate::device::training_device();
     let mut trainer = if request.resume {
         let c = Checkpoint::read(&checkpoint).map_err(|e| e.to_string())?;
@@ -192,11 +226,7 @@ pub fn run(
         clips: set.clips.len(),
     });
     let log_path = request.out.join(LOG_FILE);
-    let mut log = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(&log_path)
-        .map_err(|e| format!("{}: {e}", log_path.display()))?;
+    let mut log = open_log(&log_path, request.resume.then_some(trainer.step))?;
     let started = Instant::now();
     let save = |trainer: &Trainer, emit: &mut dyn FnMut(TrainEvent)| -> Result<(), String> {
         trainer
@@ -295,6 +325,15 @@ pub struct TrainingSession {
 
 impl TrainingSession {
     pub fn start(request: TrainRequest) -> Self {
+        Self::spawn(move |control, emit| run(&request, control, emit))
+    }
+
+    /// Runs `job` on the training thread as [`start`](Self::start) runs a training
+    /// run: its events streamed, its error or panic turned into a `Failed` event.
+    pub fn spawn<F>(job: F) -> Self
+    where
+        F: FnOnce(&Control, &mut dyn FnMut(TrainEvent)) -> Result<PathBuf, String> + Send + 'static,
+    {
         let (tx, rx) = mpsc::channel();
         let control = Arc::new(Control::default());
         let finished = Arc::new(AtomicBool::new(false));
@@ -307,7 +346,7 @@ impl TrainingSession {
                     let mut emit = |e: TrainEvent| {
                         let _ = tx_events.send(e);
                     };
-                    run(&request, &c, &mut emit)
+                    job(&c, &mut emit)
                 }));
                 match outcome {
                     Ok(Ok(_)) => {}
@@ -381,5 +420,7 @@ mod tests {
         assert_eq!(split_steps(2, 5000, 12500), (1, 1));
         assert_eq!(split_steps(10, 0, 5), (0, 10));
         assert_eq!(split_steps(10, 5, 0), (10, 0));
+        assert_eq!(split_steps(1, 5000, 12500), (1, 0));
+        assert_eq!(split_steps(1, 0, 5), (0, 1));
     }
 }
