@@ -126,7 +126,20 @@ enum DataCommand {
 }
 
 fn main() {
-    let cli = Cli::parse();
+    let cli = Cli::try_parse().unwrap_or_else(|e| {
+        // --help and --version print as clap has them; a usage error is one line: its
+        // first paragraph (clap's own adds the usage and a hint below it).
+        if !e.use_stderr() {
+            e.exit();
+        }
+        let text = e.to_string();
+        let first: Vec<&str> = text.lines().take_while(|l| !l.trim().is_empty()).collect();
+        eprintln!(
+            "{}",
+            first.iter().map(|l| l.trim()).collect::<Vec<_>>().join(" ")
+        );
+        std::process::exit(2);
+    });
     if let Err(e) = run(cli) {
         // One clear line (with its causes), no backtrace.
         eprintln!("error: {e:#}");
@@ -141,6 +154,7 @@ fn run(cli: Cli) -> Result<()> {
     });
     match command {
         Command::Studio { model, screenshot } => {
+            check_studio_args(model.as_deref(), screenshot.as_deref())?;
             let options = motion_studio::studio::StudioOptions {
                 fresh: screenshot.is_some(),
                 model,
@@ -216,6 +230,20 @@ fn run(cli: Cli) -> Result<()> {
             skeleton,
             every,
         } => convert(&input, &output, skeleton.as_deref(), every)?,
+    }
+    Ok(())
+}
+
+/// What the studio would only find out inside its window (or, for the screenshot,
+/// after rendering): checked first, so a typo is an error on the command line.
+fn check_studio_args(model: Option<&Path>, screenshot: Option<&Path>) -> Result<()> {
+    if let Some(model) = model {
+        Sampler::from_checkpoint(model)?;
+    }
+    if let Some(shot) = screenshot
+        && formats::extension(shot).as_deref() != Some("png")
+    {
+        anyhow::bail!("{}: the screenshot is a PNG: name it .png", shot.display());
     }
     Ok(())
 }

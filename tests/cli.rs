@@ -101,36 +101,141 @@ fn bad_input_exits_non_zero_with_one_line_and_writes_nothing() {
         "no temp files left"
     );
 
-    for args in [
-        vec!["convert", "/no/such.bvh", "x.json"],
-        vec!["convert", dir.path().to_str().unwrap(), "x.json"],
-        vec!["convert", bad.to_str().unwrap(), "x.txt"],
-        vec!["data", "inspect", "/no/such/folder"],
-        vec![
-            "eval",
-            "--model",
-            "/no/such.ckpt",
-            "--data",
-            "/no/such/folder",
-            "--out",
-            "/tmp/x",
-        ],
-        vec![
-            "eval",
-            "--model",
-            bad.to_str().unwrap(),
-            "--data",
-            "/no/such/folder",
-            "--out",
-            "/tmp/x",
-        ],
-    ] {
-        let o = run(&args);
+    // Every subcommand, given a missing file, a folder where a file goes (or a folder
+    // with nothing in it), and bad values: exits non-zero with one line naming what
+    // is wrong, never a panic (a backtrace would show: RUST_BACKTRACE is on), and
+    // writes nothing.
+    let inputs = tempfile::tempdir().unwrap();
+    let folder = inputs.path().to_str().unwrap();
+    let bad_toml = inputs.path().join("bad.toml");
+    std::fs::write(&bad_toml, "[train]\nwindow = = 16\n").unwrap();
+    let empty = inputs.path().join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    let none_ckpt = inputs.path().join("none.ckpt");
+    let none_dir = inputs.path().join("none");
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/hdm05.ckpt");
+    let (out_run, out_eval) = (dir.path().join("run"), dir.path().join("eval"));
+    let shot = dir.path().join("shot.jpg");
+    let p = |p: &Path| p.to_str().unwrap().to_string();
+    let (hdm05, tiny) = (p(&common::hdm05()), p(&common::fixture("tiny.bvh")));
+    let (model, none_ckpt, none_dir) = (p(&model), p(&none_ckpt), p(&none_dir));
+    let (out, out_run, out_eval) = (p(&out), p(&out_run), p(&out_eval));
+    let (bad, bad_toml, empty, shot) = (p(&bad), p(&bad_toml), p(&empty), p(&shot));
+    let owned = |parts: &[&[&str]]| -> Vec<String> {
+        parts.concat().into_iter().map(String::from).collect()
+    };
+    let v = |parts: &[&str]| owned(&[parts]);
+    let train = |extra: &[&str]| owned(&[&["train", "--data"], extra]);
+    let sample = |m: &str, extra: &[&str]| {
+        owned(&[
+            &["sample", "--model", m, "--mix", "squat", "--out", &out],
+            extra,
+        ])
+    };
+    let eval = |m: &str, extra: &[&str]| {
+        owned(&[
+            &["eval", "--model", m, "--data", &hdm05, "--out", &out_eval],
+            extra,
+        ])
+    };
+    // (arguments, what the line must name)
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        // studio: checked before any window opens.
+        (v(&["studio", "--model", &none_ckpt]), "none.ckpt"),
+        (v(&["studio", "--model", folder]), folder),
+        (
+            v(&["studio", "--model", &model, "--screenshot", &shot]),
+            "shot.jpg",
+        ),
+        (v(&["studio", "--model"]), "--model"),
+        // train
+        (train(&[&none_dir, "--out", &out_run]), &none_dir),
+        (
+            train(&[&hdm05, "--out", &out_run, "--config", folder]),
+            folder,
+        ),
+        (
+            train(&[&hdm05, "--out", &out_run, "--config", &bad_toml]),
+            "bad.toml:2:",
+        ),
+        (
+            train(&[&hdm05, "--out", &out_run, "--steps", "many"]),
+            "many",
+        ),
+        // sample
+        (sample(&none_ckpt, &[]), "none.ckpt"),
+        (sample(folder, &[]), folder),
+        (
+            sample(&model, &["--frames", "5"]),
+            "frames must be in 8..=600",
+        ),
+        (sample(&model, &["--frames", "lots"]), "lots"),
+        (
+            v(&[
+                "sample",
+                "--model",
+                &model,
+                "--mix",
+                "squat=lots",
+                "--out",
+                &out,
+            ]),
+            "squat=lots",
+        ),
+        // eval
+        (eval(&none_ckpt, &[]), "none.ckpt"),
+        (eval(folder, &[]), folder),
+        (eval(&model, &["--samples", "1"]), "at least 2"),
+        (eval(&model, &["--repeats", "-3"]), "-3"),
+        // data inspect
+        (v(&["data", "inspect", &none_dir]), &none_dir),
+        (v(&["data", "inspect", &empty]), "no .bvh or .amc clips"),
+        (v(&["data", "inspect", &bad]), "bad.bvh:30:"),
+        (v(&["data", "inspect", &tiny, "--json=yes"]), "--json"),
+        // convert
+        (v(&["convert", "/no/such.bvh", &out]), "/no/such.bvh"),
+        (v(&["convert", folder, &out]), folder),
+        (v(&["convert", &tiny, "x.txt"]), "x.txt"),
+        (v(&["convert", &tiny, &out, "--every", "often"]), "often"),
+    ];
+    let covered: std::collections::BTreeSet<&str> =
+        cases.iter().map(|(a, _)| a[0].as_str()).collect();
+    for (args, names) in &cases {
+        let o = Command::new(env!("CARGO_BIN_EXE_motion-studio"))
+            .args(args)
+            .env("RUST_BACKTRACE", "1")
+            .env(
+                "MOTION_STUDIO_CACHE",
+                std::env::temp_dir().join("motion-studio-cli-test"),
+            )
+            .output()
+            .unwrap();
         assert!(!o.status.success(), "{args:?}");
         let e = stderr(&o);
         assert_eq!(e.trim().lines().count(), 1, "{args:?}: {e}");
-        assert!(e.starts_with("error: "), "{e}");
+        assert!(
+            e.starts_with("error: ") && e.contains(names),
+            "{args:?}: {e}"
+        );
     }
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), "keep me");
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        2,
+        "nothing written"
+    );
+    // Every subcommand main.rs has is in the table.
+    let help = String::from_utf8(run(&["--help"]).stdout).unwrap();
+    let listed: std::collections::BTreeSet<&str> = help
+        .lines()
+        .skip_while(|l| !l.starts_with("Commands:"))
+        .skip(1)
+        .take_while(|l| l.starts_with("  "))
+        .filter_map(|l| l.split_whitespace().next())
+        .filter(|c| *c != "help")
+        .collect();
+    assert_eq!(listed, covered);
+
     // An unwritable destination is an error, not a panic.
     let o = run(&[
         "convert",

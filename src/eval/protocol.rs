@@ -202,6 +202,12 @@ fn e<T>(r: Result<T, super::EvalError>) -> Result<T, String> {
 
 /// Runs the evaluation and writes `report.json`, `report.md` and the plots to `out`.
 pub fn run(request: &EvalRequest, progress: &mut dyn FnMut(&str)) -> Result<Report, String> {
+    if request.samples < 2 {
+        return Err(format!(
+            "samples per class must be at least 2 (the MMD compares sets), got {}",
+            request.samples
+        ));
+    }
     let (candidates, info, frames) = load_candidates(&request.models)?;
     let config = DataConfig {
         fps: info.fps,
@@ -234,6 +240,9 @@ pub fn run(request: &EvalRequest, progress: &mut dyn FnMut(&str)) -> Result<Repo
         "{} real test windows of {frames} frames over {classes} classes",
         counts.iter().sum::<usize>()
     ));
+    // Before the minutes of work below: an --out that cannot be made fails now.
+    std::fs::create_dir_all(&request.out)
+        .map_err(|err| format!("{}: {err}", request.out.display()))?;
 
     let set = training_set(&ds, frames).map_err(|e| e.to_string())?;
     let recogniser_config = RecogniserConfig {
@@ -315,8 +324,6 @@ pub fn run(request: &EvalRequest, progress: &mut dyn FnMut(&str)) -> Result<Repo
         floor.mmd_avg, floor.mmd_seq, floor.fid, floor.accuracy
     ));
 
-    std::fs::create_dir_all(&request.out)
-        .map_err(|err| format!("{}: {err}", request.out.display()))?;
     let mut models = BTreeMap::new();
     for cand in &candidates {
         let scores = score_model(

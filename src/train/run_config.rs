@@ -53,9 +53,32 @@ fn overlay<T: Serialize + DeserializeOwned>(
         .map_err(|e: toml::de::Error| format!("[{section}]: {}", e.message()))
 }
 
+/// A TOML error as (line, one-line message): toml's own display quotes the source
+/// over several lines, and an error must fit on one.
+fn located(text: &str, e: &toml::de::Error) -> (Option<usize>, String) {
+    let line = e
+        .span()
+        .map(|span| text[..span.start.min(text.len())].matches('\n').count() + 1);
+    (line, e.message().trim().replace('\n', " "))
+}
+
 impl RunConfig {
+    /// Parses a config; a syntax error starts with `line N: `.
     pub fn parse(text: &str) -> Result<Self, String> {
-        let doc: toml::Table = text.parse().map_err(|e: toml::de::Error| e.to_string())?;
+        Self::parse_located(text).map_err(|(line, message)| match line {
+            Some(line) => format!("line {line}: {message}"),
+            None => message,
+        })
+    }
+
+    fn parse_located(text: &str) -> Result<Self, (Option<usize>, String)> {
+        let doc: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| located(text, &e))?;
+        Self::from_table(&doc).map_err(|message| (None, message))
+    }
+
+    fn from_table(doc: &toml::Table) -> Result<Self, String> {
         for key in doc.keys() {
             if !["model", "train", "data"].contains(&key.as_str()) {
                 return Err(format!(
@@ -75,9 +98,14 @@ impl RunConfig {
         })
     }
 
+    /// Reads a config file; errors name it, and the line of a syntax error
+    /// (`run.toml:3: ...`).
     pub fn read(path: &Path) -> Result<Self, String> {
         let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-        Self::parse(&text).map_err(|e| format!("{}: {e}", path.display()))
+        Self::parse_located(&text).map_err(|(line, message)| match line {
+            Some(line) => format!("{}:{line}: {message}", path.display()),
+            None => format!("{}: {message}", path.display()),
+        })
     }
 
     /// The model's sizes for data with `classes` classes and `pose_dim` features.
@@ -130,5 +158,11 @@ mod tests {
         assert!(RunConfig::parse("[train]\nstage2_steps = \"many\"\n").is_err());
         let again = RunConfig::parse(&c.to_toml()).unwrap();
         assert_eq!(again, c);
+    }
+
+    #[test]
+    fn a_syntax_error_is_one_line_with_its_line_number() {
+        let e = RunConfig::parse("[train]\nstage2_steps = 10\nwindow = = 3\n").unwrap_err();
+        assert!(e.starts_with("line 3: ") && !e.contains('\n'), "{e}");
     }
 }
