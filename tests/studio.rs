@@ -1,14 +1,17 @@
 //! The studio driven headless with egui_kittest on wgpu (lavapipe in CI): the mixer,
 //! reseed, scrubbing, the latent plot and the player, and a training run started and
-//! stopped from the Train tab, on a tiny model trained on real HDM05 data.
+//! stopped from the Train tab, on a tiny model trained on real HDM05 data; and bad
+//! input (files, folders, export targets, a panicking training thread), each a
+//! visible error that leaves the studio as it was.
 
 mod common;
 
 use eframe::egui;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
-use motion_studio::studio::{StudioApp, StudioOptions};
-use std::path::PathBuf;
+use motion_studio::studio::{StudioApp, StudioOptions, UiState};
+use motion_studio::train::session::{TrainEvent, TrainingSession};
+use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 fn tiny_model() -> PathBuf {
@@ -17,6 +20,9 @@ fn tiny_model() -> PathBuf {
         .get_or_init(|| {
             let dir =
                 std::env::temp_dir().join(format!("motion-studio-kittest-{}", std::process::id()));
+            // A run refuses a folder with a model in it: one left by an earlier
+            // process of the same id is stale.
+            let _ = std::fs::remove_dir_all(&dir);
             common::train_tiny(&dir, None)
         })
         .clone()
@@ -225,4 +231,216 @@ fn a_real_clip_of_the_main_class_can_stand_beside_the_generated_one() {
     h.get_all_by_label("solo").nth(9).unwrap().click();
     h.run_steps(2);
     assert_ne!(h.state().real.as_ref().unwrap().positions, real.positions);
+}
+
+/// What a failed action must leave as it was: the model, the mix, the seed and the
+/// clip, the data folder and its real clip.
+#[derive(Debug, PartialEq)]
+struct Snapshot {
+    model: Option<PathBuf>,
+    mix: Vec<f32>,
+    seed: u64,
+    clip: Vec<glam::Vec3>,
+    data_folder: Option<PathBuf>,
+    real: Option<Vec<glam::Vec3>>,
+}
+
+fn snapshot(h: &Harness<'_, StudioApp>) -> Snapshot {
+    let app = h.state();
+    Snapshot {
+        model: app.model.as_ref().map(|m| m.path.clone()),
+        mix: app.state.mix.clone(),
+        seed: app.state.seed,
+        clip: positions(h),
+        data_folder: app.state.data_folder.clone(),
+        real: app.real.as_ref().map(|c| c.positions.clone()),
+    }
+}
+
+/// The status line shows an error containing `text`; dismissing it clears it.
+fn shows_error(h: &mut Harness<'_, StudioApp>, text: &str) {
+    h.run_steps(2);
+    let error = h.state().error.clone().unwrap_or_default();
+    assert!(
+        error.contains(text),
+        "expected an error with `{text}`, got {error:?}"
+    );
+    h.get_by_label(&error);
+    h.get_by_label("dismiss").click();
+    h.run_steps(2);
+    assert!(h.state().error.is_none());
+}
+
+#[test]
+fn an_unreadable_file_chosen_in_open_is_an_error_and_the_model_and_clip_stay() {
+    let mut h = harness();
+    let before = snapshot(&h);
+    let dir = tempfile::tempdir().unwrap();
+    let garbage = dir.path().join("garbage.ckpt");
+    std::fs::write(&garbage, b"MSCKPT\r\n not really").unwrap();
+    let cut = dir.path().join("cut.ckpt");
+    let model = std::fs::read(tiny_model()).unwrap();
+    std::fs::write(&cut, &model[..model.len() / 2]).unwrap();
+    let missing = dir.path().join("gone.ckpt");
+    let bvh = common::fixture("tiny.bvh");
+    // What the Open button does with the file its dialog returns.
+    for path in [&garbage, &cut, &missing, &bvh, &dir.path().to_path_buf()] {
+        h.state_mut().open_model(path);
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        shows_error(&mut h, &name);
+        assert_eq!(snapshot(&h), before, "{}", path.display());
+    }
+    // The studio still works.
+    h.get_by_label_contains("Reseed").click();
+    h.run_steps(2);
+    assert_ne!(positions(&h), before.clip);
+}
+
+/// A folder of two classes whose clips have other skeletons: the three-joint BVH
+/// fixture, and a Bandai-Namco take.
+fn mixed_skeleton_folder(root: &Path) -> PathBuf {
+    let folder = root.join("mixed");
+    for (class, file) in [
+        ("a", common::fixture("tiny.bvh")),
+        (
+            "b",
+            common::bandai2().join("dataset-2_raise-up-both-hands_active_001.bvh"),
+        ),
+    ] {
+        std::fs::create_dir_all(folder.join(class)).unwrap();
+        std::fs::copy(&file, folder.join(class).join(file.file_name().unwrap())).unwrap();
+    }
+    folder
+}
+
+#[test]
+fn a_data_folder_with_no_clips_or_mixed_skeletons_is_an_error_and_the_real_clip_stays() {
+    let mut h = harness();
+    // What the Train tab's Choose... does with the folder its dialog returns.
+    h.state_mut().choose_data_folder(&common::hdm05());
+    h.run_steps(2);
+    assert!(h.state().real.is_some() && h.state().error.is_none());
+    let before = snapshot(&h);
+    let dir = tempfile::tempdir().unwrap();
+    let empty = dir.path().join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    std::fs::write(empty.join("notes.txt"), "no clips here").unwrap();
+    h.state_mut().choose_data_folder(&empty);
+    shows_error(&mut h, "no .bvh or .amc clips");
+    assert_eq!(snapshot(&h), before);
+    h.state_mut()
+        .choose_data_folder(&mixed_skeleton_folder(dir.path()));
+    shows_error(&mut h, "mixed skeletons");
+    assert_eq!(snapshot(&h), before);
+    h.state_mut().choose_data_folder(&dir.path().join("absent"));
+    shows_error(&mut h, "absent");
+    assert_eq!(snapshot(&h), before);
+}
+
+#[test]
+fn an_export_that_cannot_be_written_is_an_error_and_nothing_changes() {
+    let mut h = harness();
+    let before = snapshot(&h);
+    let dir = tempfile::tempdir().unwrap();
+    // Tests run as root, who writes through a read-only mode: these paths cannot be
+    // written for other reasons (a folder that is a regular file; /proc).
+    let file = dir.path().join("a-file");
+    std::fs::write(&file, "not a folder").unwrap();
+    for target in [
+        file.join("clip.bvh"),
+        PathBuf::from("/proc/motion-studio/clip.json"),
+    ] {
+        // What Export does with the path its save dialog returns.
+        h.state_mut().export_current(&target);
+        shows_error(&mut h, &target.display().to_string());
+        assert_eq!(snapshot(&h), before);
+        assert!(!target.exists());
+    }
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    // A writable place works, and says so.
+    let good = dir.path().join("clip.json");
+    h.state_mut().export_current(&good);
+    h.run_steps(2);
+    assert!(h.state().error.is_none(), "{:?}", h.state().error);
+    assert!(
+        h.state()
+            .notice
+            .as_deref()
+            .unwrap_or("")
+            .contains("Exported")
+    );
+    assert_eq!(
+        motion_studio::clip::Clip::read(&good).unwrap().positions,
+        before.clip
+    );
+}
+
+#[test]
+fn a_panic_in_the_training_thread_is_an_error_and_the_studio_keeps_working() {
+    let mut h = harness();
+    h.get_by_label("Train").click();
+    h.run_steps(2);
+    let session = TrainingSession::spawn(|_, emit| {
+        emit(TrainEvent::Started {
+            total: 10,
+            classes: vec![],
+            clips: 0,
+        });
+        panic!("injected failure at step {}", 3)
+    });
+    h.state_mut()
+        .training
+        .attach(session, "Training a stand-in".into());
+    for _ in 0..100 {
+        h.run_steps(1);
+        if !h.state().training.is_running() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    h.run_steps(2);
+    let status = h.state().training.status.clone();
+    let Some(Err(e)) = status else {
+        panic!("expected a failure, got {status:?}")
+    };
+    assert!(
+        e.contains("panicked") && e.contains("injected failure at step 3"),
+        "{e}"
+    );
+    h.get_by_label(&e);
+    // A run can start again, and the generator still answers.
+    assert!(!h.state().training.is_running());
+    h.get_by_label("Generate").click();
+    h.run_steps(2);
+    let before = positions(&h);
+    h.get_by_label_contains("Reseed").click();
+    h.run_steps(2);
+    assert_ne!(positions(&h), before);
+}
+
+#[test]
+fn a_remembered_mix_off_the_simplex_is_replaced_when_the_model_opens() {
+    // A NaN weight passed the old sum check (NaN compares false) and jammed every
+    // clip with an error; negative weights, likewise.
+    for mix in [vec![f32::NAN; 11], {
+        let mut m = vec![0.0; 11];
+        m[0] = 1.5;
+        m[1] = -0.5;
+        m
+    }] {
+        let state = UiState {
+            mix,
+            ..UiState::default()
+        };
+        let mut app = StudioApp::with_state(state, None);
+        app.open_model(&tiny_model());
+        assert!(app.error.is_none(), "{:?}", app.error);
+        assert_eq!(app.state.mix[0], 1.0);
+        app.regenerate_if_needed(false);
+        assert!(
+            app.error.is_none() && app.current.is_some(),
+            "{:?}",
+            app.error
+        );
+    }
 }

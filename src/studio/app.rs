@@ -138,9 +138,13 @@ impl StudioApp {
         match Model::open(path) {
             Ok(model) => {
                 let n = model.classes().len();
-                if self.state.mix.len() != n
-                    || (self.state.mix.iter().sum::<f32>() - 1.0).abs() > 1e-3
-                {
+                // A remembered mix is kept only when it is one on this model's simplex
+                // (a NaN weight once passed the sum test and jammed every clip).
+                let mix = &self.state.mix;
+                let on_simplex = mix.len() == n
+                    && mix.iter().all(|w| w.is_finite() && *w >= 0.0)
+                    && (mix.iter().sum::<f32>() - 1.0).abs() <= 1e-3;
+                if !on_simplex {
                     self.state.mix = vec![0.0; n];
                     self.state.mix[0] = 1.0;
                 }
@@ -153,6 +157,37 @@ impl StudioApp {
                 self.refresh_real_clip();
             }
             Err(e) => self.error = Some(format!("Could not open {}: {e}", path.display())),
+        }
+    }
+
+    /// Writes the current clip to `path` (what Export does with the file its dialog
+    /// picked): a notice when written, else a visible error; nothing else changes.
+    pub fn export_current(&mut self, path: &Path) {
+        let (Some(g), Some(model)) = (&self.current, &self.model) else {
+            return;
+        };
+        match export_menu::write(path, &g.clip, model.rest_offsets()) {
+            Ok(m) => {
+                self.error = None;
+                self.notice = Some(m);
+            }
+            Err(e) => self.error = Some(e),
+        }
+    }
+
+    /// Takes `folder` as the data set folder (what the Train tab's Choose... does with
+    /// the folder picked): its real clips stand beside the generated ones. A folder
+    /// that does not load (no clips, mixed skeletons, unreadable files) is a visible
+    /// error, and the folder and clips the studio had stay.
+    pub fn choose_data_folder(&mut self, folder: &Path) {
+        match super::real_clips::RealClips::load(folder) {
+            Ok(source) => {
+                self.state.data_folder = Some(folder.to_path_buf());
+                self.real_source = Some(source);
+                self.real_class.clear();
+                self.refresh_real_clip();
+            }
+            Err(e) => self.error = Some(format!("Data set folder: {e}")),
         }
     }
 
@@ -319,13 +354,10 @@ impl StudioApp {
             if let Some(p) = pick {
                 self.open_model(&p);
             }
-            if let (Some(g), Some(model)) = (&self.current, &self.model) {
+            if self.current.is_some() && self.model.is_some() {
                 ui.separator();
-                if let Some(msg) = export_menu::ui(ui, &g.clip, model.rest_offsets()) {
-                    match msg {
-                        Ok(m) => self.notice = Some(m),
-                        Err(e) => self.error = Some(e),
-                    }
+                if let Some(path) = export_menu::ui(ui) {
+                    self.export_current(&path);
                 }
             }
         });
@@ -405,8 +437,12 @@ impl eframe::App for StudioApp {
         egui::Panel::bottom("status").show(ui, |ui| {
             ui.horizontal(|ui| {
                 if let Some(e) = &self.error {
-                    ui.colored_label(egui::Color32::from_rgb(248, 113, 113), e);
-                    if ui.small_button("dismiss").clicked() {
+                    // The button first and the message wrapped: a long message (two
+                    // skeletons' joint lists) pushed both past the window's edge.
+                    let dismiss = ui.small_button("dismiss").clicked();
+                    let text = egui::RichText::new(e).color(egui::Color32::from_rgb(248, 113, 113));
+                    ui.add(egui::Label::new(text).wrap());
+                    if dismiss {
                         self.error = None;
                     }
                 } else if let Some(n) = &self.notice {
@@ -456,8 +492,7 @@ impl eframe::App for StudioApp {
             Tab::Train => {
                 egui::CentralPanel::default().show(ui, |ui| {
                     if let Some(folder) = self.training.ui(ui, self.state.data_folder.as_deref()) {
-                        self.state.data_folder = Some(folder);
-                        self.refresh_real_clip();
+                        self.choose_data_folder(&folder);
                     }
                 });
             }

@@ -1,9 +1,10 @@
 //! The Export menu: the current clip to any format `export` writes, through a save
-//! dialog. Returns what happened, for the status line.
+//! dialog; `write` is what happens with the path picked, for the status line.
 
 use crate::clip::Clip;
 use crate::export::{self, ExportOptions};
 use eframe::egui;
+use std::path::{Path, PathBuf};
 
 const FORMATS: [(&str, &str); 6] = [
     ("BVH (Blender, MotionBuilder)", "bvh"),
@@ -14,11 +15,9 @@ const FORMATS: [(&str, &str); 6] = [
     ("PNG contact sheet", "png"),
 ];
 
-pub fn ui(
-    ui: &mut egui::Ui,
-    clip: &Clip,
-    rest: Option<Vec<glam::Vec3>>,
-) -> Option<Result<String, String>> {
+/// The menu and its save dialog: the path the user picked (with the format's
+/// extension added when the name has none), or `None`.
+pub fn ui(ui: &mut egui::Ui) -> Option<PathBuf> {
     let mut chosen = None;
     ui.menu_button("Export", |ui| {
         for (label, ext) in FORMATS {
@@ -33,18 +32,20 @@ pub fn ui(
         .set_file_name(format!("clip.{ext}"))
         .add_filter(ext, &[ext])
         .save_file()?;
-    let path = if path.extension().is_none() {
+    Some(if path.extension().is_none() {
         path.with_extension(ext)
     } else {
         path
-    };
+    })
+}
+
+/// Writes `clip` to `path` in the format its extension names, for the status line.
+pub fn write(path: &Path, clip: &Clip, rest: Option<Vec<glam::Vec3>>) -> Result<String, String> {
     let options = ExportOptions {
         rest,
         ..Default::default()
     };
-    Some(
-        export::write_clip(&path, clip, &options)
-            .map(|()| format!("Exported {}", path.display()))
-            .map_err(|e| format!("Export failed: {e}")),
-    )
+    export::write_clip(path, clip, &options)
+        .map(|()| format!("Exported {}", path.display()))
+        .map_err(|e| format!("Export failed: {e}"))
 }

@@ -31,11 +31,7 @@ impl TrainingPanel {
 
     /// Starts a run (also what the Start button does).
     pub fn start(&mut self, data: &Path) {
-        let out = self.out_dir.clone().unwrap_or_else(|| {
-            std::env::temp_dir()
-                .join("motion-studio-runs")
-                .join(run_name())
-        });
+        let out = self.out_dir.clone().unwrap_or_else(fresh_run_dir);
         let request = TrainRequest {
             data: data.to_path_buf(),
             out,
@@ -44,11 +40,18 @@ impl TrainingPanel {
             seed: None,
             resume: false,
         };
+        let status = format!("Training into {}", request.out.display());
+        self.attach(TrainingSession::start(request), status);
+    }
+
+    /// Follows a session started elsewhere (`start`, or a test's stand-in run) in
+    /// place of the last one.
+    pub fn attach(&mut self, session: TrainingSession, status: String) {
         self.history.clear();
         self.progress = None;
         self.latest_checkpoint = None;
-        self.status = Some(Ok(format!("Training into {}", request.out.display())));
-        self.session = Some(TrainingSession::start(request));
+        self.status = Some(Ok(status));
+        self.session = Some(session);
     }
 
     pub fn stop(&mut self) {
@@ -217,10 +220,19 @@ impl TrainingPanel {
     }
 }
 
-fn run_name() -> String {
+/// A run folder no run has used: a run refuses a folder that holds a checkpoint, and
+/// two runs can start within the same second.
+fn fresh_run_dir() -> PathBuf {
     let secs = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.as_secs())
         .unwrap_or(0);
-    format!("run-{secs}")
+    let runs = std::env::temp_dir().join("motion-studio-runs");
+    (1..)
+        .map(|k| match k {
+            1 => runs.join(format!("run-{secs}")),
+            k => runs.join(format!("run-{secs}-{k}")),
+        })
+        .find(|p| !p.exists())
+        .expect("some name is free")
 }
