@@ -75,6 +75,32 @@ fn benches(c: &mut Criterion) {
     }
 
     sampling(c);
+    lstm_layers(c);
+}
+
+/// One LSTM layer forward and backward over a batch of 32 sequences of 31 steps, at
+/// the generator's size (75 -> 256) and the discriminator's (2 x 57 + 11 -> 64): the
+/// fused op against the same layer built from burn's ops step by step.
+fn lstm_layers(c: &mut Criterion) {
+    use motion_studio::model::lstm::LstmConfig;
+    let device = training_device();
+    let mut group = c.benchmark_group("lstm_fwd_bwd_b32_s31");
+    group.sample_size(10);
+    for (name, input, hidden) in [("generator", 75, 256), ("discriminator", 125, 64)] {
+        let lstm = LstmConfig::new(input, hidden).init(&device);
+        let values = standard_normal(&mut seeded_rng(1), 32 * 31 * input);
+        let x = || {
+            Tensor::<3>::from_data(TensorData::new(values.clone(), [32, 31, input]), &device)
+                .require_grad()
+        };
+        group.bench_function(format!("{name}_fused"), |b| {
+            b.iter(|| black_box(lstm.forward(x(), false).sum().backward()))
+        });
+        group.bench_function(format!("{name}_burn_steps"), |b| {
+            b.iter(|| black_box(lstm.forward_steps(x(), false).sum().backward()))
+        });
+    }
+    group.finish();
 }
 
 /// A 64-frame clip of a 50/50 mix from the shipped model: through the `Sampler` (the
