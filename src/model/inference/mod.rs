@@ -18,7 +18,7 @@ mod recurrence;
 
 use super::generator::Generator;
 use panels::{Panels, matvec_acc};
-use recurrence::LstmHalf;
+use recurrence::GateWeights;
 
 /// Matrix row-major [rows, cols] with its bias [cols]: y = x W + b.
 #[derive(Debug, Clone)]
@@ -69,8 +69,8 @@ pub struct InferenceGenerator {
     pose_dim: usize,
     residual: bool,
     v_clip: f32,
-    /// The LSTM's weights, gathered for the recurrence (see [`LstmHalf`]).
-    lstm: LstmHalf,
+    /// The LSTM's weights, gathered for the recurrence (see [`GateWeights`]).
+    lstm: GateWeights,
     /// o_t -> v_t (or h_{t+1}): [H, L], and its bias.
     head: Panels,
     head_bias: Vec<f32>,
@@ -107,7 +107,7 @@ impl InferenceGenerator {
         let mut step_weight = lstm_in.row_block(0..noise);
         step_weight.extend_from_slice(&recurrent.weight);
         let label_weight = lstm_in.row_block(noise..noise + classes);
-        let lstm = LstmHalf::new(
+        let lstm = GateWeights::new(
             0..hidden,
             hidden,
             (&step_weight, noise + hidden),

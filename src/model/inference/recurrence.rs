@@ -17,7 +17,7 @@ use crate::model::fastmath::{sigmoid, tanh};
 /// The LSTM weights of a range of hidden units (all of them, in the generator):
 /// their four gates' columns.
 #[derive(Debug, Clone)]
-pub struct LstmHalf {
+pub struct GateWeights {
     /// The hidden units it computes.
     units: Range<usize>,
     /// [Z + H, 4U] over x_t = [xi_t, hidden_{t-1}], gate-major (i, f, g, o of the
@@ -28,7 +28,7 @@ pub struct LstmHalf {
     bias: Vec<f32>,
 }
 
-impl LstmHalf {
+impl GateWeights {
     /// Gathers the columns of `units` from the fused matrices: step [rows, 4H] over
     /// [xi, hidden], label [K, 4H], bias [4H], gate order (i, f, g, o).
     pub fn new(
@@ -47,7 +47,7 @@ impl LstmHalf {
                 .collect();
             Panels::new(&picked, rows, columns.len())
         };
-        LstmHalf {
+        GateWeights {
             step: gather(step, step_rows),
             label: gather(label, label_rows),
             bias: columns.iter().map(|&c| bias[c]).collect(),
@@ -102,7 +102,7 @@ fn lstm_cell(gates: &[f32], cell: &mut [f32], hidden: &mut [f32]) {
 /// The hidden outputs o_1..o_S [S, H] of the recurrence over noise [S, Z] with label
 /// y [K], zero initial state.
 #[inline(always)]
-pub fn run<const FMA: bool>(lstm: &LstmHalf, y: &[f32], noise: &[f32], z: usize) -> Vec<f32> {
+pub fn run<const FMA: bool>(lstm: &GateWeights, y: &[f32], noise: &[f32], z: usize) -> Vec<f32> {
     let hidden = lstm.width();
     let steps = noise.len() / z;
     let label_gates = lstm.label_gates::<FMA>(y);
