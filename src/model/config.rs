@@ -23,7 +23,8 @@ use super::{Classifier, Critic, Discriminator, Generator};
 /// about 3) measured one stage-2 iteration (1 D step + 2 G steps) at 0.74-0.79 s
 /// with these defaults, 2.35 s with the authors' C/D sizes, and 0.60 s with the
 /// generator LSTM halved to 128 as well (kept at the authors' 256: it is the
-/// method's core); 12,500 iterations take about 2.7 hours instead of 8.
+/// method's core); 12,500 iterations take about 2.7 hours instead of 8. (Those were
+/// the step-by-step LSTMs; with the fused op, 0.36 s: BENCHMARKS.md.)
 #[derive(Config, Debug, PartialEq)]
 pub struct ModelConfig {
     /// Number of action classes K (the length of y).

@@ -4,6 +4,11 @@
 //! this layer runs two (input and recurrent, all four gates at once). It also puts
 //! the forget-gate bias at 1 (Jozefowicz et al. 2015; PAPER-NOTES), which
 //! `burn::nn::Lstm` has no option for. The initial state is zero.
+//!
+//! On the CPU backend [`Lstm::forward`] runs the whole sequence as one fused op
+//! (`lstm_op.rs`: forward and backward through time on plain buffers); elsewhere,
+//! and as the reference the op is tested against, [`Lstm::forward_steps`] builds it
+//! from burn's ops step by step.
 
 use burn::module::Param;
 use burn::nn::{Initializer, Linear, LinearConfig};
