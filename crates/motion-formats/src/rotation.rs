@@ -15,6 +15,17 @@ pub enum Axis {
     Z,
 }
 
+/// The six orders of three distinct axes (Tait-Bryan angles), the ones BVH and ASF
+/// files use.
+pub const EULER_ORDERS: [[Axis; 3]; 6] = [
+    [Axis::X, Axis::Y, Axis::Z],
+    [Axis::X, Axis::Z, Axis::Y],
+    [Axis::Y, Axis::X, Axis::Z],
+    [Axis::Y, Axis::Z, Axis::X],
+    [Axis::Z, Axis::X, Axis::Y],
+    [Axis::Z, Axis::Y, Axis::X],
+];
+
 impl Axis {
     pub fn index(self) -> usize {
         match self {
@@ -127,15 +138,6 @@ pub fn to_f64(q: Quat) -> DQuat {
 mod tests {
     use super::*;
 
-    const ORDERS: [[Axis; 3]; 6] = [
-        [Axis::X, Axis::Y, Axis::Z],
-        [Axis::X, Axis::Z, Axis::Y],
-        [Axis::Y, Axis::X, Axis::Z],
-        [Axis::Y, Axis::Z, Axis::X],
-        [Axis::Z, Axis::X, Axis::Y],
-        [Axis::Z, Axis::Y, Axis::X],
-    ];
-
     #[test]
     fn compose_follows_column_vector_convention() {
         // Rz(90) · Rx(90) applied to +Y: Rx(90) takes Y to Z, Rz(90) leaves Z alone.
@@ -153,7 +155,7 @@ mod tests {
                 .wrapping_add(1442695040888963407);
             ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
         };
-        for order in ORDERS {
+        for order in EULER_ORDERS {
             for _ in 0..500 {
                 let angles = [rand() * 180.0, rand() * 89.0, rand() * 180.0];
                 let q = compose(&order, &angles);

@@ -8,7 +8,7 @@
 use glam::{Quat, Vec3};
 use motion_formats::formats::bvh::{self, BvhUnits, Channel};
 use motion_formats::kinematics::{self, Motion};
-use motion_formats::rotation::{self, Axis};
+use motion_formats::rotation::{self, Axis, EULER_ORDERS};
 use motion_formats::skeleton::{Joint, Skeleton};
 use proptest::prelude::*;
 use std::path::Path;
@@ -261,15 +261,7 @@ proptest! {
 /// the continuous decomposition must still rebuild each frame's rotation.
 #[test]
 fn gimbal_lock_in_every_order_round_trips() {
-    const ORDERS: [[Axis; 3]; 6] = [
-        [Axis::X, Axis::Y, Axis::Z],
-        [Axis::X, Axis::Z, Axis::Y],
-        [Axis::Y, Axis::X, Axis::Z],
-        [Axis::Y, Axis::Z, Axis::X],
-        [Axis::Z, Axis::X, Axis::Y],
-        [Axis::Z, Axis::Y, Axis::X],
-    ];
-    for order in ORDERS {
+    for order in EULER_ORDERS {
         let mut spec = JointSpec {
             parent: 0,
             extra_root: false,

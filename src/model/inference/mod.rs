@@ -108,7 +108,6 @@ impl InferenceGenerator {
         step_weight.extend_from_slice(&recurrent.weight);
         let label_weight = lstm_in.row_block(noise..noise + classes);
         let lstm = GateWeights::new(
-            0..hidden,
             hidden,
             (&step_weight, noise + hidden),
             (&label_weight, classes),

@@ -9,57 +9,39 @@
 //! 1.6 ms on one thread here, as a spin barrier per step waits whenever the VM's
 //! second vCPU is descheduled. One thread it is; a batch runs its clips in parallel.
 
-use std::ops::Range;
-
 use super::panels::{Panels, matvec_acc};
 use crate::model::fastmath::{sigmoid, tanh};
 
-/// The LSTM weights of a range of hidden units (all of them, in the generator):
-/// their four gates' columns.
+/// The LSTM's weights for the recurrence, gate order (i, f, g, o).
 #[derive(Debug, Clone)]
 pub struct GateWeights {
-    /// The hidden units it computes.
-    units: Range<usize>,
-    /// [Z + H, 4U] over x_t = [xi_t, hidden_{t-1}], gate-major (i, f, g, o of the
-    /// U units).
+    /// H.
+    hidden: usize,
+    /// [Z + H, 4H] over x_t = [xi_t, hidden_{t-1}].
     step: Panels,
-    /// [K, 4U] the label rows, and the [4U] gate biases.
+    /// [K, 4H] the label rows, and the [4H] gate biases.
     label: Panels,
     bias: Vec<f32>,
 }
 
 impl GateWeights {
-    /// Gathers the columns of `units` from the fused matrices: step [rows, 4H] over
-    /// [xi, hidden], label [K, 4H], bias [4H], gate order (i, f, g, o).
+    /// From the fused row-major matrices: step [rows, 4H] over [xi, hidden], label
+    /// [K, 4H], bias [4H].
     pub fn new(
-        units: Range<usize>,
         hidden: usize,
         (step, step_rows): (&[f32], usize),
         (label, label_rows): (&[f32], usize),
         bias: &[f32],
     ) -> Self {
-        let columns: Vec<usize> = (0..4)
-            .flat_map(|gate| units.clone().map(move |u| gate * hidden + u))
-            .collect();
-        let gather = |w: &[f32], rows: usize| {
-            let picked: Vec<f32> = (0..rows)
-                .flat_map(|r| columns.iter().map(move |&c| w[r * 4 * hidden + c]))
-                .collect();
-            Panels::new(&picked, rows, columns.len())
-        };
         GateWeights {
-            step: gather(step, step_rows),
-            label: gather(label, label_rows),
-            bias: columns.iter().map(|&c| bias[c]).collect(),
-            units,
+            hidden,
+            step: Panels::new(step, step_rows, 4 * hidden),
+            label: Panels::new(label, label_rows, 4 * hidden),
+            bias: bias.to_vec(),
         }
     }
 
-    fn width(&self) -> usize {
-        self.units.len()
-    }
-
-    /// The label's share of the gates, the same at every step: [4U].
+    /// The label's share of the gates, the same at every step: [4H].
     #[inline(always)]
     fn label_gates<const FMA: bool>(&self, y: &[f32]) -> Vec<f32> {
         let mut gates = self.bias.clone();
@@ -84,7 +66,7 @@ impl GateWeights {
     }
 }
 
-/// The LSTM cell of U units from their gate pre-activations [4U] (i, f, g, o):
+/// The LSTM cell of H units from their gate pre-activations [4H] (i, f, g, o):
 /// updates the cell and writes the new hidden state.
 #[inline(always)]
 fn lstm_cell(gates: &[f32], cell: &mut [f32], hidden: &mut [f32]) {
@@ -103,7 +85,7 @@ fn lstm_cell(gates: &[f32], cell: &mut [f32], hidden: &mut [f32]) {
 /// y [K], zero initial state.
 #[inline(always)]
 pub fn run<const FMA: bool>(lstm: &GateWeights, y: &[f32], noise: &[f32], z: usize) -> Vec<f32> {
-    let hidden = lstm.width();
+    let hidden = lstm.hidden;
     let steps = noise.len() / z;
     let label_gates = lstm.label_gates::<FMA>(y);
     let mut out = vec![0.0; steps * hidden];
