@@ -245,3 +245,33 @@ fn the_classifier_label_is_one_hot_and_passes_the_softmax_gradient() {
         "softmax rows"
     );
 }
+
+#[test]
+fn mixture_clips_teach_the_classifier_to_read_mixtures_back() {
+    let data = synthetic_set(6);
+    let device = training_device();
+    let config = tiny_train()
+        .with_stage2_lr(2e-3)
+        .with_cycle_weight(1.0)
+        .with_mix_clips(8)
+        .with_mix_weight(1.0);
+    let mut trainer = Trainer::new(tiny_model(), config, &device).unwrap();
+    let mut rng = seeded_rng(3);
+    for _ in 0..5 {
+        trainer.stage1_iteration(&data, &mut rng).unwrap();
+    }
+    let mut mix_cycle = Vec::new();
+    for _ in 0..60 {
+        let losses = trainer.stage2_iteration(&data, &mut rng).unwrap();
+        assert!(losses.values.iter().all(|(_, v)| v.is_finite()));
+        mix_cycle.push(losses.get("mix_cycle").expect("logged with mix_clips > 0"));
+    }
+    let early: f32 = mix_cycle[..10].iter().sum::<f32>() / 10.0;
+    let late: f32 = mix_cycle[50..].iter().sum::<f32>() / 10.0;
+    assert!(late < early, "mix_cycle {early} -> {late}");
+
+    // Off by default, and then not logged.
+    let mut trainer = Trainer::new(tiny_model(), tiny_train(), &device).unwrap();
+    let losses = trainer.stage2_iteration(&data, &mut seeded_rng(3)).unwrap();
+    assert_eq!(losses.get("mix_cycle"), None);
+}

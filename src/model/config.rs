@@ -219,6 +219,17 @@ pub struct TrainConfig {
     /// Weight of the cycle loss of eq. 6 (plus C's cross-entropy on real clips).
     #[config(default = 0.01)]
     pub cycle_weight: f64,
+    /// Clips per stage-2 iteration drawn from two-class mixtures y = l e_a + (1 - l) e_b
+    /// (l ~ U(0, 1)), which C must read back as that mixture (a soft cycle loss of
+    /// eq. 6). Not in the paper (0, the default, turns it off): the paper relies on
+    /// the latent's smoothness alone for mixtures, and on HDM05 a 50/50 mix then read
+    /// as both classes in only 11 of 55 pairs. D never sees these clips: no real clip
+    /// carries a mixed label, so D would tell them apart by the label alone.
+    #[config(default = 0)]
+    pub mix_clips: usize,
+    /// Weight of the mixtures' soft cycle loss (with `mix_clips` > 0).
+    #[config(default = 0.1)]
+    pub mix_weight: f64,
     /// false: stage 2 freezes the pretrained decoder (the authors' code); true: it goes
     /// on training with G at the stage-2 learning rate (needed when stage 1 is
     /// skipped, the no-pretraining ablation). Tried on HDM05 after pretraining, it

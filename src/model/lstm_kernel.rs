@@ -12,7 +12,10 @@
 //! Layout: sequences are batch-major, [B, S, *], as burn's tensors are; the gates of
 //! (b, t) are row b * S + t of [B * S, 4H], in the gate order (i, f, g, o).
 
-use gemm::{Parallelism, gemm};
+use super::matmul::{Mat, Parallelism, Src, matmul};
+
+/// Training batches are large enough to share between rayon's threads.
+const THREADS: Parallelism = Parallelism::Rayon(0);
 
 use super::fastmath::{sigmoid, tanh};
 
@@ -107,6 +110,7 @@ pub fn forward(
         Src::rows(w.input, g4),
         (rows, input, g4),
         true,
+        THREADS,
     );
     let mut out = vec![0.0; rows * h];
     let mut cells = vec![0.0; rows * h];
@@ -122,6 +126,7 @@ pub fn forward(
                 Src::rows(w.recurrent, g4),
                 (batch, h, g4),
                 true,
+                THREADS,
             );
         }
         for b in 0..batch {
@@ -203,6 +208,7 @@ pub fn backward(
                 Src::transposed(w.recurrent, g4),
                 (batch, g4, h),
                 false,
+                THREADS,
             );
         }
     }
@@ -223,6 +229,7 @@ pub fn backward(
         Src::rows(&d_gates, g4),
         (h, rows, g4),
         false,
+        THREADS,
     );
     let mut d_input = vec![0.0; input * g4];
     matmul(
@@ -231,6 +238,7 @@ pub fn backward(
         Src::rows(&d_gates, g4),
         (input, rows, g4),
         false,
+        THREADS,
     );
     let mut d_x = vec![0.0; rows * input];
     matmul(
@@ -239,6 +247,7 @@ pub fn backward(
         Src::transposed(w.input, g4),
         (rows, g4, input),
         false,
+        THREADS,
     );
     let mut d_bias = vec![0.0; g4];
     for row in d_gates.chunks(g4) {
@@ -263,110 +272,5 @@ fn activate(gate: &mut [f32], h: usize) {
     }
     for v in g {
         *v = tanh(*v);
-    }
-}
-
-/// A destination matrix: row-major with the given row stride.
-struct Mat<'a> {
-    data: &'a mut [f32],
-    row_stride: usize,
-}
-
-impl<'a> Mat<'a> {
-    fn rows(data: &'a mut [f32], cols: usize) -> Self {
-        Self::strided(data, cols)
-    }
-    fn strided(data: &'a mut [f32], row_stride: usize) -> Self {
-        Mat { data, row_stride }
-    }
-}
-
-/// A source matrix as strides over a slice: element (r, c) at r * row + c * col.
-struct Src<'a> {
-    data: &'a [f32],
-    row: usize,
-    col: usize,
-}
-
-impl<'a> Src<'a> {
-    fn rows(data: &'a [f32], cols: usize) -> Self {
-        Src {
-            data,
-            row: cols,
-            col: 1,
-        }
-    }
-    fn strided(data: &'a [f32], row_stride: usize) -> Self {
-        Src {
-            data,
-            row: row_stride,
-            col: 1,
-        }
-    }
-    /// The transpose of a row-major matrix with `cols` columns.
-    fn transposed(data: &'a [f32], cols: usize) -> Self {
-        Src {
-            data,
-            row: 1,
-            col: cols,
-        }
-    }
-
-    fn last_index(&self, rows: usize, cols: usize) -> usize {
-        (rows - 1) * self.row + (cols - 1) * self.col
-    }
-}
-
-/// dst (+)= a b for a [m, k] and b [k, n], through the `gemm` crate (the kernels
-/// burn-flex's matmul uses), on rayon's threads.
-fn matmul(
-    dst: Mat<'_>,
-    a: Src<'_>,
-    b: Src<'_>,
-    (m, k, n): (usize, usize, usize),
-    accumulate: bool,
-) {
-    if m == 0 || n == 0 {
-        return;
-    }
-    if k == 0 {
-        if !accumulate {
-            for r in 0..m {
-                dst.data[r * dst.row_stride..r * dst.row_stride + n].fill(0.0);
-            }
-        }
-        return;
-    }
-    // The bounds gemm will touch, checked here so the unsafe call below stays in them.
-    assert!(a.last_index(m, k) < a.data.len(), "lhs out of bounds");
-    assert!(b.last_index(k, n) < b.data.len(), "rhs out of bounds");
-    assert!(
-        (m - 1) * dst.row_stride + n <= dst.data.len(),
-        "dst out of bounds"
-    );
-    // SAFETY: every index gemm reads or writes is inside its slice (checked above);
-    // dst is a &mut borrow, so it aliases neither source.
-    unsafe {
-        gemm(
-            m,
-            n,
-            k,
-            dst.data.as_mut_ptr(),
-            1,
-            dst.row_stride as isize,
-            accumulate,
-            a.data.as_ptr(),
-            a.col as isize,
-            a.row as isize,
-            b.data.as_ptr(),
-            b.col as isize,
-            b.row as isize,
-            1.0,
-            1.0,
-            false,
-            false,
-            false,
-            Parallelism::Rayon(0),
-        );
     }
 }

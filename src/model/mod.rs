@@ -11,6 +11,7 @@ pub mod inference;
 pub mod lstm;
 pub mod lstm_kernel;
 pub mod lstm_op;
+mod matmul;
 
 pub use classifier::Classifier;
 pub use config::{ModelConfig, Networks, TrainConfig};

@@ -227,12 +227,14 @@ fn non_finite_network(nets: &Networks) -> Option<&'static str> {
 
 /// Model and training keys added after format version 1 first shipped, with the value
 /// that means what their absence meant, so that older checkpoints still load.
-fn later_keys() -> [(&'static str, &'static str, serde_json::Value); 4] {
+fn later_keys() -> [(&'static str, &'static str, serde_json::Value); 6] {
     [
         ("model", "pose_space", false.into()),
         ("train", "latent_box_weight", 0.0.into()),
         ("train", "finetune_decoder", false.into()),
         ("model", "velocity_scale", 1.0.into()),
+        ("train", "mix_clips", 0.into()),
+        ("train", "mix_weight", 0.1.into()),
     ]
 }
 

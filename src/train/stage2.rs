@@ -5,7 +5,9 @@
 //! label drawn from C's distribution on x (the paper's eq. 5, default) or x's true
 //! label (the authors' code, `pair_real_with_classifier_label = false`). Each
 //! iteration: one D update, then `g_steps` updates of G and C on the same noise,
-//! Adam(beta 0.5, 0.9).
+//! Adam(beta 0.5, 0.9). With `mix_clips` > 0, G also makes that many clips from
+//! two-class mixtures each step, held only to C's reading of the mixture and to the
+//! smoothness and box terms (see `TrainConfig::mix_clips`).
 //!
 //! The draw y~ ~ C(x) is one-hot, as eq. 5 has it, through the straight-through
 //! Gumbel-softmax trick: D sees a one-hot label, C gets the gradient of the softmax.
@@ -43,6 +45,20 @@ pub fn straight_through_label(logits: Tensor<2>, gumbel: Tensor<2>) -> Tensor<2>
     hard + (soft.clone() - soft.detach())
 }
 
+/// `n` two-class mixtures over `classes` (>= 2) classes, row-major [n, classes]:
+/// l e_a + (1 - l) e_b with a != b uniform and l ~ U(0, 1).
+fn mixture_labels(rng: &mut TrainRng, n: usize, classes: usize) -> Vec<f32> {
+    let mut out = vec![0.0f32; n * classes];
+    for row in out.chunks_exact_mut(classes) {
+        let a = rng.random_range(0..classes);
+        let b = (a + rng.random_range(1..classes)) % classes;
+        let l: f32 = rng.random_range(0.0..1.0);
+        row[a] = l;
+        row[b] = 1.0 - l;
+    }
+    out
+}
+
 /// `n` draws of the standard Gumbel distribution, -ln(-ln u).
 fn gumbel_noise(rng: &mut TrainRng, n: usize) -> Vec<f32> {
     uniform(rng, n, f32::EPSILON, 1.0)
@@ -72,8 +88,10 @@ impl Trainer {
     /// One stage-2 iteration on a batch of real windows [B, T, D] (T >= 2); the fake
     /// clips have the same B and T. Losses: `d` (D's loss), and of the last G step
     /// `g_adv`, `c_adv` (C's adversarial term, 0 with true-label pairing),
-    /// `pose_smooth`, `latent_smooth`, `latent_box`, `cycle`, `g_total`; and `c_acc`, C's accuracy on
-    /// the real batch (a metric, not a loss).
+    /// `pose_smooth`, `latent_smooth`, `latent_box`, `cycle`, `g_total`, `mix_cycle` (with
+    /// `mix_clips` > 0: C's cross-entropy against the mixtures' soft labels); and
+    /// `c_acc`, C's accuracy on the real batch (a metric, not a loss). The smoothness
+    /// and box terms average over every generated clip, mixtures included.
     pub fn stage2_step(&mut self, real: &Batch, rng: &mut TrainRng) -> Result<Losses, ModelError> {
         let [batch, frames, _] = real.poses.dims();
         if frames < 2 || batch == 0 {
@@ -102,6 +120,27 @@ impl Trainer {
             [batch, frames - 1, noise],
         );
         let gumbel = self.tensor2(gumbel_noise(rng, batch * classes), [batch, classes]);
+        // Drawn after the rest, and only when on, so runs without mixtures draw the
+        // same numbers as before the option existed.
+        let mixes = (cfg.mix_clips > 0 && classes >= 2).then(|| {
+            let m = cfg.mix_clips;
+            let y = self.tensor2(mixture_labels(rng, m, classes), [m, classes]);
+            let h0 = self.tensor2(uniform(rng, m * latent, -1.0, 1.0), [m, latent]);
+            let xi = self.tensor3(
+                standard_normal(rng, m * (frames - 1) * noise),
+                [m, frames - 1, noise],
+            );
+            (y, h0, xi)
+        });
+        let generated = batch + mixes.as_ref().map_or(0, |(y, _, _)| y.dims()[0]);
+        let (y_gen, h0_gen, xi_gen) = match &mixes {
+            Some((y, h, x)) => (
+                Tensor::cat(vec![y_fake.clone(), y.clone()], 0),
+                Tensor::cat(vec![h0.clone(), h.clone()], 0),
+                Tensor::cat(vec![xi.clone(), x.clone()], 0),
+            ),
+            None => (y_fake.clone(), h0.clone(), xi.clone()),
+        };
         let x_real = real.poses.clone();
         let mut losses = Losses::default();
 
@@ -133,14 +172,13 @@ impl Trainer {
         // --- G and C steps on the same noise; D is a constant here.
         let discriminator = self.nets.discriminator.clone().no_grad();
         for g_step in 0..cfg.g_steps.max(1) {
+            // The first `batch` clips carry one-hot labels, the rest (if any) mixtures.
             let out = self
                 .nets
                 .generator
-                .forward(y_fake.clone(), h0.clone(), xi.clone());
-            let g_adv = bce_with_logits(
-                discriminator.forward(out.poses.clone(), y_fake.clone()),
-                true,
-            );
+                .forward(y_gen.clone(), h0_gen.clone(), xi_gen.clone());
+            let one_hot_poses = out.poses.clone().narrow(0, 0, batch);
+            let g_adv = bce_with_logits(discriminator.forward(one_hot_poses, y_fake.clone()), true);
 
             let real_logits = self.nets.classifier.forward(x_real.clone()); // [B, K]
             let c_adv = if cfg.pair_real_with_classifier_label {
@@ -160,26 +198,35 @@ impl Trainer {
             // poses came apart; the box term below keeps it in.
             let steps = frames - 1;
             let dx = out.poses.clone().narrow(1, 1, steps) - out.poses.clone().narrow(1, 0, steps);
-            let pose_smooth = dx.square().sum().div_scalar(batch as f64);
-            let latent_smooth = out.velocities.square().sum().div_scalar(batch as f64);
+            let pose_smooth = dx.square().sum().div_scalar(generated as f64);
+            let latent_smooth = out.velocities.square().sum().div_scalar(generated as f64);
             let latent_box = if self.model.pose_space {
                 Tensor::zeros([1], &device) // no latent to keep in a box
             } else {
                 let outside = (out.latents.clone().abs() - 1.0).clamp_min(0.0);
-                outside.square().sum().div_scalar(batch as f64)
+                outside.square().sum().div_scalar(generated as f64)
             };
 
             // Eq. 6 (C must recover y from G's clips) plus C's cross-entropy on real clips.
-            let fake_logits = self.nets.classifier.forward(out.poses);
+            let fake_logits = self.nets.classifier.forward(out.poses); // [B + M, K]
             let cycle = cross_entropy(real_logits.clone(), y_true.clone())
-                + cross_entropy(fake_logits, y_fake.clone());
+                + cross_entropy(fake_logits.clone().narrow(0, 0, batch), y_fake.clone());
+            // The same for the mixtures, against their soft labels.
+            let mix_cycle = match &mixes {
+                Some((y_mix, _, _)) => cross_entropy(
+                    fake_logits.narrow(0, batch, generated - batch),
+                    y_mix.clone(),
+                ),
+                None => Tensor::zeros([1], &device),
+            };
 
             let total = g_adv.clone()
                 + c_adv.clone()
                 + pose_smooth.clone().mul_scalar(cfg.pose_smooth_weight)
                 + latent_smooth.clone().mul_scalar(cfg.latent_smooth_weight)
                 + latent_box.clone().mul_scalar(cfg.latent_box_weight)
-                + cycle.clone().mul_scalar(cfg.cycle_weight);
+                + cycle.clone().mul_scalar(cfg.cycle_weight)
+                + mix_cycle.clone().mul_scalar(cfg.mix_weight);
             let mut grads = total.backward();
             let g_grads = GradientsParams::from_module(&mut grads, &self.nets.generator);
             let c_grads = GradientsParams::from_module(&mut grads, &self.nets.classifier);
@@ -197,6 +244,9 @@ impl Trainer {
                 losses.push("latent_smooth", latent_smooth);
                 losses.push("latent_box", latent_box);
                 losses.push("cycle", cycle);
+                if mixes.is_some() {
+                    losses.push("mix_cycle", mix_cycle);
+                }
                 losses.push("g_total", total);
                 losses
                     .values
@@ -205,5 +255,28 @@ impl Trainer {
         }
         self.step += 1;
         losses.check("stage2", self.step)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::train::seeded_rng;
+
+    #[test]
+    fn mixture_labels_mix_two_distinct_classes_and_sum_to_one() {
+        let classes = 5;
+        let rows = mixture_labels(&mut seeded_rng(4), 500, classes);
+        let mut pairs = std::collections::HashSet::new();
+        for row in rows.chunks_exact(classes) {
+            let used: Vec<usize> = (0..classes).filter(|&k| row[k] > 0.0).collect();
+            assert!(used.len() <= 2 && !used.is_empty(), "{row:?}");
+            assert!((row.iter().sum::<f32>() - 1.0).abs() < 1e-6, "{row:?}");
+            assert!(row.iter().all(|&p| (0.0..=1.0).contains(&p)));
+            if used.len() == 2 {
+                pairs.insert((used[0], used[1]));
+            }
+        }
+        assert_eq!(pairs.len(), classes * (classes - 1) / 2, "every pair drawn");
     }
 }

@@ -3,12 +3,13 @@
 //!
 //! At batch 1 an LSTM step is a few matrix-vector products of a few hundred values;
 //! burn's generic ops spend more time dispatching them (allocating, broadcasting,
-//! launching a kernel per op) than computing. Here a step is one fused pass: the noise
-//! and recurrent projections of all four gates in one sweep over a [Z + H, 4H]
-//! matrix that stays in L2, then the gates and the cell in place. The label's part of
-//! the LSTM input and of the decoder's first layer is the same at every step, so it is
-//! folded into a per-clip bias once; BatchNorm's running statistics are folded into the
-//! decoder's first layer. tests/model_inference.rs checks this path against
+//! launching a kernel per op) than computing. Here the noise's share of all four gates
+//! at every step is one matrix product up front, and a step is then one sweep over
+//! the recurrent [H, 4H] matrix that stays in L2, with the gates and the cell in
+//! place. The label's part of the LSTM input and of the decoder's first layer is the
+//! same at every step, so it is folded into a per-clip bias once; BatchNorm's running
+//! statistics are folded into the decoder's first layer, which then decodes all frames
+//! in two matrix products. tests/model_inference.rs checks this path against
 //! [`Generator::forward_bounded`] on the shipped model.
 
 use burn::prelude::*;
@@ -17,6 +18,7 @@ mod panels;
 mod recurrence;
 
 use super::generator::Generator;
+use super::matmul::{Mat, Parallelism, Src, matmul};
 use panels::{Panels, matvec_acc};
 use recurrence::GateWeights;
 
@@ -74,12 +76,13 @@ pub struct InferenceGenerator {
     /// o_t -> v_t (or h_{t+1}): [H, L], and its bias.
     head: Panels,
     head_bias: Vec<f32>,
-    /// [L, DH] and [K, DH]: the decoder's first layer with BatchNorm folded in.
-    decoder_latent: Panels,
+    /// [L, DH] row-major and [K, DH]: the decoder's first layer with BatchNorm
+    /// folded in.
+    decoder_latent: Vec<f32>,
     decoder_label: Panels,
     decoder_bias: Vec<f32>,
-    /// [DH, D], and its bias.
-    decoder_out: Panels,
+    /// [DH, D] row-major, and its bias.
+    decoder_out: Vec<f32>,
     decoder_out_bias: Vec<f32>,
 }
 
@@ -104,13 +107,11 @@ impl InferenceGenerator {
         let recurrent = dense(&generator.lstm.recurrent);
         let (noise, hidden) = (generator.noise, generator.lstm.d_hidden);
         let classes = lstm_in.rows() - noise;
-        let mut step_weight = lstm_in.row_block(0..noise);
-        step_weight.extend_from_slice(&recurrent.weight);
-        let label_weight = lstm_in.row_block(noise..noise + classes);
         let lstm = GateWeights::new(
             hidden,
-            (&step_weight, noise + hidden),
-            (&label_weight, classes),
+            (&lstm_in.row_block(0..noise), noise),
+            &recurrent.weight,
+            (&lstm_in.row_block(noise..noise + classes), classes),
             &lstm_in.bias,
         );
 
@@ -151,10 +152,10 @@ impl InferenceGenerator {
             lstm,
             head: Panels::new(&head.weight, hidden, latent),
             head_bias: head.bias,
-            decoder_latent: Panels::new(&folded[..latent * width], latent, width),
+            decoder_latent: folded[..latent * width].to_vec(),
             decoder_label: Panels::new(&folded[latent * width..], classes, width),
             decoder_bias,
-            decoder_out: Panels::new(&decoder_out.weight, width, pose_dim),
+            decoder_out: decoder_out.weight,
             decoder_out_bias: decoder_out.bias,
         })
     }
@@ -218,7 +219,7 @@ impl InferenceGenerator {
         let frames = steps + 1;
         // The LSTM's input is noise and label only, so its recurrence runs alone
         // first; the head, the latent path and the decoder then read its outputs.
-        let hidden = recurrence::run::<FMA>(&self.lstm, y, noise, self.noise);
+        let hidden = recurrence::run::<FMA>(&self.lstm, y, noise);
         let mut latents = Vec::with_capacity(frames * l);
         let clamp = |v: f32| match bound {
             Some(b) => v.clamp(-b, b),
@@ -250,24 +251,35 @@ impl InferenceGenerator {
         }
     }
 
-    /// The frame decoder on every latent frame: latents [T, L] -> poses [T, D]
+    /// The frame decoder on every latent frame: latents [T, L] -> poses [T, D].
     #[inline(always)]
     fn decode<const FMA: bool>(&self, y: &[f32], latents: &[f32]) -> Vec<f32> {
+        let (l, width, d) = (self.latent, self.decoder_hidden, self.pose_dim);
+        let frames = latents.len() / l;
         let mut label_bias = self.decoder_bias.clone();
         matvec_acc::<FMA>(&mut label_bias, y, &self.decoder_label);
-        let mut act = vec![0.0; self.decoder_hidden];
-        let mut poses = Vec::with_capacity(latents.len() / self.latent * self.pose_dim);
-        let mut pose = vec![0.0; self.pose_dim];
-        for h in latents.chunks(self.latent) {
-            act.copy_from_slice(&label_bias);
-            matvec_acc::<FMA>(&mut act, h, &self.decoder_latent);
-            for a in &mut act {
-                *a = a.max(0.0);
-            }
-            pose.copy_from_slice(&self.decoder_out_bias);
-            matvec_acc::<FMA>(&mut pose, &act, &self.decoder_out);
-            poses.extend_from_slice(&pose);
+        // Batch-1 calls run one per rayon task already: no threads inside.
+        let mut act = label_bias.repeat(frames);
+        matmul(
+            Mat::rows(&mut act, width),
+            Src::rows(latents, l),
+            Src::rows(&self.decoder_latent, width),
+            (frames, l, width),
+            true,
+            Parallelism::None,
+        );
+        for a in &mut act {
+            *a = a.max(0.0);
         }
+        let mut poses = self.decoder_out_bias.repeat(frames);
+        matmul(
+            Mat::rows(&mut poses, d),
+            Src::rows(&act, width),
+            Src::rows(&self.decoder_out, d),
+            (frames, width, d),
+            true,
+            Parallelism::None,
+        );
         poses
     }
 }

@@ -1,6 +1,8 @@
 //! The generator's LSTM recurrence at batch 1.
 //!
-//! A step reads the whole [Z + H, 4H] weight matrix (1.3 MB at the default sizes,
+//! The noise is known up front, so its share of every step's gates is one matrix
+//! product [S, Z] x [Z, 4H] before the loop (each weight read once, not once a step).
+//! A step then reads the whole recurrent [H, 4H] matrix (1 MB at the default sizes,
 //! inside one core's 2 MB L2) for one multiply-add per weight, so it is bound by how
 //! fast the cache delivers weights; the panels make that a sequential stream.
 //!
@@ -11,34 +13,60 @@
 
 use super::panels::{Panels, matvec_acc};
 use crate::model::fastmath::{sigmoid, tanh};
+use crate::model::matmul::{Mat, Parallelism, Src, matmul};
 
 /// The LSTM's weights for the recurrence, gate order (i, f, g, o).
 #[derive(Debug, Clone)]
 pub struct GateWeights {
     /// H.
     hidden: usize,
-    /// [Z + H, 4H] over x_t = [xi_t, hidden_{t-1}].
-    step: Panels,
+    /// Z, and the noise rows [Z, 4H] row-major (for the up-front product).
+    noise: usize,
+    noise_rows: Vec<f32>,
+    /// [H, 4H] over hidden_{t-1}.
+    recurrent: Panels,
     /// [K, 4H] the label rows, and the [4H] gate biases.
     label: Panels,
     bias: Vec<f32>,
 }
 
 impl GateWeights {
-    /// From the fused row-major matrices: step [rows, 4H] over [xi, hidden], label
-    /// [K, 4H], bias [4H].
+    /// From row-major matrices over the LSTM's inputs: noise [Z, 4H], recurrent
+    /// [H, 4H], label [K, 4H], and the bias [4H].
     pub fn new(
         hidden: usize,
-        (step, step_rows): (&[f32], usize),
+        (noise_rows, noise): (&[f32], usize),
+        recurrent: &[f32],
         (label, label_rows): (&[f32], usize),
         bias: &[f32],
     ) -> Self {
         GateWeights {
             hidden,
-            step: Panels::new(step, step_rows, 4 * hidden),
+            noise,
+            noise_rows: noise_rows.to_vec(),
+            recurrent: Panels::new(recurrent, hidden, 4 * hidden),
             label: Panels::new(label, label_rows, 4 * hidden),
             bias: bias.to_vec(),
         }
+    }
+
+    /// Every step's gates before the recurrent term: xi_t W_noise + y W_label + b,
+    /// noise [S, Z] -> [S, 4H].
+    fn input_gates<const FMA: bool>(&self, y: &[f32], noise: &[f32]) -> Vec<f32> {
+        let g4 = 4 * self.hidden;
+        let steps = noise.len() / self.noise;
+        let label_gates = self.label_gates::<FMA>(y);
+        let mut gates = label_gates.repeat(steps);
+        matmul(
+            Mat::rows(&mut gates, g4),
+            Src::rows(noise, self.noise),
+            Src::rows(&self.noise_rows, g4),
+            (steps, self.noise, g4),
+            true,
+            // Batch-1 calls run one per rayon task already.
+            Parallelism::None,
+        );
+        gates
     }
 
     /// The label's share of the gates, the same at every step: [4H].
@@ -49,19 +77,17 @@ impl GateWeights {
         gates
     }
 
-    /// One step: gates from x = [xi_t, hidden_{t-1}], then the cell,
-    /// writing the new hidden values into `out` [U].
+    /// One step: the recurrent term added to the step's input gates [4H], then the
+    /// cell, writing the new hidden values into `out` [H].
     #[inline(always)]
     fn step<const FMA: bool>(
         &self,
-        x: &[f32],
-        label_gates: &[f32],
+        previous: &[f32],
         gates: &mut [f32],
         cell: &mut [f32],
         out: &mut [f32],
     ) {
-        gates.copy_from_slice(label_gates);
-        matvec_acc::<FMA>(gates, x, &self.step);
+        matvec_acc::<FMA>(gates, previous, &self.recurrent);
         lstm_cell(gates, cell, out);
     }
 }
@@ -84,18 +110,17 @@ fn lstm_cell(gates: &[f32], cell: &mut [f32], hidden: &mut [f32]) {
 /// The hidden outputs o_1..o_S [S, H] of the recurrence over noise [S, Z] with label
 /// y [K], zero initial state.
 #[inline(always)]
-pub fn run<const FMA: bool>(lstm: &GateWeights, y: &[f32], noise: &[f32], z: usize) -> Vec<f32> {
+pub fn run<const FMA: bool>(lstm: &GateWeights, y: &[f32], noise: &[f32]) -> Vec<f32> {
     let hidden = lstm.hidden;
-    let steps = noise.len() / z;
-    let label_gates = lstm.label_gates::<FMA>(y);
+    let mut gates = lstm.input_gates::<FMA>(y, noise);
+    let steps = gates.len() / (4 * hidden);
     let mut out = vec![0.0; steps * hidden];
-    let mut x = vec![0.0; z + hidden]; // [xi_t, hidden_{t-1}]
-    let (mut gates, mut cell) = (vec![0.0; 4 * hidden], vec![0.0; hidden]);
-    for t in 0..steps {
-        x[..z].copy_from_slice(&noise[t * z..(t + 1) * z]);
+    let mut previous = vec![0.0; hidden]; // hidden_{t-1}, zero at the start
+    let mut cell = vec![0.0; hidden];
+    for (t, step_gates) in gates.chunks_exact_mut(4 * hidden).enumerate() {
         let row = &mut out[t * hidden..(t + 1) * hidden];
-        lstm.step::<FMA>(&x, &label_gates, &mut gates, &mut cell, row);
-        x[z..].copy_from_slice(row);
+        lstm.step::<FMA>(&previous, step_gates, &mut cell, row);
+        previous.copy_from_slice(row);
     }
     out
 }

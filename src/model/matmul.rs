@@ -1,0 +1,111 @@
+//! Dense matrix products on plain `f32` slices through the `gemm` crate, shared by
+//! the fused LSTM's training kernel and the batch-1 inference path.
+
+pub(crate) use gemm::Parallelism;
+use gemm::gemm;
+
+/// A destination matrix: row-major with the given row stride.
+pub(crate) struct Mat<'a> {
+    data: &'a mut [f32],
+    row_stride: usize,
+}
+
+impl<'a> Mat<'a> {
+    pub(crate) fn rows(data: &'a mut [f32], cols: usize) -> Self {
+        Self::strided(data, cols)
+    }
+    pub(crate) fn strided(data: &'a mut [f32], row_stride: usize) -> Self {
+        Mat { data, row_stride }
+    }
+}
+
+/// A source matrix as strides over a slice: element (r, c) at r * row + c * col.
+pub(crate) struct Src<'a> {
+    data: &'a [f32],
+    row: usize,
+    col: usize,
+}
+
+impl<'a> Src<'a> {
+    pub(crate) fn rows(data: &'a [f32], cols: usize) -> Self {
+        Src {
+            data,
+            row: cols,
+            col: 1,
+        }
+    }
+    pub(crate) fn strided(data: &'a [f32], row_stride: usize) -> Self {
+        Src {
+            data,
+            row: row_stride,
+            col: 1,
+        }
+    }
+    /// The transpose of a row-major matrix with `cols` columns.
+    pub(crate) fn transposed(data: &'a [f32], cols: usize) -> Self {
+        Src {
+            data,
+            row: 1,
+            col: cols,
+        }
+    }
+
+    fn last_index(&self, rows: usize, cols: usize) -> usize {
+        (rows - 1) * self.row + (cols - 1) * self.col
+    }
+}
+
+/// dst (+)= a b for a [m, k] and b [k, n], through the `gemm` crate (the kernels
+/// burn-flex's matmul uses), on rayon's threads or on the caller's alone.
+pub(crate) fn matmul(
+    dst: Mat<'_>,
+    a: Src<'_>,
+    b: Src<'_>,
+    (m, k, n): (usize, usize, usize),
+    accumulate: bool,
+    threads: Parallelism,
+) {
+    if m == 0 || n == 0 {
+        return;
+    }
+    if k == 0 {
+        if !accumulate {
+            for r in 0..m {
+                dst.data[r * dst.row_stride..r * dst.row_stride + n].fill(0.0);
+            }
+        }
+        return;
+    }
+    // The bounds gemm will touch, checked here so the unsafe call below stays in them.
+    assert!(a.last_index(m, k) < a.data.len(), "lhs out of bounds");
+    assert!(b.last_index(k, n) < b.data.len(), "rhs out of bounds");
+    assert!(
+        (m - 1) * dst.row_stride + n <= dst.data.len(),
+        "dst out of bounds"
+    );
+    // SAFETY: every index gemm reads or writes is inside its slice (checked above);
+    // dst is a &mut borrow, so it aliases neither source.
+    unsafe {
+        gemm(
+            m,
+            n,
+            k,
+            dst.data.as_mut_ptr(),
+            1,
+            dst.row_stride as isize,
+            accumulate,
+            a.data.as_ptr(),
+            a.col as isize,
+            a.row as isize,
+            b.data.as_ptr(),
+            b.col as isize,
+            b.row as isize,
+            1.0,
+            1.0,
+            false,
+            false,
+            false,
+            threads,
+        );
+    }
+}
