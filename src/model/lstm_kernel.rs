@@ -54,17 +54,46 @@ pub struct LstmTape {
     cells_tanh: Vec<f32>,
 }
 
-/// Gradients of everything the layer reads.
+/// Gradients of what the layer reads, each `None` where it was not asked for.
 #[derive(Debug, Clone)]
 pub struct LstmGrads {
     /// [B, S, I].
-    pub x: Vec<f32>,
+    pub x: Option<Vec<f32>>,
     /// [I, 4H].
-    pub input: Vec<f32>,
+    pub input: Option<Vec<f32>>,
     /// [4H].
-    pub bias: Vec<f32>,
+    pub bias: Option<Vec<f32>>,
     /// [H, 4H].
-    pub recurrent: Vec<f32>,
+    pub recurrent: Option<Vec<f32>>,
+}
+
+/// Which gradients [`backward`] computes. The graph asks only for those of tracked
+/// tensors: none for x when it is data (the first layer of C and D, the noise of G),
+/// none for the weights of a network held constant (D while G trains). Each skipped
+/// one saves a [B*S, 4H]-sized matrix product.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Wanted {
+    pub x: bool,
+    pub input: bool,
+    pub bias: bool,
+    pub recurrent: bool,
+}
+
+impl Wanted {
+    pub const ALL: Wanted = Wanted {
+        x: true,
+        input: true,
+        bias: true,
+        recurrent: true,
+    };
+}
+
+/// Whether the CPU runs the AVX2 + FMA build of the kernels: the default x86-64
+/// target has only SSE2, 4 floats a lane where AVX2 has 8. Rust never contracts
+/// a * b + c into an FMA on its own, so both builds give the same bits.
+#[cfg(target_arch = "x86_64")]
+fn avx2() -> bool {
+    std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
 }
 
 impl LstmShape {
@@ -86,6 +115,33 @@ impl LstmShape {
 ///
 /// x: [B, S, I] -> hidden outputs [B, S, H], and the tape for [`backward`]
 pub fn forward(
+    shape: LstmShape,
+    w: LstmWeights<'_>,
+    x: &[f32],
+    reverse: bool,
+) -> (Vec<f32>, LstmTape) {
+    #[cfg(target_arch = "x86_64")]
+    if avx2() {
+        // SAFETY: the CPU has both features, checked just above.
+        return unsafe { forward_avx2(shape, w, x, reverse) };
+    }
+    forward_any(shape, w, x, reverse)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn forward_avx2(
+    shape: LstmShape,
+    w: LstmWeights<'_>,
+    x: &[f32],
+    reverse: bool,
+) -> (Vec<f32>, LstmTape) {
+    forward_any(shape, w, x, reverse)
+}
+
+/// [`forward`] for whatever target features the caller was compiled with.
+#[inline(always)]
+fn forward_any(
     shape: LstmShape,
     w: LstmWeights<'_>,
     x: &[f32],
@@ -117,6 +173,7 @@ pub fn forward(
     let mut cells_tanh = vec![0.0; rows * h];
     let (step_gates, step_h) = (steps * g4, steps * h); // row strides of one step's rows
     let mut previous: Option<usize> = None;
+    let mut c_prev = vec![0.0; h];
     for t in shape.order(reverse) {
         if let Some(p) = previous {
             // gates(t) += h(p) U: [B, H] x [H, 4H], rows b * S + t.
@@ -133,14 +190,23 @@ pub fn forward(
             let row = b * steps + t;
             let gate = &mut gates[row * g4..(row + 1) * g4];
             activate(gate, h);
-            let prev = previous.map(|p| (b * steps + p) * h);
+            let (i, rest) = gate.split_at(h);
+            let (f, rest) = rest.split_at(h);
+            let (g, o) = rest.split_at(h);
+            let at = row * h..(row + 1) * h;
+            // The state before the step (zero at the first), then this step's.
+            match previous {
+                Some(p) => c_prev.copy_from_slice(&cells[(b * steps + p) * h..][..h]),
+                None => c_prev.fill(0.0),
+            }
+            let (c_row, tc_row) = (&mut cells[at.clone()], &mut cells_tanh[at.clone()]);
+            let out_row = &mut out[at];
             for k in 0..h {
-                let c_prev = prev.map_or(0.0, |p| cells[p + k]);
-                let c = gate[h + k] * c_prev + gate[k] * gate[2 * h + k];
+                let c = f[k] * c_prev[k] + i[k] * g[k];
                 let tc = tanh(c);
-                cells[row * h + k] = c;
-                cells_tanh[row * h + k] = tc;
-                out[row * h + k] = gate[3 * h + k] * tc;
+                c_row[k] = c;
+                tc_row[k] = tc;
+                out_row[k] = o[k] * tc;
             }
         }
         previous = Some(t);
@@ -158,7 +224,8 @@ pub fn forward(
 /// Backpropagation through time: the gradients of a loss with respect to x and the
 /// weights, given its gradient with respect to the outputs.
 ///
-/// d_out: [B, S, H] -> [`LstmGrads`]
+/// d_out: [B, S, H] -> [`LstmGrads`] (those `wanted`)
+#[allow(clippy::too_many_arguments)] // the saved forward state, passed as it is kept
 pub fn backward(
     shape: LstmShape,
     w: LstmWeights<'_>,
@@ -167,6 +234,44 @@ pub fn backward(
     tape: &LstmTape,
     out: &[f32],
     d_out: &[f32],
+    wanted: Wanted,
+) -> LstmGrads {
+    #[cfg(target_arch = "x86_64")]
+    if avx2() {
+        // SAFETY: the CPU has both features, checked just above.
+        return unsafe { backward_avx2(shape, w, x, reverse, tape, out, d_out, wanted) };
+    }
+    backward_any(shape, w, x, reverse, tape, out, d_out, wanted)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn backward_avx2(
+    shape: LstmShape,
+    w: LstmWeights<'_>,
+    x: &[f32],
+    reverse: bool,
+    tape: &LstmTape,
+    out: &[f32],
+    d_out: &[f32],
+    wanted: Wanted,
+) -> LstmGrads {
+    backward_any(shape, w, x, reverse, tape, out, d_out, wanted)
+}
+
+/// [`backward`] for whatever target features the caller was compiled with.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn backward_any(
+    shape: LstmShape,
+    w: LstmWeights<'_>,
+    x: &[f32],
+    reverse: bool,
+    tape: &LstmTape,
+    out: &[f32],
+    d_out: &[f32],
+    wanted: Wanted,
 ) -> LstmGrads {
     let LstmShape {
         batch,
@@ -181,23 +286,35 @@ pub fn backward(
     let mut d_gates = vec![0.0; rows * g4];
     let mut d_h = vec![0.0; batch * h]; // from step t+1 (in processing order) into h(t)
     let mut d_c = vec![0.0; batch * h];
+    let mut c_prev = vec![0.0; h];
     for (k, &t) in order.iter().enumerate().rev() {
         let previous = k.checked_sub(1).map(|j| order[j]);
         for b in 0..batch {
             let row = b * steps + t;
             let gate = &tape.gates[row * g4..(row + 1) * g4];
-            let dg = &mut d_gates[row * g4..(row + 1) * g4];
+            let (gi, rest) = gate.split_at(h);
+            let (gf, rest) = rest.split_at(h);
+            let (gg, go) = rest.split_at(h);
+            let (dgi, rest) = d_gates[row * g4..(row + 1) * g4].split_at_mut(h);
+            let (dgf, rest) = rest.split_at_mut(h);
+            let (dgg, dgo) = rest.split_at_mut(h);
+            match previous {
+                Some(p) => c_prev.copy_from_slice(&tape.cells[(b * steps + p) * h..][..h]),
+                None => c_prev.fill(0.0),
+            }
+            let tc_row = &tape.cells_tanh[row * h..(row + 1) * h];
+            let d_out_row = &d_out[row * h..(row + 1) * h];
+            let (dh_next, dc_next) = (&d_h[b * h..(b + 1) * h], &mut d_c[b * h..(b + 1) * h]);
             for j in 0..h {
-                let (i, f, g, o) = (gate[j], gate[h + j], gate[2 * h + j], gate[3 * h + j]);
-                let c_prev = previous.map_or(0.0, |p| tape.cells[(b * steps + p) * h + j]);
-                let tc = tape.cells_tanh[row * h + j];
-                let dh = d_out[row * h + j] + d_h[b * h + j];
-                let dc = dh * o * (1.0 - tc * tc) + d_c[b * h + j];
-                dg[j] = dc * g * i * (1.0 - i);
-                dg[h + j] = dc * c_prev * f * (1.0 - f);
-                dg[2 * h + j] = dc * i * (1.0 - g * g);
-                dg[3 * h + j] = dh * tc * o * (1.0 - o);
-                d_c[b * h + j] = dc * f;
+                let (i, f, g, o) = (gi[j], gf[j], gg[j], go[j]);
+                let tc = tc_row[j];
+                let dh = d_out_row[j] + dh_next[j];
+                let dc = dh * o * (1.0 - tc * tc) + dc_next[j];
+                dgi[j] = dc * g * i * (1.0 - i);
+                dgf[j] = dc * c_prev[j] * f * (1.0 - f);
+                dgg[j] = dc * i * (1.0 - g * g);
+                dgo[j] = dh * tc * o * (1.0 - o);
+                dc_next[j] = dc * f;
             }
         }
         if previous.is_some() {
@@ -214,47 +331,59 @@ pub fn backward(
     }
     // h(previous step) per row, zero where there is none: U's gradient is its
     // transpose times the gate gradients, summed over every row.
-    let mut h_prev = vec![0.0; rows * h];
-    for k in 1..steps {
-        let (t, p) = (order[k], order[k - 1]);
-        for b in 0..batch {
-            let (row, prow) = (b * steps + t, b * steps + p);
-            h_prev[row * h..(row + 1) * h].copy_from_slice(&out[prow * h..(prow + 1) * h]);
+    let d_recurrent = wanted.recurrent.then(|| {
+        let mut h_prev = vec![0.0; rows * h];
+        for k in 1..steps {
+            let (t, p) = (order[k], order[k - 1]);
+            for b in 0..batch {
+                let (row, prow) = (b * steps + t, b * steps + p);
+                h_prev[row * h..(row + 1) * h].copy_from_slice(&out[prow * h..(prow + 1) * h]);
+            }
         }
-    }
-    let mut d_recurrent = vec![0.0; h * g4];
-    matmul(
-        Mat::rows(&mut d_recurrent, g4),
-        Src::transposed(&h_prev, h),
-        Src::rows(&d_gates, g4),
-        (h, rows, g4),
-        false,
-        THREADS,
-    );
-    let mut d_input = vec![0.0; input * g4];
-    matmul(
-        Mat::rows(&mut d_input, g4),
-        Src::transposed(x, input),
-        Src::rows(&d_gates, g4),
-        (input, rows, g4),
-        false,
-        THREADS,
-    );
-    let mut d_x = vec![0.0; rows * input];
-    matmul(
-        Mat::rows(&mut d_x, input),
-        Src::rows(&d_gates, g4),
-        Src::transposed(w.input, g4),
-        (rows, g4, input),
-        false,
-        THREADS,
-    );
-    let mut d_bias = vec![0.0; g4];
-    for row in d_gates.chunks(g4) {
-        for (s, v) in d_bias.iter_mut().zip(row) {
-            *s += v;
+        let mut d_recurrent = vec![0.0; h * g4];
+        matmul(
+            Mat::rows(&mut d_recurrent, g4),
+            Src::transposed(&h_prev, h),
+            Src::rows(&d_gates, g4),
+            (h, rows, g4),
+            false,
+            THREADS,
+        );
+        d_recurrent
+    });
+    let d_input = wanted.input.then(|| {
+        let mut d_input = vec![0.0; input * g4];
+        matmul(
+            Mat::rows(&mut d_input, g4),
+            Src::transposed(x, input),
+            Src::rows(&d_gates, g4),
+            (input, rows, g4),
+            false,
+            THREADS,
+        );
+        d_input
+    });
+    let d_x = wanted.x.then(|| {
+        let mut d_x = vec![0.0; rows * input];
+        matmul(
+            Mat::rows(&mut d_x, input),
+            Src::rows(&d_gates, g4),
+            Src::transposed(w.input, g4),
+            (rows, g4, input),
+            false,
+            THREADS,
+        );
+        d_x
+    });
+    let d_bias = wanted.bias.then(|| {
+        let mut d_bias = vec![0.0; g4];
+        for row in d_gates.chunks(g4) {
+            for (s, v) in d_bias.iter_mut().zip(row) {
+                *s += v;
+            }
         }
-    }
+        d_bias
+    });
     LstmGrads {
         x: d_x,
         input: d_input,
@@ -264,10 +393,15 @@ pub fn backward(
 }
 
 /// sigmoid on the i, f, o gates and tanh on g, in place on one row [4H].
+#[inline(always)]
 fn activate(gate: &mut [f32], h: usize) {
     let (ifg, o) = gate.split_at_mut(3 * h);
     let (i_f, g) = ifg.split_at_mut(2 * h);
-    for v in i_f.iter_mut().chain(o) {
+    // Separate loops (not a chained iterator) so each one vectorises.
+    for v in i_f.iter_mut() {
+        *v = sigmoid(*v);
+    }
+    for v in o.iter_mut() {
         *v = sigmoid(*v);
     }
     for v in g {

@@ -17,7 +17,7 @@ use burn::backend::flex::FlexTensor;
 use burn::backend::{Autodiff, Flex};
 use burn::prelude::*;
 
-use super::lstm_kernel::{self, LstmShape, LstmTape, LstmWeights};
+use super::lstm_kernel::{self, LstmShape, LstmTape, LstmWeights, Wanted};
 
 /// A tensor of the CPU backend with autodiff.
 type AdTensor = <Autodiff<Flex> as burn::backend::BackendTypes>::FloatTensorPrimitive;
@@ -153,14 +153,22 @@ impl Backward<Flex, 4> for FusedLstm {
             bias: &s.bias,
             recurrent: &s.recurrent,
         };
-        let g = lstm_kernel::backward(s.shape, weights, &s.x, s.reverse, &s.tape, &s.out, &d_out);
+        let [px, pw, pb, pu] = ops.parents;
+        let wanted = Wanted {
+            x: px.is_some(),
+            input: pw.is_some(),
+            bias: pb.is_some(),
+            recurrent: pu.is_some(),
+        };
+        let g = lstm_kernel::backward(
+            s.shape, weights, &s.x, s.reverse, &s.tape, &s.out, &d_out, wanted,
+        );
         let LstmShape {
             batch,
             steps,
             input,
             hidden,
         } = s.shape;
-        let [px, pw, pb, pu] = ops.parents;
         let outputs = [
             (px, g.x, vec![batch, steps, input]),
             (pw, g.input, vec![input, 4 * hidden]),
@@ -168,7 +176,7 @@ impl Backward<Flex, 4> for FusedLstm {
             (pu, g.recurrent, vec![hidden, 4 * hidden]),
         ];
         for (parent, values, dims) in outputs {
-            if let Some(node) = parent {
+            if let (Some(node), Some(values)) = (parent, values) {
                 grads.register::<Flex>(node.id, flex_tensor(values, dims));
             }
         }
