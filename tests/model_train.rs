@@ -247,31 +247,46 @@ fn the_classifier_label_is_one_hot_and_passes_the_softmax_gradient() {
 }
 
 #[test]
-fn mixture_clips_teach_the_classifier_to_read_mixtures_back() {
-    let data = synthetic_set(6);
+fn mixture_clips_are_logged_only_when_on() {
+    let data = synthetic_set(3);
     let device = training_device();
-    let config = tiny_train()
-        .with_stage2_lr(2e-3)
-        .with_cycle_weight(1.0)
-        .with_mix_clips(8)
-        .with_mix_weight(1.0);
+    let config = tiny_train().with_mix_clips(8);
     let mut trainer = Trainer::new(tiny_model(), config, &device).unwrap();
     let mut rng = seeded_rng(3);
-    for _ in 0..5 {
-        trainer.stage1_iteration(&data, &mut rng).unwrap();
-    }
-    let mut mix_cycle = Vec::new();
-    for _ in 0..60 {
-        let losses = trainer.stage2_iteration(&data, &mut rng).unwrap();
-        assert!(losses.values.iter().all(|(_, v)| v.is_finite()));
-        mix_cycle.push(losses.get("mix_cycle").expect("logged with mix_clips > 0"));
-    }
-    let early: f32 = mix_cycle[..10].iter().sum::<f32>() / 10.0;
-    let late: f32 = mix_cycle[50..].iter().sum::<f32>() / 10.0;
-    assert!(late < early, "mix_cycle {early} -> {late}");
+    trainer.stage1_iteration(&data, &mut rng).unwrap();
+    let losses = trainer.stage2_iteration(&data, &mut rng).unwrap();
+    let mix_cycle = losses.get("mix_cycle").expect("logged with mix_clips > 0");
+    // A cross-entropy against two-class mixtures is at least their entropy, > 0.
+    assert!(mix_cycle.is_finite() && mix_cycle > 0.0, "{mix_cycle}");
 
-    // Off by default, and then not logged.
     let mut trainer = Trainer::new(tiny_model(), tiny_train(), &device).unwrap();
     let losses = trainer.stage2_iteration(&data, &mut seeded_rng(3)).unwrap();
     assert_eq!(losses.get("mix_cycle"), None);
+}
+
+#[test]
+fn the_mixture_term_moves_the_generator_and_leaves_the_classifier_alone() {
+    // Two runs from the same start and the same draws, the mixture term weighted 0
+    // and 100: C must come out bit for bit the same (it is held constant for the
+    // mixtures), G must not. One G step per iteration: with two, the second step's
+    // C update reads clips of the already moved G.
+    let data = synthetic_set(3);
+    let device = training_device();
+    let after_one_step = |weight: f64| {
+        let config = (tiny_train().with_g_steps(1))
+            .with_mix_clips(8)
+            .with_mix_weight(weight);
+        let mut trainer = Trainer::new(tiny_model(), config, &device).unwrap();
+        let mut rng = seeded_rng(5);
+        trainer.stage1_iteration(&data, &mut rng).unwrap();
+        trainer.stage2_iteration(&data, &mut rng).unwrap();
+        (
+            flat(&trainer.nets.classifier),
+            flat(&trainer.nets.generator.lstm),
+        )
+    };
+    let (c_off, g_off) = after_one_step(0.0);
+    let (c_on, g_on) = after_one_step(100.0);
+    assert!(c_off == c_on, "the mixture term reached C");
+    assert!(g_off != g_on, "the mixture term did not reach G");
 }

@@ -220,8 +220,8 @@ pub struct TrainConfig {
     #[config(default = 0.01)]
     pub cycle_weight: f64,
     /// Clips per stage-2 iteration drawn from two-class mixtures y = l e_a + (1 - l) e_b
-    /// (l ~ U(0, 1)), which C must read back as that mixture (a soft cycle loss of
-    /// eq. 6). Not in the paper (0, the default, turns it off): the paper relies on
+    /// (l ~ U(0, 1)), which G must make C read back as that mixture (a soft cycle loss
+    /// of eq. 6 that trains G alone). Not in the paper (0, the default, turns it off): the paper relies on
     /// the latent's smoothness alone for mixtures, and on HDM05 a 50/50 mix then read
     /// as both classes in only 11 of 55 pairs. D never sees these clips: no real clip
     /// carries a mixed label, so D would tell them apart by the label alone.

@@ -6,8 +6,8 @@
 //! label (the authors' code, `pair_real_with_classifier_label = false`). Each
 //! iteration: one D update, then `g_steps` updates of G and C on the same noise,
 //! Adam(beta 0.5, 0.9). With `mix_clips` > 0, G also makes that many clips from
-//! two-class mixtures each step, held only to C's reading of the mixture and to the
-//! smoothness and box terms (see `TrainConfig::mix_clips`).
+//! two-class mixtures each step, held only to a constant C's reading of the mixture and
+//! to the smoothness and box terms (see `TrainConfig::mix_clips`).
 //!
 //! The draw y~ ~ C(x) is one-hot, as eq. 5 has it, through the straight-through
 //! Gumbel-softmax trick: D sees a one-hot label, C gets the gradient of the softmax.
@@ -208,15 +208,22 @@ impl Trainer {
             };
 
             // Eq. 6 (C must recover y from G's clips) plus C's cross-entropy on real clips.
-            let fake_logits = self.nets.classifier.forward(out.poses); // [B + M, K]
+            let fake_logits = self
+                .nets
+                .classifier
+                .forward(out.poses.clone().narrow(0, 0, batch));
             let cycle = cross_entropy(real_logits.clone(), y_true.clone())
-                + cross_entropy(fake_logits.clone().narrow(0, 0, batch), y_fake.clone());
-            // The same for the mixtures, against their soft labels.
+                + cross_entropy(fake_logits, y_fake.clone());
+            // The same for the mixtures against their soft labels, through a C held
+            // constant: trained on them, C learned to spot a mixture clip and call it
+            // mixed (its loss fell, the recogniser's reading of the 50/50 mixes did not
+            // move), where G is the one to change.
             let mix_cycle = match &mixes {
-                Some((y_mix, _, _)) => cross_entropy(
-                    fake_logits.narrow(0, batch, generated - batch),
-                    y_mix.clone(),
-                ),
+                Some((y_mix, _, _)) => {
+                    let classifier = self.nets.classifier.clone().no_grad();
+                    let mix_poses = out.poses.narrow(0, batch, generated - batch);
+                    cross_entropy(classifier.forward(mix_poses), y_mix.clone())
+                }
                 None => Tensor::zeros([1], &device),
             };
 
