@@ -110,3 +110,60 @@ fn a_frozen_lstm_still_passes_the_gradient_to_its_input() {
     let (a, b) = (x.grad(&grads).unwrap(), x.grad(&reference).unwrap());
     assert!(max_diff(a.flatten(0, 2), b.flatten(0, 2)) < 1e-5);
 }
+
+#[test]
+fn the_kernel_gives_the_same_numbers_on_any_number_of_threads() {
+    use motion_studio::model::lstm_kernel::{self, LstmShape, LstmWeights, Wanted};
+    // The recurrence runs one group of sequences per thread: 5 sequences over 1, 2
+    // and 3 threads make groups of 5; 3 + 2; 2 + 2 + 1.
+    let shape = LstmShape {
+        batch: 5,
+        steps: 6,
+        input: 4,
+        hidden: 3,
+    };
+    let (input, bias, recurrent) = (values(4 * 12, 1), values(12, 2), values(3 * 12, 3));
+    let w = LstmWeights {
+        input: &input,
+        bias: &bias,
+        recurrent: &recurrent,
+    };
+    let x = values(5 * 6 * 4, 4);
+    let d_out = values(5 * 6 * 3, 5);
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            [false, true].map(|reverse| {
+                let (out, tape) = lstm_kernel::forward(shape, w, &x, reverse);
+                let g =
+                    lstm_kernel::backward(shape, w, &x, reverse, &tape, &out, &d_out, Wanted::ALL);
+                let grads = [g.x, g.input, g.bias, g.recurrent].map(Option::unwrap);
+                (out, grads)
+            })
+        })
+    };
+    // gemm picks its micro-kernel by the group's size, so the last bit may move.
+    let max_diff = |a: &[f32], b: &[f32]| {
+        assert_eq!(a.len(), b.len());
+        (a.iter().zip(b))
+            .map(|(p, q)| (p - q).abs())
+            .fold(0.0, f32::max)
+    };
+    let one = run(1);
+    for threads in [2, 3] {
+        for (a, b) in one.iter().zip(&run(threads)) {
+            let diff = max_diff(&a.0, &b.0);
+            assert!(diff < 1e-5, "outputs on {threads} threads differ by {diff}");
+            for (ga, gb) in a.1.iter().zip(&b.1) {
+                let diff = max_diff(ga, gb);
+                assert!(
+                    diff < 1e-5,
+                    "gradients on {threads} threads differ by {diff}"
+                );
+            }
+        }
+    }
+}

@@ -7,15 +7,24 @@
 //! training iteration runs some 1,500 steps, and the bookkeeping cost more than the
 //! arithmetic. Here the input projection of every step is one GEMM before the loop,
 //! a step is one GEMM plus the gates in place, and the backward pass is one GEMM per
-//! step plus three over the whole sequence for the weight and input gradients.
+//! step plus up to three over the whole sequence for the weight and input gradients.
+//! The recurrences split the batch between rayon's threads, each group of sequences
+//! stepping through time on its own, with no meeting point per step; the gate loops
+//! are compiled for AVX2 + FMA as well and picked at run time.
 //!
 //! Layout: sequences are batch-major, [B, S, *], as burn's tensors are; the gates of
 //! (b, t) are row b * S + t of [B * S, 4H], in the gate order (i, f, g, o).
+
+use rayon::prelude::*;
 
 use super::matmul::{Mat, Parallelism, Src, matmul};
 
 /// Training batches are large enough to share between rayon's threads.
 const THREADS: Parallelism = Parallelism::Rayon(0);
+/// One step's product is too small to share: handing it to rayon and back each step
+/// cost more than the second core gave. The threads take groups of sequences
+/// instead, each running its own recurrence.
+const STEP_THREADS: Parallelism = Parallelism::None;
 
 use super::fastmath::{sigmoid, tanh};
 
@@ -120,33 +129,6 @@ pub fn forward(
     x: &[f32],
     reverse: bool,
 ) -> (Vec<f32>, LstmTape) {
-    #[cfg(target_arch = "x86_64")]
-    if avx2() {
-        // SAFETY: the CPU has both features, checked just above.
-        return unsafe { forward_avx2(shape, w, x, reverse) };
-    }
-    forward_any(shape, w, x, reverse)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn forward_avx2(
-    shape: LstmShape,
-    w: LstmWeights<'_>,
-    x: &[f32],
-    reverse: bool,
-) -> (Vec<f32>, LstmTape) {
-    forward_any(shape, w, x, reverse)
-}
-
-/// [`forward`] for whatever target features the caller was compiled with.
-#[inline(always)]
-fn forward_any(
-    shape: LstmShape,
-    w: LstmWeights<'_>,
-    x: &[f32],
-    reverse: bool,
-) -> (Vec<f32>, LstmTape) {
     let LstmShape {
         batch,
         steps,
@@ -156,10 +138,7 @@ fn forward_any(
     let (rows, g4) = (shape.rows(), 4 * h);
     assert_eq!(x.len(), rows * input, "x is [B, S, I]");
     // Every step's input projection at once: [B*S, I] x [I, 4H], plus the bias.
-    let mut gates = vec![0.0; rows * g4];
-    for row in gates.chunks_mut(g4) {
-        row.copy_from_slice(w.bias);
-    }
+    let mut gates = w.bias.repeat(rows);
     matmul(
         Mat::rows(&mut gates, g4),
         Src::rows(x, input),
@@ -171,19 +150,106 @@ fn forward_any(
     let mut out = vec![0.0; rows * h];
     let mut cells = vec![0.0; rows * h];
     let mut cells_tanh = vec![0.0; rows * h];
+    // The recurrence, one group of sequences per thread. Batch-major rows make each
+    // group's rows one contiguous block of every buffer.
+    let order = shape.order(reverse);
+    let group = batch.div_ceil(rayon::current_num_threads()).max(1);
+    gates
+        .par_chunks_mut(group * steps * g4)
+        .zip(out.par_chunks_mut(group * steps * h))
+        .zip(cells.par_chunks_mut(group * steps * h))
+        .zip(cells_tanh.par_chunks_mut(group * steps * h))
+        .for_each(|(((gates, out), cells), cells_tanh)| {
+            let chunk = Recurrence {
+                batch: out.len() / (steps * h),
+                steps,
+                h,
+                recurrent: w.recurrent,
+                order: &order,
+            };
+            forward_steps(chunk, gates, out, cells, cells_tanh);
+        });
+    (
+        out,
+        LstmTape {
+            gates,
+            cells,
+            cells_tanh,
+        },
+    )
+}
+
+/// What one thread's share of a recurrence reads: `batch` sequences of `steps`
+/// steps, the recurrent weights U [H, 4H] and the processing order of the steps.
+#[derive(Clone, Copy)]
+struct Recurrence<'a> {
+    batch: usize,
+    steps: usize,
+    h: usize,
+    recurrent: &'a [f32],
+    order: &'a [usize],
+}
+
+/// The forward recurrence over one group of sequences, in place: gates [b*S, 4H]
+/// (the input projections on entry, the activations on return), out, cells and
+/// cells_tanh [b*S, H].
+fn forward_steps(
+    r: Recurrence<'_>,
+    gates: &mut [f32],
+    out: &mut [f32],
+    cells: &mut [f32],
+    cells_tanh: &mut [f32],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if avx2() {
+        // SAFETY: the CPU has both features, checked just above.
+        return unsafe { forward_steps_avx2(r, gates, out, cells, cells_tanh) };
+    }
+    forward_steps_any(r, gates, out, cells, cells_tanh)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn forward_steps_avx2(
+    r: Recurrence<'_>,
+    gates: &mut [f32],
+    out: &mut [f32],
+    cells: &mut [f32],
+    cells_tanh: &mut [f32],
+) {
+    forward_steps_any(r, gates, out, cells, cells_tanh)
+}
+
+/// [`forward_steps`] for whatever target features the caller was compiled with.
+#[inline(always)]
+fn forward_steps_any(
+    r: Recurrence<'_>,
+    gates: &mut [f32],
+    out: &mut [f32],
+    cells: &mut [f32],
+    cells_tanh: &mut [f32],
+) {
+    let Recurrence {
+        batch,
+        steps,
+        h,
+        recurrent,
+        order,
+    } = r;
+    let g4 = 4 * h;
     let (step_gates, step_h) = (steps * g4, steps * h); // row strides of one step's rows
     let mut previous: Option<usize> = None;
     let mut c_prev = vec![0.0; h];
-    for t in shape.order(reverse) {
+    for &t in order {
         if let Some(p) = previous {
-            // gates(t) += h(p) U: [B, H] x [H, 4H], rows b * S + t.
+            // gates(t) += h(p) U: [b, H] x [H, 4H], rows b * S + t.
             matmul(
                 Mat::strided(&mut gates[t * g4..], step_gates),
                 Src::strided(&out[p * h..], step_h),
-                Src::rows(w.recurrent, g4),
+                Src::rows(recurrent, g4),
                 (batch, h, g4),
                 true,
-                THREADS,
+                STEP_THREADS,
             );
         }
         for b in 0..batch {
@@ -211,14 +277,6 @@ fn forward_any(
         }
         previous = Some(t);
     }
-    (
-        out,
-        LstmTape {
-            gates,
-            cells,
-            cells_tanh,
-        },
-    )
 }
 
 /// Backpropagation through time: the gradients of a loss with respect to x and the
@@ -227,43 +285,6 @@ fn forward_any(
 /// d_out: [B, S, H] -> [`LstmGrads`] (those `wanted`)
 #[allow(clippy::too_many_arguments)] // the saved forward state, passed as it is kept
 pub fn backward(
-    shape: LstmShape,
-    w: LstmWeights<'_>,
-    x: &[f32],
-    reverse: bool,
-    tape: &LstmTape,
-    out: &[f32],
-    d_out: &[f32],
-    wanted: Wanted,
-) -> LstmGrads {
-    #[cfg(target_arch = "x86_64")]
-    if avx2() {
-        // SAFETY: the CPU has both features, checked just above.
-        return unsafe { backward_avx2(shape, w, x, reverse, tape, out, d_out, wanted) };
-    }
-    backward_any(shape, w, x, reverse, tape, out, d_out, wanted)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-#[allow(clippy::too_many_arguments)]
-unsafe fn backward_avx2(
-    shape: LstmShape,
-    w: LstmWeights<'_>,
-    x: &[f32],
-    reverse: bool,
-    tape: &LstmTape,
-    out: &[f32],
-    d_out: &[f32],
-    wanted: Wanted,
-) -> LstmGrads {
-    backward_any(shape, w, x, reverse, tape, out, d_out, wanted)
-}
-
-/// [`backward`] for whatever target features the caller was compiled with.
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn backward_any(
     shape: LstmShape,
     w: LstmWeights<'_>,
     x: &[f32],
@@ -282,53 +303,31 @@ fn backward_any(
     let (rows, g4) = (shape.rows(), 4 * h);
     assert_eq!(d_out.len(), rows * h, "d_out is [B, S, H]");
     let order = shape.order(reverse);
-    // Pre-activation gate gradients [B*S, 4H], and the state gradients flowing back.
+    // Pre-activation gate gradients [B*S, 4H], one group of sequences per thread.
     let mut d_gates = vec![0.0; rows * g4];
-    let mut d_h = vec![0.0; batch * h]; // from step t+1 (in processing order) into h(t)
-    let mut d_c = vec![0.0; batch * h];
-    let mut c_prev = vec![0.0; h];
-    for (k, &t) in order.iter().enumerate().rev() {
-        let previous = k.checked_sub(1).map(|j| order[j]);
-        for b in 0..batch {
-            let row = b * steps + t;
-            let gate = &tape.gates[row * g4..(row + 1) * g4];
-            let (gi, rest) = gate.split_at(h);
-            let (gf, rest) = rest.split_at(h);
-            let (gg, go) = rest.split_at(h);
-            let (dgi, rest) = d_gates[row * g4..(row + 1) * g4].split_at_mut(h);
-            let (dgf, rest) = rest.split_at_mut(h);
-            let (dgg, dgo) = rest.split_at_mut(h);
-            match previous {
-                Some(p) => c_prev.copy_from_slice(&tape.cells[(b * steps + p) * h..][..h]),
-                None => c_prev.fill(0.0),
-            }
-            let tc_row = &tape.cells_tanh[row * h..(row + 1) * h];
-            let d_out_row = &d_out[row * h..(row + 1) * h];
-            let (dh_next, dc_next) = (&d_h[b * h..(b + 1) * h], &mut d_c[b * h..(b + 1) * h]);
-            for j in 0..h {
-                let (i, f, g, o) = (gi[j], gf[j], gg[j], go[j]);
-                let tc = tc_row[j];
-                let dh = d_out_row[j] + dh_next[j];
-                let dc = dh * o * (1.0 - tc * tc) + dc_next[j];
-                dgi[j] = dc * g * i * (1.0 - i);
-                dgf[j] = dc * c_prev[j] * f * (1.0 - f);
-                dgg[j] = dc * i * (1.0 - g * g);
-                dgo[j] = dh * tc * o * (1.0 - o);
-                dc_next[j] = dc * f;
-            }
-        }
-        if previous.is_some() {
-            // d h(previous) = d gates(t) U^T: [B, 4H] x [4H, H].
-            matmul(
-                Mat::rows(&mut d_h, h),
-                Src::strided(&d_gates[t * g4..], steps * g4),
-                Src::transposed(w.recurrent, g4),
-                (batch, g4, h),
-                false,
-                THREADS,
-            );
-        }
-    }
+    let group = batch.div_ceil(rayon::current_num_threads()).max(1);
+    let (gate_block, h_block) = (group * steps * g4, group * steps * h);
+    d_gates
+        .par_chunks_mut(gate_block)
+        .zip(tape.gates.par_chunks(gate_block))
+        .zip(tape.cells.par_chunks(h_block))
+        .zip(tape.cells_tanh.par_chunks(h_block))
+        .zip(d_out.par_chunks(h_block))
+        .for_each(|((((d_gates, gates), cells), cells_tanh), d_out)| {
+            let chunk = Recurrence {
+                batch: d_out.len() / (steps * h),
+                steps,
+                h,
+                recurrent: w.recurrent,
+                order: &order,
+            };
+            let tape = TapeChunk {
+                gates,
+                cells,
+                cells_tanh,
+            };
+            backward_steps(chunk, tape, d_out, d_gates);
+        });
     // h(previous step) per row, zero where there is none: U's gradient is its
     // transpose times the gate gradients, summed over every row.
     let d_recurrent = wanted.recurrent.then(|| {
@@ -389,6 +388,94 @@ fn backward_any(
         input: d_input,
         bias: d_bias,
         recurrent: d_recurrent,
+    }
+}
+
+/// One group's rows of the forward tape.
+#[derive(Clone, Copy)]
+struct TapeChunk<'a> {
+    gates: &'a [f32],
+    cells: &'a [f32],
+    cells_tanh: &'a [f32],
+}
+
+/// The backward recurrence over one group of sequences: d_out [b*S, H] -> the
+/// pre-activation gate gradients d_gates [b*S, 4H].
+fn backward_steps(r: Recurrence<'_>, tape: TapeChunk<'_>, d_out: &[f32], d_gates: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    if avx2() {
+        // SAFETY: the CPU has both features, checked just above.
+        return unsafe { backward_steps_avx2(r, tape, d_out, d_gates) };
+    }
+    backward_steps_any(r, tape, d_out, d_gates)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn backward_steps_avx2(
+    r: Recurrence<'_>,
+    tape: TapeChunk<'_>,
+    d_out: &[f32],
+    d_gates: &mut [f32],
+) {
+    backward_steps_any(r, tape, d_out, d_gates)
+}
+
+/// [`backward_steps`] for whatever target features the caller was compiled with.
+#[inline(always)]
+fn backward_steps_any(r: Recurrence<'_>, tape: TapeChunk<'_>, d_out: &[f32], d_gates: &mut [f32]) {
+    let Recurrence {
+        batch,
+        steps,
+        h,
+        recurrent,
+        order,
+    } = r;
+    let g4 = 4 * h;
+    let mut d_h = vec![0.0; batch * h]; // from step t+1 (in processing order) into h(t)
+    let mut d_c = vec![0.0; batch * h];
+    let mut c_prev = vec![0.0; h];
+    for (k, &t) in order.iter().enumerate().rev() {
+        let previous = k.checked_sub(1).map(|j| order[j]);
+        for b in 0..batch {
+            let row = b * steps + t;
+            let gate = &tape.gates[row * g4..(row + 1) * g4];
+            let (gi, rest) = gate.split_at(h);
+            let (gf, rest) = rest.split_at(h);
+            let (gg, go) = rest.split_at(h);
+            let (dgi, rest) = d_gates[row * g4..(row + 1) * g4].split_at_mut(h);
+            let (dgf, rest) = rest.split_at_mut(h);
+            let (dgg, dgo) = rest.split_at_mut(h);
+            match previous {
+                Some(p) => c_prev.copy_from_slice(&tape.cells[(b * steps + p) * h..][..h]),
+                None => c_prev.fill(0.0),
+            }
+            let tc_row = &tape.cells_tanh[row * h..(row + 1) * h];
+            let d_out_row = &d_out[row * h..(row + 1) * h];
+            let (dh_next, dc_next) = (&d_h[b * h..(b + 1) * h], &mut d_c[b * h..(b + 1) * h]);
+            for j in 0..h {
+                let (i, f, g, o) = (gi[j], gf[j], gg[j], go[j]);
+                let tc = tc_row[j];
+                let dh = d_out_row[j] + dh_next[j];
+                let dc = dh * o * (1.0 - tc * tc) + dc_next[j];
+                dgi[j] = dc * g * i * (1.0 - i);
+                dgf[j] = dc * c_prev[j] * f * (1.0 - f);
+                dgg[j] = dc * i * (1.0 - g * g);
+                dgo[j] = dh * tc * o * (1.0 - o);
+                dc_next[j] = dc * f;
+            }
+        }
+        if previous.is_some() {
+            // d h(previous) = d gates(t) U^T: [b, 4H] x [4H, H].
+            matmul(
+                Mat::rows(&mut d_h, h),
+                Src::strided(&d_gates[t * g4..], steps * g4),
+                Src::transposed(recurrent, g4),
+                (batch, g4, h),
+                false,
+                STEP_THREADS,
+            );
+        }
     }
 }
 
