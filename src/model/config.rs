@@ -224,7 +224,10 @@ pub struct TrainConfig {
     /// of eq. 6 that trains G alone). Not in the paper (0, the default, turns it off): the paper relies on
     /// the latent's smoothness alone for mixtures, and on HDM05 a 50/50 mix then read
     /// as both classes in only 11 of 55 pairs. D never sees these clips: no real clip
-    /// carries a mixed label, so D would tell them apart by the label alone.
+    /// carries a mixed label, so D would tell them apart by the label alone. Tried on
+    /// HDM05 with 8 clips a step over the shipped schedule, it did not help: 10 and 11
+    /// of 55 pairs at weights 0.5 and 2.0 (FID 4.47 and 6.75 against the shipped
+    /// model's 4.11), so the shipped configs leave it off.
     #[config(default = 0)]
     pub mix_clips: usize,
     /// Weight of the mixtures' soft cycle loss (with `mix_clips` > 0).
