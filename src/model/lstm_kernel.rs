@@ -180,7 +180,8 @@ pub fn forward(
 }
 
 /// What one thread's share of a recurrence reads: `batch` sequences of `steps`
-/// steps, the recurrent weights U [H, 4H] and the processing order of the steps.
+/// steps, the recurrent weights (U [H, 4H] forward, U^T [4H, H] row-major backward)
+/// and the processing order of the steps.
 #[derive(Clone, Copy)]
 struct Recurrence<'a> {
     batch: usize,
@@ -305,6 +306,14 @@ pub fn backward(
     let order = shape.order(reverse);
     // Pre-activation gate gradients [B*S, 4H], one group of sequences per thread.
     let mut d_gates = vec![0.0; rows * g4];
+    // U^T [4H, H] row-major, once: read through strides instead, gemm re-packed the
+    // whole matrix at every step (a strided left operand is copied first).
+    let mut recurrent_t = vec![0.0; g4 * h];
+    for (r, row) in w.recurrent.chunks_exact(g4).enumerate() {
+        for (c, &v) in row.iter().enumerate() {
+            recurrent_t[c * h + r] = v;
+        }
+    }
     let group = batch.div_ceil(rayon::current_num_threads()).max(1);
     let (gate_block, h_block) = (group * steps * g4, group * steps * h);
     d_gates
@@ -318,7 +327,7 @@ pub fn backward(
                 batch: d_out.len() / (steps * h),
                 steps,
                 h,
-                recurrent: w.recurrent,
+                recurrent: &recurrent_t,
                 order: &order,
             };
             let tape = TapeChunk {
@@ -470,7 +479,7 @@ fn backward_steps_any(r: Recurrence<'_>, tape: TapeChunk<'_>, d_out: &[f32], d_g
             matmul(
                 Mat::rows(&mut d_h, h),
                 Src::strided(&d_gates[t * g4..], steps * g4),
-                Src::transposed(recurrent, g4),
+                Src::rows(recurrent, h),
                 (batch, g4, h),
                 false,
                 STEP_THREADS,
