@@ -73,8 +73,8 @@ pub struct InferenceGenerator {
     v_clip: f32,
     /// The LSTM's weights, gathered for the recurrence (see [`GateWeights`]).
     lstm: GateWeights,
-    /// o_t -> v_t (or h_{t+1}): [H, L], and its bias.
-    head: Panels,
+    /// o_t -> v_t (or h_{t+1}): [H, L] row-major, and its bias.
+    head: Vec<f32>,
     head_bias: Vec<f32>,
     /// [L, DH] row-major and [K, DH]: the decoder's first layer with BatchNorm
     /// folded in.
@@ -150,7 +150,7 @@ impl InferenceGenerator {
             residual: generator.residual,
             v_clip: generator.v_clip as f32,
             lstm,
-            head: Panels::new(&head.weight, hidden, latent),
+            head: head.weight,
             head_bias: head.bias,
             decoder_latent: folded[..latent * width].to_vec(),
             decoder_label: Panels::new(&folded[latent * width..], classes, width),
@@ -230,10 +230,17 @@ impl InferenceGenerator {
         } else {
             latents.extend_from_slice(h0);
         }
-        let mut step = vec![0.0; l];
-        for o_t in hidden.chunks(self.hidden) {
-            step.copy_from_slice(&self.head_bias);
-            matvec_acc::<FMA>(&mut step, o_t, &self.head);
+        // The head reads only o_t, so every step's v_t is one product: [S, H] x [H, L].
+        let mut head_out = self.head_bias.repeat(steps);
+        matmul(
+            Mat::rows(&mut head_out, l),
+            Src::rows(&hidden, self.hidden),
+            Src::rows(&self.head, l),
+            (steps, self.hidden, l),
+            true,
+            Parallelism::None,
+        );
+        for step in head_out.chunks_exact(l) {
             let previous = latents.len() - l;
             for k in 0..l {
                 let next = if self.residual {

@@ -119,7 +119,12 @@ pub fn run<const FMA: bool>(lstm: &GateWeights, y: &[f32], noise: &[f32]) -> Vec
     let mut cell = vec![0.0; hidden];
     for (t, step_gates) in gates.chunks_exact_mut(4 * hidden).enumerate() {
         let row = &mut out[t * hidden..(t + 1) * hidden];
-        lstm.step::<FMA>(&previous, step_gates, &mut cell, row);
+        if t == 0 {
+            // The state starts at zero: no recurrent term to add.
+            lstm_cell(step_gates, &mut cell, row);
+        } else {
+            lstm.step::<FMA>(&previous, step_gates, &mut cell, row);
+        }
         previous.copy_from_slice(row);
     }
     out
