@@ -9,7 +9,7 @@
 //! place. The label's part of the LSTM input and of the decoder's first layer is the
 //! same at every step, so it is folded into a per-clip bias once; BatchNorm's running
 //! statistics are folded into the decoder's first layer, which then decodes all frames
-//! in two matrix products. tests/model_inference.rs checks this path against
+//! in two matrix products; the head (o_t -> v_t) is one product over all steps too. tests/model_inference.rs checks this path against
 //! [`Generator::forward_bounded`] on the shipped model.
 
 use burn::prelude::*;
