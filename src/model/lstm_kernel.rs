@@ -17,6 +17,7 @@
 
 use rayon::prelude::*;
 
+use super::fastmath::{sigmoid, tanh};
 use super::matmul::{Mat, Parallelism, Src, matmul};
 
 /// Training batches are large enough to share between rayon's threads.
@@ -25,8 +26,6 @@ const THREADS: Parallelism = Parallelism::Rayon(0);
 /// cost more than the second core gave. The threads take groups of sequences
 /// instead, each running its own recurrence.
 const STEP_THREADS: Parallelism = Parallelism::None;
-
-use super::fastmath::{sigmoid, tanh};
 
 /// Sizes of one LSTM direction over a batch of sequences.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
