@@ -191,24 +191,29 @@ impl Sampler {
         if let Some(fast) = &self.fast {
             use rayon::prelude::*;
             let steps = (frames - 1) * noise;
-            return Ok((0..batch)
-                .into_par_iter()
-                .map(|i| {
-                    let out = fast.generate(
-                        &y[i * classes..(i + 1) * classes],
-                        &h0[i * latent..(i + 1) * latent],
-                        &xi[i * steps..(i + 1) * steps],
-                        Some(LATENT_BOUND as f32),
-                    );
-                    SampleOutput {
-                        frames,
-                        features: out.poses,
-                        latent: out.latents,
-                        mix: mixes[i].clone(),
-                        seed: requests[i].seed,
-                    }
-                })
-                .collect());
+            let clip = |i: usize| {
+                let out = fast.generate(
+                    &y[i * classes..(i + 1) * classes],
+                    &h0[i * latent..(i + 1) * latent],
+                    &xi[i * steps..(i + 1) * steps],
+                    Some(LATENT_BOUND as f32),
+                );
+                SampleOutput {
+                    frames,
+                    features: out.poses,
+                    latent: out.latents,
+                    mix: mixes[i].clone(),
+                    seed: requests[i].seed,
+                }
+            };
+            // One clip (a slider move) stays on the calling thread, where the studio's
+            // last clip left the weights in cache; handed to rayon's pool it would also
+            // wait for a worker to wake. (Not measurable here: the VM's two vCPUs
+            // differ by 20% from one run to the next.)
+            if batch == 1 {
+                return Ok(vec![clip(0)]);
+            }
+            return Ok((0..batch).into_par_iter().map(clip).collect());
         }
         let device = &self.device;
         let out = self.generator.forward_bounded(
