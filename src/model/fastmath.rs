@@ -1,6 +1,15 @@
 //! Branch-free sigmoid, tanh and exp that the compiler vectorises: libm's are a call
 //! per value, and an LSTM evaluates them a few thousand times a step.
 
+/// Whether the CPU runs the AVX2 + FMA builds of the model's kernels (the fused LSTM
+/// and the inference path): the default x86-64 target has only SSE2, 4 floats a lane
+/// where AVX2 has 8. Rust never contracts a * b + c into an FMA on its own, so code
+/// that does not ask for `mul_add` gives the same bits in both builds.
+#[cfg(target_arch = "x86_64")]
+pub fn avx2_fma() -> bool {
+    std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
+}
+
 /// 1 / (1 + e^-x).
 #[inline(always)]
 pub fn sigmoid(x: f32) -> f32 {

@@ -17,8 +17,10 @@
 
 use rayon::prelude::*;
 
+#[cfg(target_arch = "x86_64")]
+use super::fastmath::avx2_fma;
 use super::fastmath::{sigmoid, tanh};
-use super::matmul::{Mat, Parallelism, Src, matmul};
+use super::matmul::{Mat, Parallelism, Src, matmul, product};
 
 /// Training batches are large enough to share between rayon's threads.
 const THREADS: Parallelism = Parallelism::Rayon(0);
@@ -94,14 +96,6 @@ impl Wanted {
         bias: true,
         recurrent: true,
     };
-}
-
-/// Whether the CPU runs the AVX2 + FMA build of the kernels: the default x86-64
-/// target has only SSE2, 4 floats a lane where AVX2 has 8. Rust never contracts
-/// a * b + c into an FMA on its own, so both builds give the same bits.
-#[cfg(target_arch = "x86_64")]
-fn avx2() -> bool {
-    std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
 }
 
 impl LstmShape {
@@ -201,7 +195,7 @@ fn forward_steps(
     cells_tanh: &mut [f32],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if avx2() {
+    if avx2_fma() {
         // SAFETY: the CPU has both features, checked just above.
         return unsafe { forward_steps_avx2(r, gates, out, cells, cells_tanh) };
     }
@@ -347,40 +341,16 @@ pub fn backward(
                 h_prev[row * h..(row + 1) * h].copy_from_slice(&out[prow * h..(prow + 1) * h]);
             }
         }
-        let mut d_recurrent = vec![0.0; h * g4];
-        matmul(
-            Mat::rows(&mut d_recurrent, g4),
-            Src::transposed(&h_prev, h),
-            Src::rows(&d_gates, g4),
-            (h, rows, g4),
-            false,
-            THREADS,
-        );
-        d_recurrent
+        let h_prev_t = Src::transposed(&h_prev, h);
+        product(h_prev_t, Src::rows(&d_gates, g4), (h, rows, g4), THREADS)
     });
     let d_input = wanted.input.then(|| {
-        let mut d_input = vec![0.0; input * g4];
-        matmul(
-            Mat::rows(&mut d_input, g4),
-            Src::transposed(x, input),
-            Src::rows(&d_gates, g4),
-            (input, rows, g4),
-            false,
-            THREADS,
-        );
-        d_input
+        let x_t = Src::transposed(x, input);
+        product(x_t, Src::rows(&d_gates, g4), (input, rows, g4), THREADS)
     });
     let d_x = wanted.x.then(|| {
-        let mut d_x = vec![0.0; rows * input];
-        matmul(
-            Mat::rows(&mut d_x, input),
-            Src::rows(&d_gates, g4),
-            Src::transposed(w.input, g4),
-            (rows, g4, input),
-            false,
-            THREADS,
-        );
-        d_x
+        let w_t = Src::transposed(w.input, g4);
+        product(Src::rows(&d_gates, g4), w_t, (rows, g4, input), THREADS)
     });
     let d_bias = wanted.bias.then(|| {
         let mut d_bias = vec![0.0; g4];
@@ -411,7 +381,7 @@ struct TapeChunk<'a> {
 /// pre-activation gate gradients d_gates [b*S, 4H].
 fn backward_steps(r: Recurrence<'_>, tape: TapeChunk<'_>, d_out: &[f32], d_gates: &mut [f32]) {
     #[cfg(target_arch = "x86_64")]
-    if avx2() {
+    if avx2_fma() {
         // SAFETY: the CPU has both features, checked just above.
         return unsafe { backward_steps_avx2(r, tape, d_out, d_gates) };
     }

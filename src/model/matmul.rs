@@ -109,3 +109,15 @@ pub(crate) fn matmul(
         );
     }
 }
+
+/// a b as a new row-major [m, n] matrix: [`matmul`] into a fresh buffer.
+pub(crate) fn product(
+    a: Src<'_>,
+    b: Src<'_>,
+    (m, k, n): (usize, usize, usize),
+    threads: Parallelism,
+) -> Vec<f32> {
+    let mut out = vec![0.0; m * n];
+    matmul(Mat::rows(&mut out, n), a, b, (m, k, n), false, threads);
+    out
+}

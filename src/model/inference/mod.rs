@@ -185,7 +185,7 @@ impl InferenceGenerator {
         assert_eq!(h0.len(), self.latent, "h0 has L values");
         assert_eq!(noise.len() % self.noise, 0, "noise is [T-1, Z]");
         #[cfg(target_arch = "x86_64")]
-        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+        if crate::model::fastmath::avx2_fma() {
             // SAFETY: the CPU has both features, checked just above.
             return unsafe { self.generate_avx2(y, h0, noise, bound) };
         }
