@@ -63,6 +63,9 @@ fn stage2(c: &mut Criterion, name: &str, model: ModelConfig, data: &TrainingSet)
 }
 
 fn benches(c: &mut Criterion) {
+    // As the CLI and the studio do (see its doc): without it a fifth of an iteration
+    // is page faults.
+    motion_studio::device::keep_freed_memory();
     let data = hdm05_shaped_set();
     let model = ModelConfig::new(CLASSES, DIM);
     stage2(c, "stage2_iteration_b32_t32", model.clone(), &data);

@@ -148,6 +148,8 @@ fn main() {
 }
 
 fn run(cli: Cli) -> Result<()> {
+    // Before any thread starts: training (here and in the studio) reuses its buffers.
+    motion_studio::device::keep_freed_memory();
     let command = cli.command.unwrap_or(Command::Studio {
         model: None,
         screenshot: None,

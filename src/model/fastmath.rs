@@ -38,7 +38,8 @@ pub fn exp(x: f32) -> f32 {
     // vectorise on any x86-64 (`round_ties_even` is a libm call without SSE4.1, and
     // the training kernels are built for the baseline target).
     const ROUND: f32 = 12_582_912.0;
-    let k = (x * LOG2E + ROUND) - ROUND;
+    let shifted = x * LOG2E + ROUND;
+    let k = shifted - ROUND;
     let r = x - k * LN2_HI - k * LN2_LO;
     let p = 1.987_569_1e-4;
     let p = p * r + 1.398_199_9e-3;
@@ -48,7 +49,14 @@ pub fn exp(x: f32) -> f32 {
     let p = p * r + 0.5;
     let er = p * r * r + r + 1.0;
     // 2^k for k in -126..=127 as exponent bits; the clamp keeps k in that range.
-    let two_k = f32::from_bits(((k as i32 + 127) as u32) << 23);
+    // `shifted` is 1.5 * 2^23 + k exactly, so its bits are ROUND's plus k: integer
+    // arithmetic on them vectorises, where `k as i32` (a saturating cast) compiles to
+    // a scalar compare-and-convert per lane.
+    let biased = shifted
+        .to_bits()
+        .wrapping_sub(ROUND.to_bits())
+        .wrapping_add(127);
+    let two_k = f32::from_bits(biased << 23);
     er * two_k
 }
 
@@ -65,6 +73,22 @@ mod tests {
             worst = worst.max(((ours - std) / std).abs());
         }
         assert!(worst < 4.0 * f32::EPSILON, "relative error {worst}");
+    }
+
+    #[test]
+    fn the_exponent_bits_equal_a_plain_cast_of_k_over_the_whole_clamped_range() {
+        // The scale 2^k that `exp` builds from the rounding constant's bits, against
+        // the obvious `k as i32` form, at both clamp ends and every k between.
+        for i in -1_000_000..=1_000_000 {
+            let x = (i as f32 * 1e-4).clamp(-87.3, 88.0);
+            let k = (x * std::f32::consts::LOG2_E).round_ties_even();
+            let by_cast = f32::from_bits(((k as i32 + 127) as u32) << 23);
+            let er = exp(x) / by_cast;
+            assert!((0.70..1.42).contains(&er), "x = {x}: e^r = {er}");
+        }
+        assert_eq!(exp(-1e4), exp(-87.3));
+        assert_eq!(exp(1e4), exp(88.0));
+        assert!(exp(88.0).is_finite() && exp(-87.3) > 0.0);
     }
 
     #[test]
