@@ -548,9 +548,13 @@ class Trainer:
         gumbel = -torch.log(-torch.log(u))  # [B, K]
         losses = {}
 
+        # G's weights move only in the G steps, so the D step's fake clips are those of
+        # the first G step: one pass with autograd serves both (as stage2.rs does).
+        first_pass = G(y_fake, h0, xi)  # poses [B, T, D], latents, velocities
+        fake = first_pass[0].detach()
+
         # --- D step
         with torch.no_grad():
-            fake, _, _ = G(y_fake, h0, xi)  # [B, T, D]
             if cfg.pair_real_with_classifier_label:
                 y_real = straight_through_label(C(x_real), gumbel)
             else:
@@ -566,7 +570,7 @@ class Trainer:
         # --- G and C steps; D is a constant (no parameter gradients, input grads flow).
         with frozen(D):
             for g_step in range(max(cfg.g_steps, 1)):
-                poses, latents, velocities = G(y_fake, h0, xi)
+                poses, latents, velocities = first_pass if g_step == 0 else G(y_fake, h0, xi)
                 g_adv = bce_with_logits(D(poses, y_fake), True)
                 real_logits = C(x_real)  # [B, K]
                 if cfg.pair_real_with_classifier_label:

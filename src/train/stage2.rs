@@ -144,13 +144,28 @@ impl Trainer {
         let x_real = real.poses.clone();
         let mut losses = Losses::default();
 
+        // G's weights move only in the G steps, so the D step's fake clips are exactly
+        // those of the first G step, and one tracked pass serves both. Not with a
+        // decoder in training (each pass updates its BatchNorm's running statistics)
+        // or with mixtures (the G steps' batch is larger): those keep two passes.
+        let mut first_pass = (self.decoder_frozen && mixes.is_none()).then(|| {
+            self.nets
+                .generator
+                .forward(y_gen.clone(), h0_gen.clone(), xi_gen.clone())
+        });
+
         // --- D step: real pairs -> 1, fake pairs -> 0.
         {
-            let generator = self.nets.generator.clone().no_grad();
-            let fake = generator
-                .forward(y_fake.clone(), h0.clone(), xi.clone())
-                .poses
-                .detach();
+            let fake = match &first_pass {
+                Some(out) => out.poses.clone().detach(),
+                None => {
+                    let generator = self.nets.generator.clone().no_grad();
+                    generator
+                        .forward(y_fake.clone(), h0.clone(), xi.clone())
+                        .poses
+                        .detach()
+                }
+            };
             let y_real = if cfg.pair_real_with_classifier_label {
                 let classifier = self.nets.classifier.clone().no_grad();
                 straight_through_label(classifier.forward(x_real.clone()), gumbel.clone()).detach()
@@ -173,10 +188,11 @@ impl Trainer {
         let discriminator = self.nets.discriminator.clone().no_grad();
         for g_step in 0..cfg.g_steps.max(1) {
             // The first `batch` clips carry one-hot labels, the rest (if any) mixtures.
-            let out = self
-                .nets
-                .generator
-                .forward(y_gen.clone(), h0_gen.clone(), xi_gen.clone());
+            let out = first_pass.take().unwrap_or_else(|| {
+                self.nets
+                    .generator
+                    .forward(y_gen.clone(), h0_gen.clone(), xi_gen.clone())
+            });
             let one_hot_poses = out.poses.clone().narrow(0, 0, batch);
             let g_adv = bce_with_logits(discriminator.forward(one_hot_poses, y_fake.clone()), true);
 
