@@ -417,31 +417,18 @@ fn backward_steps_any(r: Recurrence<'_>, tape: TapeChunk<'_>, d_out: &[f32], d_g
         let previous = k.checked_sub(1).map(|j| order[j]);
         for b in 0..batch {
             let row = b * steps + t;
-            let gate = &tape.gates[row * g4..(row + 1) * g4];
-            let (gi, rest) = gate.split_at(h);
-            let (gf, rest) = rest.split_at(h);
-            let (gg, go) = rest.split_at(h);
-            let (dgi, rest) = d_gates[row * g4..(row + 1) * g4].split_at_mut(h);
-            let (dgf, rest) = rest.split_at_mut(h);
-            let (dgg, dgo) = rest.split_at_mut(h);
             match previous {
                 Some(p) => c_prev.copy_from_slice(&tape.cells[(b * steps + p) * h..][..h]),
                 None => c_prev.fill(0.0),
             }
-            let tc_row = &tape.cells_tanh[row * h..(row + 1) * h];
-            let d_out_row = &d_out[row * h..(row + 1) * h];
-            let (dh_next, dc_next) = (&d_h[b * h..(b + 1) * h], &mut d_c[b * h..(b + 1) * h]);
-            for j in 0..h {
-                let (i, f, g, o) = (gi[j], gf[j], gg[j], go[j]);
-                let tc = tc_row[j];
-                let dh = d_out_row[j] + dh_next[j];
-                let dc = dh * o * (1.0 - tc * tc) + dc_next[j];
-                dgi[j] = dc * g * i * (1.0 - i);
-                dgf[j] = dc * c_prev[j] * f * (1.0 - f);
-                dgg[j] = dc * i * (1.0 - g * g);
-                dgo[j] = dh * tc * o * (1.0 - o);
-                dc_next[j] = dc * f;
-            }
+            cell_backward(
+                &tape.gates[row * g4..(row + 1) * g4],
+                &tape.cells_tanh[row * h..(row + 1) * h],
+                &c_prev,
+                (&d_out[row * h..(row + 1) * h], &d_h[b * h..(b + 1) * h]),
+                &mut d_gates[row * g4..(row + 1) * g4],
+                &mut d_c[b * h..(b + 1) * h],
+            );
         }
         if previous.is_some() {
             // d h(previous) = d gates(t) U^T: [b, 4H] x [4H, H].
@@ -454,6 +441,40 @@ fn backward_steps_any(r: Recurrence<'_>, tape: TapeChunk<'_>, d_out: &[f32], d_g
                 STEP_THREADS,
             );
         }
+    }
+}
+
+/// One row of one step backwards: the gate activations `gates` [4H] (i, f, g, o), the
+/// cell's tanh `tc` [H], the cell before the step `c_prev` [H] and the hidden state's
+/// gradient (from the output and from the next step) -> the pre-activation gate
+/// gradients `d_gates` [4H]; `d_c` [H] carries the cell's gradient one step back, in
+/// place.
+///
+/// Written with `d_gates` indexed as one slice (its four gates h apart) rather than
+/// split in four: split, the compiler could not rule out that the quarters overlap
+/// and checked at run time, with checks that failed, so the loop ran one float at a
+/// time. One slice needs only h >= the vector width.
+#[inline(always)]
+fn cell_backward(
+    gates: &[f32],
+    tc: &[f32],
+    c_prev: &[f32],
+    (d_out, d_h_next): (&[f32], &[f32]),
+    d_gates: &mut [f32],
+    d_c: &mut [f32],
+) {
+    let h = d_c.len();
+    let (gates, d_gates) = (&gates[..4 * h], &mut d_gates[..4 * h]);
+    let (tc, c_prev, d_out, d_h_next) = (&tc[..h], &c_prev[..h], &d_out[..h], &d_h_next[..h]);
+    for j in 0..h {
+        let (i, f, g, o) = (gates[j], gates[h + j], gates[2 * h + j], gates[3 * h + j]);
+        let dh = d_out[j] + d_h_next[j];
+        let dc = dh * o * (1.0 - tc[j] * tc[j]) + d_c[j];
+        d_gates[j] = dc * g * i * (1.0 - i);
+        d_gates[h + j] = dc * c_prev[j] * f * (1.0 - f);
+        d_gates[2 * h + j] = dc * i * (1.0 - g * g);
+        d_gates[3 * h + j] = dh * tc[j] * o * (1.0 - o);
+        d_c[j] = dc * f;
     }
 }
 

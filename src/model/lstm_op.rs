@@ -59,18 +59,19 @@ pub fn fused_lstm(inputs: LstmInputs, reverse: bool) -> Option<Tensor<3>> {
         ];
         return Some(tracked(shape, x, parts, reverse));
     }
-    let x = flex_vec(x.try_into_primitive::<Flex>().ok()?);
-    let w: Vec<Vec<f32>> = [input, recurrent]
-        .into_iter()
-        .map(|t| t.try_into_primitive::<Flex>().ok().map(flex_vec))
-        .collect::<Option<_>>()?;
-    let b = flex_vec(bias.try_into_primitive::<Flex>().ok()?);
+    let [x, w, b, u] = [
+        x.try_into_primitive::<Flex>().ok()?,
+        input.try_into_primitive::<Flex>().ok()?,
+        bias.try_into_primitive::<Flex>().ok()?,
+        recurrent.try_into_primitive::<Flex>().ok()?,
+    ]
+    .map(contiguous);
     let weights = LstmWeights {
-        input: &w[0],
-        bias: &b,
-        recurrent: &w[1],
+        input: values(&w),
+        bias: values(&b),
+        recurrent: values(&u),
     };
-    let (out, _) = lstm_kernel::forward(shape, weights, &x, reverse);
+    let (out, _) = lstm_kernel::forward(shape, weights, values(&x), reverse);
     Some(Tensor::from_primitive::<Flex>(flex_tensor(
         out,
         vec![batch, steps, hidden],
@@ -85,21 +86,21 @@ fn tracked(
     reverse: bool,
 ) -> Tensor<3> {
     let nodes = [x.node(), input.node(), bias.node(), recurrent.node()];
-    let values = [
+    // Handles on burn's buffers (shared, not copied) for the kernel and the backward.
+    let [x_data, w_data, b_data, u_data] = [
         x.primitive().clone(),
         input.primitive().clone(),
         bias.primitive().clone(),
         recurrent.primitive().clone(),
     ]
-    .map(flex_vec);
-    let [x_data, w_data, b_data, u_data] = values;
+    .map(contiguous);
     let weights = LstmWeights {
-        input: &w_data,
-        bias: &b_data,
-        recurrent: &u_data,
+        input: values(&w_data),
+        bias: values(&b_data),
+        recurrent: values(&u_data),
     };
-    let (out, tape) = lstm_kernel::forward(shape, weights, &x_data, reverse);
-    let output = flex_tensor(out.clone(), vec![shape.batch, shape.steps, shape.hidden]);
+    let (out, tape) = lstm_kernel::forward(shape, weights, values(&x_data), reverse);
+    let output = flex_tensor(out, vec![shape.batch, shape.steps, shape.hidden]);
     let result = match FusedLstm
         .prepare::<NoCheckpointing>(nodes)
         .compute_bound()
@@ -114,7 +115,7 @@ fn tracked(
                 bias: b_data,
                 recurrent: u_data,
                 tape,
-                out,
+                out: output.clone(),
             }));
             prep.finish(state, output)
         }
@@ -134,12 +135,12 @@ struct FusedLstmState(Arc<Saved>);
 struct Saved {
     shape: LstmShape,
     reverse: bool,
-    x: Vec<f32>,
-    input: Vec<f32>,
-    bias: Vec<f32>,
-    recurrent: Vec<f32>,
+    x: FlexTensor,
+    input: FlexTensor,
+    bias: FlexTensor,
+    recurrent: FlexTensor,
     tape: LstmTape,
-    out: Vec<f32>,
+    out: FlexTensor,
 }
 
 impl Backward<Flex, 4> for FusedLstm {
@@ -149,9 +150,9 @@ impl Backward<Flex, 4> for FusedLstm {
         let s = &ops.state.0;
         let d_out = flex_vec(grads.consume::<Flex>(&ops.node));
         let weights = LstmWeights {
-            input: &s.input,
-            bias: &s.bias,
-            recurrent: &s.recurrent,
+            input: values(&s.input),
+            bias: values(&s.bias),
+            recurrent: values(&s.recurrent),
         };
         let [px, pw, pb, pu] = ops.parents;
         let wanted = Wanted {
@@ -161,7 +162,14 @@ impl Backward<Flex, 4> for FusedLstm {
             recurrent: pu.is_some(),
         };
         let g = lstm_kernel::backward(
-            s.shape, weights, &s.x, s.reverse, &s.tape, &s.out, &d_out, wanted,
+            s.shape,
+            weights,
+            values(&s.x),
+            s.reverse,
+            &s.tape,
+            values(&s.out),
+            &d_out,
+            wanted,
         );
         let LstmShape {
             batch,
@@ -189,6 +197,23 @@ fn flex_vec(t: FlexTensor) -> Vec<f32> {
     t.into_data()
         .try_into_vec::<f32>()
         .expect("checked f32 on entry")
+}
+
+/// `t` with its values in row-major order from offset 0 (a copy only when it is a
+/// strided view), so [`values`] can borrow them.
+fn contiguous(t: FlexTensor) -> FlexTensor {
+    if t.as_slice::<f32>().is_some() {
+        t
+    } else {
+        t.to_contiguous()
+    }
+}
+
+/// The values of a tensor made by [`contiguous`], borrowed. The caller has checked
+/// it holds f32.
+fn values(t: &FlexTensor) -> &[f32] {
+    t.as_slice::<f32>()
+        .expect("contiguous f32, checked on entry")
 }
 
 fn flex_tensor(values: Vec<f32>, dims: Vec<usize>) -> FlexTensor {
