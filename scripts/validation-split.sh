@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# A validation split of a split-folder data set (HDM05's layout) that reads none of its
+# test clips: every 5th clip of each class of train/ (in name order, so every actor
+# contributes) becomes the new test/; the rest the new train/. Symlinks only; the
+# skeletons/ folder is linked beside them so the AMC files find their ASF.
+#
+#   scripts/validation-split.sh ../shared/data/hdm05 runs/hdm05-validation [EVERY]
+#
+# Then train and `eval --data` on the output as on any data set folder. Used to choose
+# the shipped model's stage-2 length (README, "The model").
+set -euo pipefail
+SRC="$(cd "$1" && pwd)"
+OUT="$2"
+EVERY="${3:-5}"
+[ -d "$SRC/train" ] || { echo "$SRC/train: no such folder (this needs train/<class>/ folders)" >&2; exit 2; }
+[ -e "$OUT" ] && { echo "$OUT: already exists; remove it first" >&2; exit 2; }
+mkdir -p "$OUT"
+[ -d "$SRC/skeletons" ] && ln -s "$SRC/skeletons" "$OUT/skeletons"
+for class_dir in "$SRC"/train/*/; do
+    class="$(basename "$class_dir")"
+    mkdir -p "$OUT/train/$class" "$OUT/test/$class"
+    i=0
+    for f in "$class_dir"*; do
+        [ -f "$f" ] || continue
+        if [ $((i % EVERY)) -eq $((EVERY - 1)) ]; then
+            ln -s "$f" "$OUT/test/$class/"
+        else
+            ln -s "$f" "$OUT/train/$class/"
+        fi
+        i=$((i + 1))
+    done
+done
+echo "$OUT: $(find "$OUT/train" -type l | wc -l) train and $(find "$OUT/test" -type l | wc -l) validation clips"
