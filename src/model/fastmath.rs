@@ -10,6 +10,13 @@ pub fn avx2_fma() -> bool {
     std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
 }
 
+/// Whether the CPU runs the AVX-512 builds of the LSTM kernel's gate loops (16 floats
+/// a vector, where AVX2 has 8); the same bits, for the reason above.
+#[cfg(target_arch = "x86_64")]
+pub fn avx512() -> bool {
+    avx2_fma() && std::is_x86_feature_detected!("avx512f")
+}
+
 /// 1 / (1 + e^-x).
 #[inline(always)]
 pub fn sigmoid(x: f32) -> f32 {

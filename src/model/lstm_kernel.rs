@@ -18,7 +18,7 @@
 use rayon::prelude::*;
 
 #[cfg(target_arch = "x86_64")]
-use super::fastmath::avx2_fma;
+use super::fastmath::{avx2_fma, avx512};
 use super::fastmath::{sigmoid, tanh};
 use super::matmul::{Mat, Parallelism, Src, matmul, product};
 
@@ -195,10 +195,27 @@ fn forward_steps(
     cells_tanh: &mut [f32],
 ) {
     #[cfg(target_arch = "x86_64")]
+    if avx512() {
+        // SAFETY: the CPU has the features, checked just above.
+        return unsafe { forward_steps_avx512(r, gates, out, cells, cells_tanh) };
+    }
+    #[cfg(target_arch = "x86_64")]
     if avx2_fma() {
         // SAFETY: the CPU has both features, checked just above.
         return unsafe { forward_steps_avx2(r, gates, out, cells, cells_tanh) };
     }
+    forward_steps_any(r, gates, out, cells, cells_tanh)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+unsafe fn forward_steps_avx512(
+    r: Recurrence<'_>,
+    gates: &mut [f32],
+    out: &mut [f32],
+    cells: &mut [f32],
+    cells_tanh: &mut [f32],
+) {
     forward_steps_any(r, gates, out, cells, cells_tanh)
 }
 
@@ -381,10 +398,26 @@ struct TapeChunk<'a> {
 /// pre-activation gate gradients d_gates [b*S, 4H].
 fn backward_steps(r: Recurrence<'_>, tape: TapeChunk<'_>, d_out: &[f32], d_gates: &mut [f32]) {
     #[cfg(target_arch = "x86_64")]
+    if avx512() {
+        // SAFETY: the CPU has the features, checked just above.
+        return unsafe { backward_steps_avx512(r, tape, d_out, d_gates) };
+    }
+    #[cfg(target_arch = "x86_64")]
     if avx2_fma() {
         // SAFETY: the CPU has both features, checked just above.
         return unsafe { backward_steps_avx2(r, tape, d_out, d_gates) };
     }
+    backward_steps_any(r, tape, d_out, d_gates)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+unsafe fn backward_steps_avx512(
+    r: Recurrence<'_>,
+    tape: TapeChunk<'_>,
+    d_out: &[f32],
+    d_gates: &mut [f32],
+) {
     backward_steps_any(r, tape, d_out, d_gates)
 }
 
