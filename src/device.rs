@@ -30,18 +30,18 @@ pub fn inference_device() -> Device {
 /// page of the next such block then arrives zeroed through a page fault. A stage-2
 /// iteration allocates and frees hundreds of buffers of 0.1-4 MB (burn's tensors, the
 /// LSTM kernel's tapes): on this project's machine that was 15,000 page faults an
-/// iteration, 14% of its CPU time in the kernel (`clear_page`) and 20% of its wall time. With a fixed
-/// 32 MB threshold (glibc's largest) and no trimming, the blocks are reused. Memory
-/// stays at the run's peak, which a training run reaches in its first iterations.
-/// Elsewhere than Linux with glibc this does nothing.
+/// iteration, 14% of its CPU time spent in the kernel and 20% of its wall time. With
+/// a fixed 32 MB threshold (glibc's largest) and no trimming, the blocks are reused.
+/// Memory stays at the run's peak, which a training run reaches in its first
+/// iterations. Elsewhere than Linux with glibc this does nothing.
 pub fn keep_freed_memory() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     {
         static ONCE: std::sync::Once = std::sync::Once::new();
         ONCE.call_once(|| {
-            // SAFETY: mallopt only sets allocator parameters; it is called before this
-            // process starts its worker threads, and either value failing (0) leaves
-            // glibc's defaults, which are correct, only slower.
+            // SAFETY: mallopt only sets allocator parameters, under malloc's own lock;
+            // if either call fails (returns 0), glibc keeps its defaults, which are
+            // correct, only slower.
             unsafe {
                 libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
                 libc::mallopt(libc::M_TRIM_THRESHOLD, i32::MAX);

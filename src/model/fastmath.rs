@@ -83,19 +83,32 @@ mod tests {
     }
 
     #[test]
-    fn the_exponent_bits_equal_a_plain_cast_of_k_over_the_whole_clamped_range() {
-        // The scale 2^k that `exp` builds from the rounding constant's bits, against
-        // the obvious `k as i32` form, at both clamp ends and every k between.
-        for i in -1_000_000..=1_000_000 {
-            let x = (i as f32 * 1e-4).clamp(-87.3, 88.0);
-            let k = (x * std::f32::consts::LOG2_E).round_ties_even();
-            let by_cast = f32::from_bits(((k as i32 + 127) as u32) << 23);
-            let er = exp(x) / by_cast;
-            assert!((0.70..1.42).contains(&er), "x = {x}: e^r = {er}");
+    fn exp_gives_the_same_bits_as_with_a_plain_cast_of_k_over_the_whole_range() {
+        // `exp` builds 2^k from the rounding constant's bits so that it vectorises;
+        // it must give exactly what the obvious `k as i32` form gives, clamp ends
+        // included, or trained models would change.
+        fn exp_by_cast(x: f32) -> f32 {
+            const ROUND: f32 = 12_582_912.0;
+            let x = x.clamp(-87.3, 88.0);
+            let k = (x * std::f32::consts::LOG2_E + ROUND) - ROUND;
+            let r = x - k * 0.693_359_4 - k * -2.121_944_4e-4;
+            let p = 1.987_569_1e-4;
+            let p = p * r + 1.398_199_9e-3;
+            let p = p * r + 8.333_452e-3;
+            let p = p * r + 4.166_579_6e-2;
+            let p = p * r + 1.666_666_5e-1;
+            let p = p * r + 0.5;
+            let er = p * r * r + r + 1.0;
+            er * f32::from_bits(((k as i32 + 127) as u32) << 23)
         }
-        assert_eq!(exp(-1e4), exp(-87.3));
-        assert_eq!(exp(1e4), exp(88.0));
-        assert!(exp(88.0).is_finite() && exp(-87.3) > 0.0);
+        for i in -1_000_000..=1_000_000 {
+            let x = i as f32 * 1e-4;
+            assert_eq!(exp(x).to_bits(), exp_by_cast(x).to_bits(), "x = {x}");
+        }
+        for x in [-1e4, -87.3, 88.0, 1e4, f32::MIN, f32::MAX] {
+            assert_eq!(exp(x).to_bits(), exp_by_cast(x).to_bits(), "x = {x}");
+        }
+        assert!(exp(f32::NAN).is_nan());
     }
 
     #[test]
