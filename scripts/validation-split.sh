@@ -9,6 +9,7 @@
 # Then train and `eval --data` on the output as on any data set folder. Used to choose
 # the shipped model's stage-2 length (README, "The model").
 set -euo pipefail
+export LC_ALL=C # name order by bytes, whatever the locale
 SRC="$(cd "$1" && pwd)"
 OUT="$2"
 EVERY="${3:-5}"

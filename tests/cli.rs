@@ -324,3 +324,61 @@ fn train_then_sample_a_mix_to_every_format() {
     assert!(!o.status.success());
     assert!(stderr(&o).contains("tiny.bvh"), "{}", stderr(&o));
 }
+
+#[test]
+fn the_validation_split_holds_out_training_clips_and_no_test_clip() {
+    // scripts/validation-split.sh, as assets/README.md runs it to choose the shipped
+    // model's length: its "test" clips must all come from the real training split.
+    let out = tempfile::tempdir().unwrap();
+    let split = out.path().join("validation");
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/validation-split.sh");
+    let o = Command::new("bash")
+        .arg(&script)
+        .arg(common::hdm05())
+        .arg(&split)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+
+    let train = std::fs::canonicalize(common::hdm05().join("train")).unwrap();
+    let mut held_out = 0;
+    for link in common::files_with_ext(&split, "amc") {
+        let target = std::fs::canonicalize(&link).unwrap();
+        assert!(
+            target.starts_with(&train),
+            "{} -> {}",
+            link.display(),
+            target.display()
+        );
+        held_out += usize::from(link.starts_with(split.join("test")));
+    }
+    assert_eq!(held_out, 33, "every 5th of each class's training clips");
+
+    let o = run(&["data", "inspect", split.to_str().unwrap(), "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(
+        v["clips"], 188,
+        "all of the training clips, none of the test ones"
+    );
+    let classes = v["classes"].as_array().unwrap();
+    let squat = classes.iter().find(|c| c["name"] == "squat").unwrap();
+    assert_eq!(
+        (squat["train_clips"].as_u64(), squat["test_clips"].as_u64()),
+        (Some(29), Some(7))
+    );
+
+    // A second run into the same folder refuses rather than mixing two splits.
+    let again = Command::new("bash")
+        .arg(&script)
+        .arg(common::hdm05())
+        .arg(&split)
+        .output()
+        .unwrap();
+    assert!(!again.status.success());
+    assert!(
+        stderr(&again).contains("already exists"),
+        "{}",
+        stderr(&again)
+    );
+}
