@@ -332,12 +332,15 @@ fn the_validation_split_holds_out_training_clips_and_no_test_clip() {
     let out = tempfile::tempdir().unwrap();
     let split = out.path().join("validation");
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/validation-split.sh");
-    let o = Command::new("bash")
-        .arg(&script)
-        .arg(common::hdm05())
-        .arg(&split)
-        .output()
-        .unwrap();
+    let split_hdm05 = || {
+        Command::new("bash")
+            .arg(&script)
+            .arg(common::hdm05())
+            .arg(&split)
+            .output()
+            .unwrap()
+    };
+    let o = split_hdm05();
     assert!(o.status.success(), "{}", stderr(&o));
 
     let train = std::fs::canonicalize(common::hdm05().join("train")).unwrap();
@@ -369,12 +372,7 @@ fn the_validation_split_holds_out_training_clips_and_no_test_clip() {
     );
 
     // A second run into the same folder refuses rather than mixing two splits.
-    let again = Command::new("bash")
-        .arg(&script)
-        .arg(common::hdm05())
-        .arg(&split)
-        .output()
-        .unwrap();
+    let again = split_hdm05();
     assert!(!again.status.success());
     assert!(
         stderr(&again).contains("already exists"),
