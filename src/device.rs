@@ -3,7 +3,8 @@
 //! Everything else asks for [`training_device`] or [`inference_device`]. The CPU
 //! backend (burn-flex) is the default; to train on a GPU, enable burn's `cuda` (or
 //! `wgpu`) feature and return `Device::cuda(0)` (or `Device::wgpu(..)`) from
-//! [`base_device`]: no other file changes.
+//! [`base_device`]: no other file changes. [`keep_freed_memory`] sets how the CPU
+//! backend's buffers come back from the allocator, which training depends on as much.
 
 use burn::prelude::Device;
 
