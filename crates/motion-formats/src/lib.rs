@@ -7,6 +7,7 @@
 
 pub mod error;
 pub mod formats;
+pub mod fs;
 pub mod kinematics;
 pub mod rotation;
 pub mod skeleton;

@@ -89,7 +89,7 @@ impl Asf {
 }
 
 pub fn read_asf(path: &Path) -> crate::error::Result<Asf> {
-    let bytes = crate::error::read_file(path)?;
+    let bytes = crate::fs::read_file(path)?;
     Ok(parse_asf(&bytes, path)?)
 }
 
@@ -463,7 +463,7 @@ fn root_rotation(asf: &Asf, values: &[f64], degrees: bool) -> (DQuat, DVec3) {
 
 /// A parsed AMC file: per frame, the raw values of each bone in ASF bone order.
 pub fn read_amc(path: &Path, asf: &Asf) -> crate::error::Result<Motion> {
-    let bytes = crate::error::read_file(path)?;
+    let bytes = crate::fs::read_file(path)?;
     Ok(parse_amc(&bytes, path, asf, fps_from_name(path))?)
 }
 

@@ -78,7 +78,7 @@ pub const FRAME_TIME_RANGE: std::ops::RangeInclusive<f64> = 1e-6..=3600.0;
 const MAX_SCALE: f32 = 1e6;
 
 pub fn read_file(path: &Path, units: BvhUnits) -> crate::error::Result<Bvh> {
-    let bytes = crate::error::read_file(path)?;
+    let bytes = crate::fs::read_file(path)?;
     Ok(parse(&bytes, path, units)?)
 }
 
