@@ -10,13 +10,14 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use motion_formats::formats::asf_amc::{self, Asf};
+use motion_formats::formats::amc;
+use motion_formats::formats::asf::{self, Asf};
 use motion_formats::kinematics;
 use std::path::Path;
 use std::sync::LazyLock;
 
 static ASF: LazyLock<Asf> = LazyLock::new(|| {
-    asf_amc::parse_asf(
+    asf::parse_asf(
         include_bytes!("../skeletons/acclaim31.asf"),
         Path::new("acclaim31.asf"),
     )
@@ -25,7 +26,7 @@ static ASF: LazyLock<Asf> = LazyLock::new(|| {
 
 fuzz_target!(|data: &[u8]| {
     let asf = &*ASF;
-    let Ok(motion) = asf_amc::parse_amc(data, Path::new("fuzz.amc"), asf, 120.0) else {
+    let Ok(motion) = amc::parse_amc(data, Path::new("fuzz.amc"), asf, 120.0) else {
         return;
     };
     assert_eq!(motion.joints, asf.bones.len());

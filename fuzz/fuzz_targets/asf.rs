@@ -3,11 +3,11 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use motion_formats::formats::asf_amc;
+use motion_formats::formats::asf;
 use std::path::Path;
 
 fuzz_target!(|data: &[u8]| {
-    let Ok(asf) = asf_amc::parse_asf(data, Path::new("fuzz.asf")) else {
+    let Ok(asf) = asf::parse_asf(data, Path::new("fuzz.asf")) else {
         return;
     };
     assert_eq!(asf.parents.len(), asf.bones.len());

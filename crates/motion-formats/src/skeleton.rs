@@ -4,7 +4,7 @@
 //! sits at the start of its bone; its rest offset is measured from its parent's
 //! position in the parent's rest frame, and every rest orientation is the identity
 //! (both formats describe the rest pose that way once ASF axes are folded into the
-//! local rotations, see `formats::asf_amc`).
+//! local rotations, see `formats::amc`).
 
 use glam::Vec3;
 

@@ -4,7 +4,8 @@
 //! data than the file holds, which must fail with a clear error (and at once: the
 //! readers only allocate for data they have read).
 
-use motion_formats::formats::asf_amc::{self, Asf};
+use motion_formats::formats::amc;
+use motion_formats::formats::asf::{self, Asf};
 use motion_formats::formats::bvh::{self, BvhUnits};
 use std::path::{Path, PathBuf};
 
@@ -18,7 +19,7 @@ fn regression(name: &str) -> (PathBuf, Vec<u8>) {
 
 /// The skeleton the `amc` fuzz target reads every input against.
 fn fuzz_skeleton() -> Asf {
-    asf_amc::parse_asf(
+    asf::parse_asf(
         include_bytes!("../../../fuzz/skeletons/acclaim31.asf"),
         Path::new("acclaim31.asf"),
     )
@@ -81,7 +82,7 @@ fn a_frame_time_beyond_the_writer_is_an_error() {
 #[test]
 fn the_largest_frame_number_followed_by_another_is_an_error() {
     let (path, bytes) = regression("amc-frame-number-overflow.amc");
-    let e = asf_amc::parse_amc(&bytes, &path, &fuzz_skeleton(), 120.0)
+    let e = amc::parse_amc(&bytes, &path, &fuzz_skeleton(), 120.0)
         .expect_err("frame 0 does not follow frame usize::MAX");
     assert_error(
         e,
@@ -102,8 +103,8 @@ fn every_kept_input_is_read_without_a_panic() {
         let bytes = std::fs::read(&path).unwrap();
         match path.extension().and_then(|e| e.to_str()) {
             Some("bvh") => drop(bvh::parse(&bytes, &path, BvhUnits::Auto)),
-            Some("asf") => drop(asf_amc::parse_asf(&bytes, &path)),
-            Some("amc") => drop(asf_amc::parse_amc(&bytes, &path, &asf, 120.0)),
+            Some("asf") => drop(asf::parse_asf(&bytes, &path)),
+            Some("amc") => drop(amc::parse_amc(&bytes, &path, &asf, 120.0)),
             _ => continue,
         }
         seen += 1;
@@ -165,7 +166,7 @@ fn a_huge_channel_count_is_an_error() {
 /// A huge AMC frame number with nothing behind it: an error for the missing bones.
 #[test]
 fn a_huge_amc_frame_number_without_data_is_an_error() {
-    let e = asf_amc::parse_amc(
+    let e = amc::parse_amc(
         b":FULLY-SPECIFIED\n:DEGREES\n4294967295\n",
         Path::new("huge.amc"),
         &fuzz_skeleton(),

@@ -1,6 +1,7 @@
 //! Motion capture file formats: text in, `Skeleton` + `Motion` out (and back).
 
-pub mod asf_amc;
+pub mod amc;
+pub mod asf;
 pub mod bvh;
 mod text;
 
@@ -19,7 +20,7 @@ pub struct LoadedMotion {
 }
 
 /// Reads a `.bvh` or `.amc` file. An AMC file needs its ASF: `skeleton`, or the one
-/// `asf_amc::find_skeleton` finds.
+/// `amc::find_skeleton` finds.
 pub fn load_motion(path: &Path, skeleton: Option<&Path>) -> Result<LoadedMotion> {
     match extension(path).as_deref() {
         Some("bvh") => {
@@ -33,15 +34,15 @@ pub fn load_motion(path: &Path, skeleton: Option<&Path>) -> Result<LoadedMotion>
         Some("amc") => {
             let asf_path = match skeleton {
                 Some(p) => p.to_path_buf(),
-                None => asf_amc::find_skeleton(path).ok_or_else(|| {
+                None => amc::find_skeleton(path).ok_or_else(|| {
                     Error::Invalid(format!(
                         "{}: no ASF skeleton found for this AMC file (looked for HDM_<actor>.asf or <subject>.asf beside it and in skeletons/ folders above it); pass --skeleton",
                         path.display()
                     ))
                 })?,
             };
-            let asf = asf_amc::read_asf(&asf_path)?;
-            let motion = asf_amc::read_amc(path, &asf)?;
+            let asf = asf::read_asf(&asf_path)?;
+            let motion = amc::read_amc(path, &asf)?;
             Ok(LoadedMotion {
                 skeleton: asf.skeleton(),
                 motion,
