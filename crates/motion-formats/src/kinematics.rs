@@ -83,3 +83,75 @@ pub fn end_site_positions(
         .filter_map(|(j, joint)| joint.end_site.map(|e| (j, positions[j] + world_rot[j] * e)))
         .collect()
 }
+
+/// Each joint's offset from its parent in one frame of world positions,
+/// `frame[j] - frame[parent]`, in world axes; a root's (a negative parent) is zero.
+/// On a frame in the rest pose these are the skeleton's rest offsets.
+///
+/// `parents[j]` is joint `j`'s parent index, or a negative number for a root.
+pub fn offsets_from_positions(parents: &[i32], frame: &[Vec3]) -> Vec<Vec3> {
+    parents
+        .iter()
+        .enumerate()
+        .map(|(j, &p)| {
+            if p < 0 {
+                Vec3::ZERO
+            } else {
+                frame[j] - frame[p as usize]
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::skeleton::Joint;
+
+    #[test]
+    fn offsets_from_positions_gives_back_the_rest_offsets() {
+        let joint = |name: &str, parent: Option<usize>, offset: Vec3| Joint {
+            name: name.into(),
+            parent,
+            offset,
+            end_site: None,
+        };
+        let skeleton = Skeleton {
+            joints: vec![
+                joint("hips", None, Vec3::new(0.1, 0.9, -0.2)),
+                joint("spine", Some(0), Vec3::new(0.0, 0.25, 0.01)),
+                joint("head", Some(1), Vec3::new(0.0, 0.3, 0.05)),
+                joint("left_leg", Some(0), Vec3::new(0.1, -0.45, 0.0)),
+                joint("right_leg", Some(0), Vec3::new(-0.1, -0.45, 0.0)),
+            ],
+        };
+        let n = skeleton.len();
+        let rest: Vec<Vec3> = skeleton.joints.iter().map(|j| j.offset).collect();
+        let mut positions = vec![Vec3::ZERO; n];
+        let mut world_rot = vec![Quat::IDENTITY; n];
+        forward_frame(
+            &skeleton,
+            &vec![Quat::IDENTITY; n],
+            &rest,
+            &mut positions,
+            &mut world_rot,
+        );
+        let parents: Vec<i32> = skeleton
+            .joints
+            .iter()
+            .map(|j| j.parent.map_or(-1, |p| p as i32))
+            .collect();
+        let offsets = offsets_from_positions(&parents, &positions);
+        assert_eq!(offsets.len(), n);
+        assert_eq!(offsets[0], Vec3::ZERO, "a root's offset is zero");
+        for (j, joint) in skeleton.joints.iter().enumerate().skip(1) {
+            assert!(
+                offsets[j].abs_diff_eq(joint.offset, 1e-6),
+                "{}: {} != {}",
+                joint.name,
+                offsets[j],
+                joint.offset
+            );
+        }
+    }
+}
