@@ -1,8 +1,10 @@
-//! Motion capture file formats: text in, `Skeleton` + `Motion` out (and back).
+//! Motion capture file formats: text in, `Skeleton` + `Motion` out (and back), plus
+//! glTF binary export (`gltf`).
 
 pub mod amc;
 pub mod asf;
 pub mod bvh;
+pub mod gltf;
 mod text;
 
 use crate::error::{Error, Result};
