@@ -1,5 +1,5 @@
-//! MMD between 1,000 and 1,000 sequences of 32 frames x 57 features (HDM05's feature
-//! size), random normals like z-scored features, under both protocols: whole sequences
+//! MMD between 1,000 and 1,000 sequences of 32 frames x 57 features (about HDM05's
+//! feature size, 51), random normals like z-scored features, under both protocols: whole sequences
 //! (`mmd_seq`, vectors of 1,824 values) and per frame (`mmd_avg`, 32 sets of 57 values).
 //!
 //! `cargo bench --bench eval`.
@@ -8,8 +8,7 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use motion_studio::eval::mmd::{mmd_avg, mmd_seq};
-use motion_studio::train::data::standard_normal;
-use motion_studio::train::seeded_rng;
+use motion_studio::rng::{seeded_rng, standard_normal};
 
 const SEQUENCES: usize = 1000;
 const FRAMES: usize = 32;

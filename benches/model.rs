@@ -1,5 +1,7 @@
-//! One stage-2 iteration (1 D step + 2 G steps) at batch 32 and T = 32 at HDM05's shape
-//! (11 classes, D = 57), and sampling a 64-frame clip at batch 1 from the shipped model
+//! One stage-2 iteration (1 D step + 2 G steps) at batch 32 and T = 32 at about
+//! HDM05's shape (11 classes; D = 57, the feature size of an earlier joint subset,
+//! kept so the figures in BENCHMARKS.md and the PyTorch reference's stay comparable;
+//! HDM05's features are 51 now), and sampling a 64-frame clip at batch 1 from the shipped model
 //! (`assets/hdm05.ckpt`), on the dedicated CPU path and on burn's, on the CPU backend.
 //!
 //! `cargo bench --bench model`; `MODEL_BENCH_PAPER=1` adds the authors' BiLSTM and
@@ -12,12 +14,12 @@ use std::path::Path;
 use burn::module::Module;
 use burn::prelude::*;
 use criterion::{Criterion, SamplingMode, criterion_group, criterion_main};
+use motion_studio::checkpoint::Checkpoint;
 use motion_studio::device::{inference_device, training_device};
 use motion_studio::model::{InferenceGenerator, ModelConfig, TrainConfig};
+use motion_studio::rng::{seeded_rng, standard_normal, uniform};
 use motion_studio::sample::{LATENT_BOUND, Sampler};
-use motion_studio::train::checkpoint::Checkpoint;
-use motion_studio::train::data::{standard_normal, uniform};
-use motion_studio::train::{TrainClip, Trainer, TrainingSet, seeded_rng};
+use motion_studio::train::{TrainClip, Trainer, TrainingSet};
 
 const CLASSES: usize = 11;
 const DIM: usize = 57;

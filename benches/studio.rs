@@ -9,9 +9,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use motion_studio::dataset::{DataConfig, Dataset};
 use motion_studio::model::{ModelConfig, TrainConfig};
 use motion_studio::studio::engine::Model;
-use motion_studio::train::Trainer;
-use motion_studio::train::checkpoint::DataInfo;
-use motion_studio::train::session::training_set;
+use motion_studio::train::{Trainer, TrainingSet};
 use std::path::PathBuf;
 
 fn data_dir() -> PathBuf {
@@ -22,18 +20,16 @@ fn data_dir() -> PathBuf {
 
 fn bench(c: &mut Criterion) {
     let ds = Dataset::load(&data_dir().join("hdm05"), &DataConfig::default()).unwrap();
-    let set = training_set(&ds, 32).unwrap();
+    let set = TrainingSet::from_dataset(&ds, 32).unwrap();
     let trainer = Trainer::new(
-        ModelConfig::new(set.classes(), set.dim),
+        ModelConfig::new(set.classes(), set.dim()),
         TrainConfig::new(),
         &motion_studio::device::training_device(),
     )
     .unwrap();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("default-size.ckpt");
-    trainer
-        .save_checkpoint(&path, &DataInfo::from_training_set(&set))
-        .unwrap();
+    trainer.save_checkpoint(&path, &set.info).unwrap();
     let model = Model::open(&path).unwrap();
     let mut mix = vec![0.0f32; set.classes()];
     mix[0] = 0.6;

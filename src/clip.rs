@@ -141,7 +141,7 @@ impl Clip {
     }
 
     pub fn read(path: &Path) -> Result<Self> {
-        let bytes = crate::error::read_file(path)?;
+        let bytes = crate::fs::read_file(path)?;
         let text = String::from_utf8(bytes)
             .map_err(|_| Error::Invalid(format!("{}: clip JSON is not UTF-8", path.display())))?;
         Self::from_json(&text, path)
@@ -151,7 +151,7 @@ impl Clip {
     pub fn write(&self, path: &Path) -> Result<()> {
         self.validate()
             .map_err(|m| Error::Invalid(format!("{}: {m}", path.display())))?;
-        crate::error::write_atomic(path, self.to_json().as_bytes())
+        crate::fs::write_atomic(path, self.to_json().as_bytes())
     }
 }
 

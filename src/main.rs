@@ -55,11 +55,16 @@ enum Command {
         /// `walk=0.5,wave-right-hand=0.5`, or one class name.
         #[arg(long)]
         mix: String,
-        #[arg(long, default_value_t = 90)]
+        /// Frames, at --fps.
+        #[arg(long, default_value_t = 180)]
         frames: usize,
+        /// Frames per second of the clip; frames between the model's own (15 fps for
+        /// the shipped models) are decoded from its latent path, never repeated.
+        #[arg(long, default_value_t = 30.0)]
+        fps: f32,
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        /// .json, .bvh, .npy, .csv, .gif or .png, by the extension.
+        /// .json, .bvh, .glb, .npy, .csv, .gif or .png, by the extension.
         #[arg(long)]
         out: PathBuf,
     },
@@ -95,7 +100,7 @@ enum Command {
         #[command(subcommand)]
         command: DataCommand,
     },
-    /// Convert a clip: .amc, .bvh or clip .json in; .json, .bvh, .npy, .csv, .gif or
+    /// Convert a clip: .amc, .bvh or clip .json in; .json, .bvh, .glb, .npy, .csv, .gif or
     /// .png (contact sheet) out, picked by the extension.
     Convert {
         input: PathBuf,
@@ -183,9 +188,10 @@ fn run(cli: Cli) -> Result<()> {
             model,
             mix,
             frames,
+            fps,
             seed,
             out,
-        } => sample(&model, &mix, frames, seed, &out)?,
+        } => sample(&model, &mix, frames, fps, seed, &out)?,
         Command::Eval {
             model,
             baseline,
@@ -257,7 +263,7 @@ fn convert(
     every: Option<usize>,
 ) -> Result<()> {
     // Checked before any reading, so a typo fails at once.
-    let out_ext = export::format_of(output)?;
+    let out_format = export::Format::of(output)?;
     let options = export::ExportOptions {
         sheet_every: every,
         ..Default::default()
@@ -269,11 +275,16 @@ fn convert(
         clip.frames()
     } else {
         let loaded = formats::load_motion(input, skeleton)?;
-        if out_ext == "bvh" {
+        if out_format.has_rotations() {
             // Rotations are known: write them as they are, no fitting.
-            let channels = formats::bvh::standard_channels(&loaded.skeleton);
-            let text = formats::bvh::write(&loaded.skeleton, &channels, &loaded.motion)?;
-            motion_studio::error::write_atomic(output, text.as_bytes())?;
+            let bytes = match out_format {
+                export::Format::Glb => formats::gltf::write_glb(&loaded.skeleton, &loaded.motion)?,
+                _ => {
+                    let channels = formats::bvh::standard_channels(&loaded.skeleton);
+                    formats::bvh::write(&loaded.skeleton, &channels, &loaded.motion)?.into_bytes()
+                }
+            };
+            motion_studio::fs::write_atomic(output, &bytes)?;
         } else {
             let positions = kinematics::forward(&loaded.skeleton, &loaded.motion);
             let clip = Clip::new(loaded.motion.fps, &loaded.skeleton, positions);
@@ -345,17 +356,20 @@ fn train(request: TrainRequest) -> Result<()> {
     result.map(|_| ()).map_err(anyhow::Error::msg)
 }
 
-fn sample(model: &Path, mix: &str, frames: usize, seed: u64, out: &Path) -> Result<()> {
-    export::format_of(out)?;
+fn sample(model: &Path, mix: &str, frames: usize, fps: f32, seed: u64, out: &Path) -> Result<()> {
+    export::Format::of(out)?;
     let sampler = Sampler::from_checkpoint(model)?;
     let weights = sampler.parse_mix(mix)?;
-    let generated = sampler.sample(&weights, frames, seed)?;
+    let generated = sampler.sample_at(&weights, frames, fps, seed)?;
     let clip = sampler.to_clip(&generated);
     let options = export::ExportOptions {
         rest: sampler.rest_offsets(),
         ..Default::default()
     };
     export::write_clip(out, &clip, &options)?;
-    eprintln!("wrote {} ({frames} frames, seed {seed})", out.display());
+    eprintln!(
+        "wrote {} ({frames} frames at {fps} fps, seed {seed})",
+        out.display()
+    );
     Ok(())
 }

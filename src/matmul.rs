@@ -1,40 +1,58 @@
-//! Dense matrix products on plain `f32` slices through the `gemm` crate, shared by
-//! the fused LSTM's training kernel and the batch-1 inference path.
+//! Dense matrix products on plain slices through the `gemm` crate (the kernels
+//! burn-flex's matmul uses): the one safe wrapper of its unsafe call, in f32 for the
+//! fused LSTM's training kernel and the batch-1 inference path, and in f64 for the
+//! MMD's Gram matrices.
 
 pub(crate) use gemm::Parallelism;
 use gemm::gemm;
 
+/// The element types the products run in.
+pub(crate) trait Element: Copy + 'static {
+    const ZERO: Self;
+    const ONE: Self;
+}
+
+impl Element for f32 {
+    const ZERO: Self = 0.0;
+    const ONE: Self = 1.0;
+}
+
+impl Element for f64 {
+    const ZERO: Self = 0.0;
+    const ONE: Self = 1.0;
+}
+
 /// A destination matrix: row-major with the given row stride.
-pub(crate) struct Mat<'a> {
-    data: &'a mut [f32],
+pub(crate) struct Mat<'a, T> {
+    data: &'a mut [T],
     row_stride: usize,
 }
 
-impl<'a> Mat<'a> {
-    pub(crate) fn rows(data: &'a mut [f32], cols: usize) -> Self {
+impl<'a, T> Mat<'a, T> {
+    pub(crate) fn rows(data: &'a mut [T], cols: usize) -> Self {
         Self::strided(data, cols)
     }
-    pub(crate) fn strided(data: &'a mut [f32], row_stride: usize) -> Self {
+    pub(crate) fn strided(data: &'a mut [T], row_stride: usize) -> Self {
         Mat { data, row_stride }
     }
 }
 
 /// A source matrix as strides over a slice: element (r, c) at r * row + c * col.
-pub(crate) struct Src<'a> {
-    data: &'a [f32],
+pub(crate) struct Src<'a, T> {
+    data: &'a [T],
     row: usize,
     col: usize,
 }
 
-impl<'a> Src<'a> {
-    pub(crate) fn rows(data: &'a [f32], cols: usize) -> Self {
+impl<'a, T> Src<'a, T> {
+    pub(crate) fn rows(data: &'a [T], cols: usize) -> Self {
         Src {
             data,
             row: cols,
             col: 1,
         }
     }
-    pub(crate) fn strided(data: &'a [f32], row_stride: usize) -> Self {
+    pub(crate) fn strided(data: &'a [T], row_stride: usize) -> Self {
         Src {
             data,
             row: row_stride,
@@ -42,7 +60,7 @@ impl<'a> Src<'a> {
         }
     }
     /// The transpose of a row-major matrix with `cols` columns.
-    pub(crate) fn transposed(data: &'a [f32], cols: usize) -> Self {
+    pub(crate) fn transposed(data: &'a [T], cols: usize) -> Self {
         Src {
             data,
             row: 1,
@@ -57,10 +75,10 @@ impl<'a> Src<'a> {
 
 /// dst (+)= a b for a [m, k] and b [k, n], through the `gemm` crate (the kernels
 /// burn-flex's matmul uses), on rayon's threads or on the caller's alone.
-pub(crate) fn matmul(
-    dst: Mat<'_>,
-    a: Src<'_>,
-    b: Src<'_>,
+pub(crate) fn matmul<T: Element>(
+    dst: Mat<'_, T>,
+    a: Src<'_, T>,
+    b: Src<'_, T>,
     (m, k, n): (usize, usize, usize),
     accumulate: bool,
     threads: Parallelism,
@@ -71,7 +89,7 @@ pub(crate) fn matmul(
     if k == 0 {
         if !accumulate {
             for r in 0..m {
-                dst.data[r * dst.row_stride..r * dst.row_stride + n].fill(0.0);
+                dst.data[r * dst.row_stride..r * dst.row_stride + n].fill(T::ZERO);
             }
         }
         return;
@@ -84,7 +102,8 @@ pub(crate) fn matmul(
         "dst out of bounds"
     );
     // SAFETY: every index gemm reads or writes is inside its slice (checked above);
-    // dst is a &mut borrow, so it aliases neither source.
+    // dst is a &mut borrow, so it aliases neither source. With read_dst (accumulate)
+    // false, gemm overwrites dst with 1 * a b and never reads it.
     unsafe {
         gemm(
             m,
@@ -100,8 +119,8 @@ pub(crate) fn matmul(
             b.data.as_ptr(),
             b.col as isize,
             b.row as isize,
-            1.0,
-            1.0,
+            T::ONE,
+            T::ONE,
             false,
             false,
             false,
@@ -111,13 +130,13 @@ pub(crate) fn matmul(
 }
 
 /// a b as a new row-major [m, n] matrix: [`matmul`] into a fresh buffer.
-pub(crate) fn product(
-    a: Src<'_>,
-    b: Src<'_>,
+pub(crate) fn product<T: Element>(
+    a: Src<'_, T>,
+    b: Src<'_, T>,
     (m, k, n): (usize, usize, usize),
     threads: Parallelism,
-) -> Vec<f32> {
-    let mut out = vec![0.0; m * n];
+) -> Vec<T> {
+    let mut out = vec![T::ZERO; m * n];
     matmul(Mat::rows(&mut out, n), a, b, (m, k, n), false, threads);
     out
 }

@@ -1,7 +1,7 @@
 //! Generation without autodiff: a checkpoint's generator, a class mixture, a length and
 //! a seed in; un-normalised features and the latent path out.
 //!
-//! h_0 and the noise are drawn on the CPU from a [`TrainRng`](crate::train::TrainRng)
+//! h_0 and the noise are drawn on the CPU from a [`SeededRng`](crate::rng::SeededRng)
 //! seeded with the request's seed (h_0 first, then the noise frame by frame), so the
 //! same seed and mix give the same clip bit for bit, whatever burn's own RNG does. As
 //! the generator is causal, a longer clip of the same seed and mix starts with the
@@ -12,12 +12,11 @@ use std::path::Path;
 use burn::module::Module;
 use burn::prelude::*;
 
+use crate::checkpoint::{Checkpoint, DataInfo};
 use crate::clip::Clip;
 use crate::device::inference_device;
-use crate::model::{Generator, InferenceGenerator, ModelConfig};
-use crate::train::ModelError;
-use crate::train::checkpoint::{Checkpoint, DataInfo};
-use crate::train::data::{seeded_rng, standard_normal, uniform};
+use crate::model::{Generator, InferenceGenerator, ModelConfig, ModelError};
+use crate::rng::{seeded_rng, standard_normal, uniform};
 
 /// The sampler holds a residual model's latent path in [-1, 1]^L, the box its decoder
 /// was pretrained on (see [`Generator::forward_bounded`]): training windows are short
@@ -34,6 +33,9 @@ pub const MAX_FRAMES: usize = 600;
 pub struct SampleOutput {
     /// Frames.
     pub frames: usize,
+    /// Frames per second: the model's own rate, or the one [`Sampler::sample_at`] was
+    /// asked for.
+    pub fps: f32,
     /// frames * D un-normalised features (the dataset's feature space), frame-major.
     pub features: Vec<f32>,
     /// frames * L latent path h_1..h_T, frame-major.
@@ -148,11 +150,7 @@ impl Sampler {
     ) -> Result<Vec<SampleOutput>, ModelError> {
         let mut outputs = self.sample_batch_normalised(requests, frames)?;
         for out in &mut outputs {
-            for frame in out.features.chunks_mut(self.model.pose_dim) {
-                for (k, v) in frame.iter_mut().enumerate() {
-                    *v = *v * self.data.norm_std[k] + self.data.norm_mean[k];
-                }
-            }
+            self.data.norm.denormalise(&mut out.features);
         }
         Ok(outputs)
     }
@@ -200,6 +198,7 @@ impl Sampler {
                 );
                 SampleOutput {
                     frames,
+                    fps: self.data.fps,
                     features: out.poses,
                     latent: out.latents,
                     mix: mixes[i].clone(),
@@ -233,6 +232,7 @@ impl Sampler {
             .enumerate()
             .map(|(i, (mix, request))| SampleOutput {
                 frames,
+                fps: self.data.fps,
                 features: poses[i * frames * dim..(i + 1) * frames * dim].to_vec(),
                 latent: latents[i * frames * latent..(i + 1) * frames * latent].to_vec(),
                 mix,
@@ -243,6 +243,77 @@ impl Sampler {
 }
 
 impl Sampler {
+    /// The model's own frame rate, the rate of the data it learnt.
+    pub fn fps(&self) -> f32 {
+        self.data.fps
+    }
+
+    /// One clip of `frames` frames at `fps` frames per second, whatever the model's own
+    /// rate: the generator runs at its rate over the clip's span, and each output frame
+    /// is decoded from the latent path at its time, interpolated linearly between the
+    /// model's frames (a pose-space model, whose path is its poses, interpolates
+    /// poses). No frame is repeated; the root's travel per frame is rescaled to the new
+    /// rate. At the model's own rate this is [`sample`](Self::sample), and at a whole
+    /// multiple of it every k-th frame is the model's frame.
+    pub fn sample_at(
+        &self,
+        mix: &[f32],
+        frames: usize,
+        fps: f32,
+        seed: u64,
+    ) -> Result<SampleOutput, ModelError> {
+        if !(fps.is_finite() && fps > 0.0) {
+            return Err(ModelError::Sample(format!(
+                "the frame rate must be positive, got {fps}"
+            )));
+        }
+        if fps == self.data.fps {
+            return self.sample(mix, frames, seed);
+        }
+        if !(MIN_FRAMES..=MAX_FRAMES).contains(&frames) {
+            return Err(ModelError::Sample(format!(
+                "frames must be in {MIN_FRAMES}..={MAX_FRAMES}, got {frames}"
+            )));
+        }
+        // Model frames per output frame, and the model frames the clip spans.
+        let step = self.data.fps as f64 / fps as f64;
+        let span = ((frames - 1) as f64 * step - 1e-9).ceil() as usize + 1;
+        let span = span.max(MIN_FRAMES);
+        if span > MAX_FRAMES {
+            return Err(ModelError::Sample(format!(
+                "{frames} frames at {fps} fps span {span} of the model's frames at {} fps, \
+                 more than {MAX_FRAMES}",
+                self.data.fps
+            )));
+        }
+        let request = SampleRequest {
+            mix: mix.to_vec(),
+            seed,
+        };
+        let base = self.sample_batch_normalised(&[request], span)?.remove(0);
+        let times: Vec<f64> = (0..frames).map(|i| i as f64 * step).collect();
+        let latent_dim = base.latent.len() / span;
+        let latent = interpolate(&base.latent, latent_dim, &times);
+        let mut features = match &self.fast {
+            Some(fast) => fast.decode_frames(&base.mix, &latent),
+            None => interpolate(&base.features, self.model.pose_dim, &times),
+        };
+        self.data.norm.denormalise(&mut features);
+        for frame in features.chunks_mut(self.model.pose_dim) {
+            for k in crate::dataset::features::TRAVEL {
+                frame[k] *= step as f32;
+            }
+        }
+        Ok(SampleOutput {
+            frames,
+            fps,
+            features,
+            latent,
+            mix: base.mix,
+            seed,
+        })
+    }
+
     /// A generated clip as world positions on the model's skeleton, with its
     /// `latent` path (frames x L), `mix` (class name -> weight) and `seed` as the
     /// clip JSON's extra keys.
@@ -250,7 +321,7 @@ impl Sampler {
         let joints = self.data.joint_names.len();
         let positions = crate::dataset::features::decode(&out.features, joints);
         let mut clip = Clip {
-            fps: self.data.fps,
+            fps: out.fps,
             joints: self.data.joint_names.clone(),
             parents: self.data.joint_parents.clone(),
             positions,
@@ -280,9 +351,7 @@ impl Sampler {
 
     /// The skeleton's rest offsets, when the checkpoint has them.
     pub fn rest_offsets(&self) -> Option<Vec<glam::Vec3>> {
-        let r = &self.data.rest_offsets;
-        (r.len() == self.data.joint_names.len() && !r.is_empty())
-            .then(|| r.iter().map(|&v| glam::Vec3::from_array(v)).collect())
+        self.data.rest_offsets()
     }
 
     /// Parses `walk=0.5,wave-right-hand=0.5` (or one class name, a one-hot mix) into
@@ -310,6 +379,25 @@ impl Sampler {
         }
         self.normalise_mix(&mix)
     }
+}
+
+/// Rows of `dim` values at fractional row positions `times`, linearly between the
+/// rows either side (the last row past the end).
+fn interpolate(rows: &[f32], dim: usize, times: &[f64]) -> Vec<f32> {
+    let last = rows.len() / dim - 1;
+    let mut out = Vec::with_capacity(times.len() * dim);
+    for &t in times {
+        let below = (t.floor() as usize).min(last);
+        let above = (below + 1).min(last);
+        let w = (t - below as f64).clamp(0.0, 1.0) as f32;
+        let (a, b) = (&rows[below * dim..][..dim], &rows[above * dim..][..dim]);
+        if w == 0.0 {
+            out.extend_from_slice(a);
+        } else {
+            out.extend(a.iter().zip(b).map(|(x, y)| x + w * (y - x)));
+        }
+    }
+    out
 }
 
 fn to_vec(tensor: Tensor<3>) -> Vec<f32> {

@@ -71,6 +71,18 @@ fn convert_amc_to_bvh_to_json() {
     // Y up, metres: the head is above 1.2 m on the first frame.
     let head = clip.joints.iter().position(|j| j == "head").unwrap();
     assert!(clip.frame(0)[head].y > 1.2);
+
+    // The same clip as glTF: the reader's rotations, written as they are.
+    let glb = dir.path().join("kick.glb");
+    let o = run(&["convert", amc.to_str().unwrap(), glb.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let gltf = gltf::Gltf::from_slice(&std::fs::read(&glb).unwrap()).unwrap();
+    assert_eq!(gltf.nodes().count(), 31);
+    let channels = gltf.animations().next().unwrap().channels().count();
+    assert!(
+        channels > 31,
+        "a rotation channel per joint and the root's travel"
+    );
 }
 
 #[test]
@@ -284,7 +296,7 @@ fn train_then_sample_a_mix_to_every_format() {
             out.to_str().unwrap(),
         ])
     };
-    for ext in ["json", "bvh", "npy", "csv", "gif", "png"] {
+    for ext in ["json", "bvh", "glb", "npy", "csv", "gif", "png"] {
         let out = dir.path().join(format!("clip.{ext}"));
         let o = sample(&out, "squat=0.5,kickLFront=0.5");
         assert!(o.status.success(), "{ext}: {}", stderr(&o));

@@ -2,7 +2,9 @@
 
 mod common;
 
-use motion_studio::dataset::{DataConfig, Dataset, LayoutKind, Split};
+use motion_studio::dataset::{DataConfig, Dataset, LayoutKind, Normalisation, Split};
+use motion_studio::eval::real::class_windows;
+use motion_studio::train::TrainingSet;
 use std::path::Path;
 
 fn load(root: &Path, cache: &Path) -> Dataset {
@@ -28,7 +30,7 @@ fn hdm05_counts() -> [(&'static str, usize, usize); 11] {
 }
 
 #[test]
-fn hdm05_preprocesses_with_train_only_statistics() {
+fn hdm05_preprocesses_into_17_joints_at_30_fps() {
     let cache = tempfile::tempdir().unwrap();
     let ds = load(&common::hdm05(), cache.path());
     assert_eq!(ds.layout, LayoutKind::SplitFolders);
@@ -61,38 +63,49 @@ fn hdm05_preprocesses_with_train_only_statistics() {
     // frames over 287 clips give between 70,996 / 4 and that plus one per clip.
     let frames: usize = ds.samples.iter().map(|s| s.frames).sum();
     assert!((17_749..=17_749 + 287).contains(&frames), "{frames}");
+}
 
-    // Normalisation comes from the train split alone.
-    let d = ds.dim();
-    let mean_of = |split: Option<Split>| {
-        let mut sum = vec![0.0f64; d];
-        let mut n = 0.0;
-        for s in ds
-            .samples
-            .iter()
-            .filter(|s| split.is_none_or(|x| s.split == x))
-        {
-            for f in s.features.chunks(d) {
-                for (k, v) in f.iter().enumerate() {
-                    sum[k] += *v as f64;
-                }
-                n += 1.0;
-            }
-        }
-        sum.iter().map(|s| s / n).collect::<Vec<f64>>()
-    };
-    let train_mean = mean_of(Some(Split::Train));
-    let all_mean = mean_of(None);
-    for (k, (stat, direct)) in ds.stats.mean.iter().zip(&train_mean).enumerate() {
-        assert!((*stat as f64 - direct).abs() < 1e-4, "dim {k}");
+#[test]
+fn the_models_normalisation_comes_from_the_train_split_alone() {
+    let cache = tempfile::tempdir().unwrap();
+    let ds = load(&common::hdm05(), cache.path());
+    let set = TrainingSet::from_dataset(&ds, 16).unwrap();
+    // Test clips that move ten times as far leave the model's statistics unchanged.
+    let mut shifted = ds.clone();
+    for s in shifted
+        .samples
+        .iter_mut()
+        .filter(|s| s.split == Split::Test)
+    {
+        s.features.iter_mut().for_each(|v| *v = *v * 10.0 + 1.0);
     }
+    let again = TrainingSet::from_dataset(&shifted, 16).unwrap();
+    assert_eq!(set.info.norm, again.info.norm);
+    // ... and they are not what the whole data set would give.
+    let d = ds.dim();
+    let every_frame = ds.samples.iter().flat_map(|s| s.features.chunks(d));
+    let all = Normalisation::fit(every_frame, d).unwrap();
     assert!(
-        train_mean
+        set.info
+            .norm
+            .mean
             .iter()
-            .zip(&all_mean)
+            .zip(&all.mean)
             .any(|(a, b)| (a - b).abs() > 1e-3)
     );
-    assert!(ds.stats.std.iter().all(|s| *s > 0.0 && s.is_finite()));
+    // The clips the model trains on are z-scored with them.
+    let values: Vec<f64> = set
+        .clips
+        .iter()
+        .flat_map(|c| c.features.iter().map(|v| *v as f64))
+        .collect();
+    let mean = values.iter().sum::<f64>() / values.len() as f64;
+    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / values.len() as f64;
+    assert!(
+        mean.abs() < 1e-3 && (var - 1.0).abs() < 0.05,
+        "mean {mean} var {var}"
+    );
+    assert!(set.info.norm.std.iter().all(|s| *s > 0.0 && s.is_finite()));
 }
 
 #[test]
@@ -121,17 +134,29 @@ fn decoded_features_travel_for_locomotion_and_stay_for_squats() {
 }
 
 #[test]
-fn windows_cover_every_clip_and_are_normalised() {
+fn windows_cover_every_clip_and_evaluation_normalises_them_as_the_model_does() {
     let cache = tempfile::tempdir().unwrap();
     let ds = load(&common::hdm05(), cache.path());
     let t = 32;
-    let (data, labels) = ds.windows(Split::Train, t, 16);
+    let (raw, labels) = ds.windows(Split::Train, t, 16);
     let d = ds.dim();
-    assert_eq!(data.len(), labels.len() * t * d);
+    assert_eq!(raw.len(), labels.len() * t * d);
     assert!(labels.len() >= ds.split(Split::Train).count());
     for c in 0..ds.classes.len() {
         assert!(labels.contains(&c), "class {c} has windows");
     }
+    // The windows `eval` compares with are these, in the model's normalised space.
+    let set = TrainingSet::from_dataset(&ds, t).unwrap();
+    let per_class = class_windows(&ds, Split::Train, t, 16, &set.info);
+    let data: Vec<f32> = per_class.concat();
+    assert_eq!(data.len(), raw.len());
+    let mut expected = raw.clone();
+    set.info.norm.normalise(&mut expected);
+    let sorted = |mut v: Vec<f32>| {
+        v.sort_by(f32::total_cmp);
+        v
+    };
+    assert_eq!(sorted(data.clone()), sorted(expected));
     let n = (data.len() / d) as f64;
     let mean: f64 = data.iter().map(|v| *v as f64).sum::<f64>() / data.len() as f64;
     let var: f64 = data.iter().map(|v| (*v as f64 - mean).powi(2)).sum::<f64>() / data.len() as f64;

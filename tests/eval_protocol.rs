@@ -7,8 +7,7 @@ use motion_studio::dataset::{DataConfig, Dataset, Split};
 use motion_studio::eval::protocol::{EvalRequest, STRIDE, run};
 use motion_studio::eval::real::class_windows;
 use motion_studio::eval::recogniser::{Recogniser, RecogniserConfig};
-use motion_studio::train::checkpoint::DataInfo;
-use motion_studio::train::session::training_set;
+use motion_studio::train::TrainingSet;
 
 #[test]
 fn recogniser_trained_briefly_on_hdm05_train_beats_chance_on_test() {
@@ -18,8 +17,8 @@ fn recogniser_trained_briefly_on_hdm05_train_beats_chance_on_test() {
     };
     let ds = Dataset::load(&common::hdm05(), &config).unwrap();
     let frames = 32;
-    let set = training_set(&ds, frames).unwrap();
-    let info = DataInfo::from_training_set(&set);
+    let set = TrainingSet::from_dataset(&ds, frames).unwrap();
+    let info = set.info.clone();
     let recogniser = Recogniser::train(
         &set,
         &RecogniserConfig {

@@ -115,7 +115,7 @@ fn fit_uses_given_rest_offsets_with_their_bone_lengths() {
     let clip = &learning_clips(&ds)[3];
     // A rest pose from another clip: the bone lengths of the BVH are those.
     let other = &learning_clips(&ds)[40];
-    let rest = bvh_fit::rest_from_frame(&other.parents, other.frame(0));
+    let rest = motion_studio::kinematics::offsets_from_positions(&other.parents, other.frame(0));
     let text = export::clip_to_bvh(clip, Some(&rest)).unwrap();
     let back = bvh::parse(
         text.as_bytes(),
@@ -311,4 +311,81 @@ fn generated_clips_round_trip_through_bvh() {
     // Measured: mean 2.5 cm, max 30 cm over 22 clips of 48 frames.
     assert!(mean_cm < 4.0, "mean {mean_cm} cm");
     assert!(worst.is_finite() && worst < 0.45, "max {worst} m");
+}
+
+/// World positions (frames x joints) of a .glb's animation, replayed at its keys by
+/// walking the node tree: each node's translation (animated or rest) and rotation in
+/// its parent's frame.
+fn replay_glb(bytes: &[u8]) -> Vec<glam::Vec3> {
+    let gltf = gltf::Gltf::from_slice(bytes).expect("a valid glTF");
+    let blob = gltf.blob.as_deref().expect("a BIN chunk");
+    let nodes: Vec<_> = gltf.nodes().collect();
+    let n = nodes.len();
+    let mut parent = vec![None; n];
+    for node in &nodes {
+        for child in node.children() {
+            parent[child.index()] = Some(node.index());
+        }
+    }
+    let rest: Vec<glam::Vec3> = nodes
+        .iter()
+        .map(|node| glam::Vec3::from(node.transform().decomposed().0))
+        .collect();
+    let (mut rotations, mut translations) = (vec![Vec::new(); n], vec![Vec::new(); n]);
+    let mut frames = 0;
+    for channel in gltf.animations().next().expect("an animation").channels() {
+        let j = channel.target().node().index();
+        let reader = channel.reader(|_| Some(blob));
+        match reader.read_outputs().expect("outputs") {
+            gltf::animation::util::ReadOutputs::Rotations(r) => {
+                rotations[j] = r.into_f32().map(glam::Quat::from_array).collect();
+                frames = rotations[j].len();
+            }
+            gltf::animation::util::ReadOutputs::Translations(t) => {
+                translations[j] = t.map(glam::Vec3::from).collect();
+            }
+            _ => panic!("only rotation and translation channels"),
+        }
+    }
+    let mut out = Vec::with_capacity(frames * n);
+    for f in 0..frames {
+        let (mut world_pos, mut world_rot) =
+            (vec![glam::Vec3::ZERO; n], vec![glam::Quat::IDENTITY; n]);
+        for j in 0..n {
+            let t = translations[j].get(f).copied().unwrap_or(rest[j]);
+            let r = rotations[j][f];
+            (world_pos[j], world_rot[j]) = match parent[j] {
+                Some(p) => (world_pos[p] + world_rot[p] * t, world_rot[p] * r),
+                None => (t, r),
+            };
+        }
+        out.extend(world_pos);
+    }
+    out
+}
+
+#[test]
+fn a_generated_clip_exports_the_same_motion_to_glb_as_to_bvh() {
+    let ckpt = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/hdm05.ckpt");
+    let sampler = motion_studio::sample::Sampler::from_checkpoint(&ckpt).unwrap();
+    let rest = sampler.rest_offsets().unwrap();
+    let squat = sampler.parse_mix("squat").unwrap();
+    let clip = sampler.to_clip(&sampler.sample(&squat, 60, 3).unwrap());
+    let dir = tempfile::tempdir().unwrap();
+    let options = ExportOptions {
+        rest: Some(rest),
+        ..Default::default()
+    };
+    let (glb, bvh_path) = (dir.path().join("clip.glb"), dir.path().join("clip.bvh"));
+    export::write_clip(&glb, &clip, &options).unwrap();
+    export::write_clip(&bvh_path, &clip, &options).unwrap();
+    let from_glb = replay_glb(&std::fs::read(&glb).unwrap());
+    let back = bvh::read_file(&bvh_path, bvh::BvhUnits::Auto).unwrap();
+    let from_bvh = kinematics::forward(&back.skeleton, &back.motion);
+    assert_eq!(from_glb.len(), clip.positions.len());
+    let (_, worst) = bvh_fit::position_error(&from_glb, &from_bvh);
+    assert!(worst < 1e-3, "glTF and BVH differ by up to {worst} m");
+    // Both are the fit: near the clip, as the BVH test above measures.
+    let (mean, _) = bvh_fit::position_error(&from_glb, &clip.positions);
+    assert!(mean < 0.05, "mean {mean} m from the clip");
 }

@@ -1,7 +1,7 @@
 //! Bad input gets an error that names the file and the line, never a panic, and
 //! nothing partial is written.
 
-use motion_studio::formats::{asf_amc, bvh};
+use motion_studio::formats::{amc, asf, bvh};
 use motion_studio::kinematics;
 use std::path::{Path, PathBuf};
 
@@ -135,12 +135,12 @@ fn the_bvh_file_reader_names_missing_files_and_folders() {
     assert!(e.to_string().contains("is a directory"), "{e}");
 }
 
-fn tiny_asf() -> asf_amc::Asf {
-    asf_amc::read_asf(&fixture("tiny.asf")).unwrap()
+fn tiny_asf() -> asf::Asf {
+    asf::read_asf(&fixture("tiny.asf")).unwrap()
 }
 
 fn amc_error(text: &[u8]) -> String {
-    asf_amc::parse_amc(text, Path::new("bad.amc"), &tiny_asf(), 120.0)
+    amc::parse_amc(text, Path::new("bad.amc"), &tiny_asf(), 120.0)
         .expect_err("must be rejected")
         .to_string()
 }
@@ -148,7 +148,7 @@ fn amc_error(text: &[u8]) -> String {
 #[test]
 fn the_amc_fixture_reads_with_latin1_bytes_and_bends_the_knee() {
     let asf = tiny_asf();
-    let m = asf_amc::read_amc(&fixture("tiny.amc"), &asf).unwrap();
+    let m = amc::read_amc(&fixture("tiny.amc"), &asf).unwrap();
     assert_eq!(m.frames(), 2);
     let s = asf.skeleton();
     let world = kinematics::forward(&s, &m);
@@ -199,7 +199,7 @@ fn amc_unknown_bone_truncation_and_bad_values_are_errors() {
 fn asf_errors_name_the_line() {
     let good = std::fs::read_to_string(fixture("tiny.asf")).unwrap();
     let parse = |t: &str| {
-        asf_amc::parse_asf(t.as_bytes(), Path::new("bad.asf"))
+        asf::parse_asf(t.as_bytes(), Path::new("bad.asf"))
             .unwrap_err()
             .to_string()
     };

@@ -3,7 +3,7 @@
 mod common;
 
 use glam::Vec3;
-use motion_studio::formats::{self, asf_amc, bvh};
+use motion_studio::formats::{self, amc, bvh};
 use motion_studio::kinematics;
 use rayon::prelude::*;
 
@@ -233,7 +233,7 @@ fn each_hdm05_actor_finds_its_own_skeleton() {
                     .starts_with(&format!("HDM_{actor}_"))
             })
             .unwrap();
-        let asf = asf_amc::find_skeleton(&amc).unwrap();
+        let asf = amc::find_skeleton(&amc).unwrap();
         assert_eq!(
             asf.file_name().unwrap(),
             format!("HDM_{actor}.asf").as_str()

@@ -5,12 +5,12 @@
 mod model_common;
 
 use model_common::{DIM, synthetic_set, tiny_model, tiny_train};
+use motion_studio::checkpoint::{Checkpoint, CheckpointHeader, FORMAT_VERSION, write_checkpoint};
 use motion_studio::device::training_device;
+use motion_studio::model::ModelError;
+use motion_studio::rng::seeded_rng;
 use motion_studio::sample::Sampler;
-use motion_studio::train::checkpoint::{
-    Checkpoint, CheckpointHeader, DataInfo, FORMAT_VERSION, write_checkpoint,
-};
-use motion_studio::train::{ModelError, Stage, Trainer, TrainingSet, seeded_rng};
+use motion_studio::train::{Stage, Trainer, TrainingSet};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
@@ -61,7 +61,7 @@ fn a_checkpoint_alone_generates_the_same_samples() {
     let trainer = trained(&data);
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("run.ckpt");
-    let info = DataInfo::from_training_set(&data);
+    let info = data.info.clone();
     trainer.save_checkpoint(&path, &info).unwrap();
 
     let live = Sampler::from_generator(
@@ -89,13 +89,9 @@ fn resuming_from_a_checkpoint_continues_exactly() {
     let mut trainer = trained(&data);
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("run.ckpt");
-    trainer
-        .save_checkpoint(&path, &DataInfo::from_training_set(&data))
-        .unwrap();
-    let mut resumed = Checkpoint::read(&path)
-        .unwrap()
-        .into_trainer(&training_device())
-        .unwrap();
+    trainer.save_checkpoint(&path, &data.info).unwrap();
+    let mut resumed =
+        Trainer::resume(Checkpoint::read(&path).unwrap(), &training_device()).unwrap();
     assert_eq!(resumed.step, trainer.step);
     let rng = seeded_rng(11);
     let a = trainer.stage2_iteration(&data, &mut rng.clone()).unwrap();
@@ -115,13 +111,9 @@ fn the_schedule_runs_both_stages_and_resumes_exactly() {
     trainer.next_step(&data).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("mid.ckpt");
-    trainer
-        .save_checkpoint(&path, &DataInfo::from_training_set(&data))
-        .unwrap();
-    let mut resumed = Checkpoint::read(&path)
-        .unwrap()
-        .into_trainer(&training_device())
-        .unwrap();
+    trainer.save_checkpoint(&path, &data.info).unwrap();
+    let mut resumed =
+        Trainer::resume(Checkpoint::read(&path).unwrap(), &training_device()).unwrap();
     let a = trainer.next_step(&data).unwrap();
     let b = resumed.next_step(&data).unwrap();
     assert_eq!(a, b);
@@ -135,9 +127,7 @@ fn a_truncated_checkpoint_is_a_clear_error_naming_the_file() {
     let trainer = trained(&data);
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("cut.ckpt");
-    trainer
-        .save_checkpoint(&path, &DataInfo::from_training_set(&data))
-        .unwrap();
+    trainer.save_checkpoint(&path, &data.info).unwrap();
     let bytes = std::fs::read(&path).unwrap();
     // Cut at every size, from nothing to one byte short (in memory: the same checks
     // `read` runs on a file's bytes).
@@ -169,7 +159,7 @@ fn a_truncated_checkpoint_is_a_clear_error_naming_the_file() {
 #[test]
 fn a_model_of_another_size_is_a_clear_error() {
     let data = synthetic_set(2);
-    let info = DataInfo::from_training_set(&data);
+    let info = data.info.clone();
     let dir = tempfile::tempdir().unwrap();
     let small_path = dir.path().join("small.ckpt");
     trained(&data).save_checkpoint(&small_path, &info).unwrap();
@@ -201,7 +191,7 @@ fn a_checkpoint_written_before_the_baseline_and_box_options_still_loads() {
     // Format 1 as first shipped: the header had no `pose_space`, `velocity_scale`,
     // `latent_box_weight` or `finetune_decoder`. Rebuild such a file from a current one.
     let data = synthetic_set(2);
-    let info = DataInfo::from_training_set(&data);
+    let info = data.info.clone();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("now.ckpt");
     trained(&data).save_checkpoint(&path, &info).unwrap();
@@ -259,7 +249,7 @@ fn write_a_later_checkpoint() {
     };
     let data = synthetic_set(2);
     later(&data)
-        .save_checkpoint(Path::new(&path), &DataInfo::from_training_set(&data))
+        .save_checkpoint(Path::new(&path), &data.info)
         .unwrap();
 }
 
@@ -283,7 +273,7 @@ fn write_in_child(path: &Path, blocks: Option<u64>) -> std::process::ExitStatus 
 fn a_writer_killed_mid_write_leaves_the_previous_checkpoint() {
     use std::os::unix::process::ExitStatusExt;
     let data = synthetic_set(2);
-    let info = DataInfo::from_training_set(&data);
+    let info = data.info.clone();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("run.ckpt");
     trained(&data).save_checkpoint(&path, &info).unwrap();
@@ -330,9 +320,7 @@ fn a_newer_format_version_is_a_clear_error_naming_both_versions() {
     let data = synthetic_set(2);
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("now.ckpt");
-    trained(&data)
-        .save_checkpoint(&path, &DataInfo::from_training_set(&data))
-        .unwrap();
+    trained(&data).save_checkpoint(&path, &data.info).unwrap();
     let bytes = std::fs::read(&path).unwrap();
     let newer = FORMAT_VERSION + 1;
     // A newer format may rename or restructure the header: the version must still be
@@ -364,9 +352,7 @@ fn a_header_that_does_not_fit_its_file_or_model_is_refused_not_a_panic_later() {
     let data = synthetic_set(2);
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("good.ckpt");
-    trained(&data)
-        .save_checkpoint(&path, &DataInfo::from_training_set(&data))
-        .unwrap();
+    trained(&data).save_checkpoint(&path, &data.info).unwrap();
     let good = Checkpoint::read(&path).unwrap();
     // Each passes the checksum; sampling or drawing would then divide by zero joints,
     // index past the parents or flip a feature.
@@ -374,7 +360,7 @@ fn a_header_that_does_not_fit_its_file_or_model_is_refused_not_a_panic_later() {
     let breaks: [(&str, Break); 4] = [
         ("no joints", |h| h.data.joint_names.clear()),
         ("a parent after its child", |h| h.data.joint_parents[0] = 1),
-        ("a negative std", |h| h.data.norm_std[0] = -1.0),
+        ("a negative std", |h| h.data.norm.std[0] = -1.0),
         ("no frame rate", |h| h.data.fps = 0.0),
     ];
     for (what, bad) in breaks {
@@ -406,7 +392,7 @@ fn a_header_that_does_not_fit_its_file_or_model_is_refused_not_a_panic_later() {
 #[test]
 fn a_nan_in_a_batch_stops_training_and_the_last_good_checkpoint_stays() {
     let mut data = synthetic_set(2);
-    let info = DataInfo::from_training_set(&data);
+    let info = data.info.clone();
     let mut trainer = Trainer::new(tiny_model(), tiny_train(), &training_device()).unwrap();
     trainer.next_step(&data).unwrap();
     let dir = tempfile::tempdir().unwrap();

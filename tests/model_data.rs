@@ -1,8 +1,9 @@
 //! The training-set helpers: normalisation, windows with padding, frames, validation.
 
 use motion_studio::device::inference_device;
-use motion_studio::train::data::standard_normal;
-use motion_studio::train::{ModelError, TrainClip, TrainingSet, seeded_rng};
+use motion_studio::model::ModelError;
+use motion_studio::rng::{seeded_rng, standard_normal};
+use motion_studio::train::{TrainClip, TrainingSet};
 
 fn set() -> TrainingSet {
     // Clip 0: 3 frames of class 0; clip 1: 50 frames of class 1. D = 2.
@@ -43,7 +44,7 @@ fn from_features_z_scores_every_dimension() {
         );
     }
     // Un-normalising gives the raw value back.
-    let raw = s.clips[0].features[1] * s.norm_std[1] + s.norm_mean[1];
+    let raw = s.clips[0].features[1] * s.info.norm.std[1] + s.info.norm.mean[1];
     assert!((raw - 10.0).abs() < 1e-4);
 }
 
@@ -67,7 +68,7 @@ fn short_clips_are_padded_by_holding_their_last_frame() {
                 }
             } else {
                 // A window of the long clip: consecutive frames step by one raw unit.
-                let step = (frame(1)[0] - frame(0)[0]) * s.norm_std[0];
+                let step = (frame(1)[0] - frame(0)[0]) * s.info.norm.std[0];
                 assert!((step - 1.0).abs() < 1e-4);
             }
         }
@@ -96,7 +97,7 @@ fn inconsistent_sets_are_rejected() {
     s.clips[0].class = 5;
     assert!(matches!(s.validate(), Err(ModelError::Data(_))));
     let mut s = set();
-    s.norm_std.pop();
+    s.info.norm.std.pop();
     assert!(s.validate().is_err());
     let mut s = set();
     s.clips[1].features.pop();

@@ -6,7 +6,8 @@ use burn::prelude::*;
 use motion_studio::device::{inference_device, training_device};
 use motion_studio::model::Critic;
 use motion_studio::model::critic::CriticConfig;
-use motion_studio::train::data::{one_hot, seeded_rng, uniform};
+use motion_studio::model::one_hot;
+use motion_studio::rng::{seeded_rng, uniform};
 
 const D: usize = 5;
 const K: usize = 3;

@@ -1,15 +1,15 @@
-//! The dedicated CPU inference path (src/model/inference.rs) gives the numbers burn's
+//! The dedicated CPU inference path (src/model/inference/) gives the numbers burn's
 //! generator gives, on the shipped model's trained weights.
 
 use std::path::Path;
 
 use burn::module::Module;
 use burn::prelude::*;
+use motion_studio::checkpoint::Checkpoint;
 use motion_studio::device::inference_device;
 use motion_studio::model::{Generator, InferenceGenerator};
+use motion_studio::rng::{seeded_rng, standard_normal, uniform};
 use motion_studio::sample::LATENT_BOUND;
-use motion_studio::train::checkpoint::Checkpoint;
-use motion_studio::train::data::{seeded_rng, standard_normal, uniform};
 
 fn shipped() -> (Generator, Device) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/hdm05.ckpt");

@@ -4,15 +4,14 @@ mod model_common;
 
 use model_common::{CLASSES, DIM, synthetic_set, tiny_model};
 use motion_studio::device::inference_device;
+use motion_studio::model::ModelError;
 use motion_studio::sample::{MAX_FRAMES, MIN_FRAMES, SampleRequest, Sampler};
-use motion_studio::train::ModelError;
-use motion_studio::train::checkpoint::DataInfo;
 
 fn sampler() -> Sampler {
     let device = inference_device();
     device.seed(1);
     let model = tiny_model();
-    let data = DataInfo::from_training_set(&synthetic_set(1));
+    let data = synthetic_set(1).info.clone();
     Sampler::from_generator(model.init_generator(&device), model, data)
 }
 
@@ -47,12 +46,12 @@ fn output_is_un_normalised_with_the_data_statistics() {
     for j in 0..DIM {
         let mean: f32 = out.features.iter().skip(j).step_by(DIM).sum::<f32>() / 16.0;
         assert!(
-            (mean - s.data.norm_mean[j]).abs() < 0.5 * s.data.norm_std[j] + 1e-3,
+            (mean - s.data.norm.mean[j]).abs() < 0.5 * s.data.norm.std[j] + 1e-3,
             "dim {j}: {mean}"
         );
     }
     assert!(
-        s.data.norm_mean[DIM - 1] > 1.0,
+        s.data.norm.mean[DIM - 1] > 1.0,
         "the statistics are not trivially zero"
     );
 }
@@ -112,4 +111,64 @@ fn batches_are_deterministic_and_match_single_samples() {
         // Clips run one by one on the fused path: alone or batched, the same bits.
         assert_eq!(&s.sample(&request.mix, 20, request.seed).unwrap(), out);
     }
+}
+
+#[test]
+fn a_clip_at_twice_the_models_rate_interleaves_its_frames_with_decoded_ones() {
+    // The shipped model (15 fps) asked for 30 fps: every other frame is the model's.
+    let ckpt = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/hdm05.ckpt");
+    let s = Sampler::from_checkpoint(&ckpt).unwrap();
+    assert_eq!(s.fps(), 15.0);
+    let jog = s.parse_mix("jogLeftCircle").unwrap();
+    let slow = s.sample(&jog, 60, 5).unwrap();
+    let fast = s.sample_at(&jog, 119, 30.0, 5).unwrap();
+    assert_eq!((fast.frames, fast.fps), (119, 30.0));
+    let (d, l) = (s.model.pose_dim, s.model.latent);
+    for t in 0..60 {
+        assert_eq!(
+            fast.latent[2 * t * l..][..l],
+            slow.latent[t * l..][..l],
+            "latent {t}"
+        );
+        let (a, b) = (
+            &fast.features[2 * t * d..][..d],
+            &slow.features[t * d..][..d],
+        );
+        for k in 0..d {
+            // The root's travel is per frame: half as far at twice the rate.
+            let expected = if k == 1 || k == 2 { b[k] / 2.0 } else { b[k] };
+            assert!(
+                (a[k] - expected).abs() < 1e-4,
+                "frame {t} dim {k}: {} {expected}",
+                a[k]
+            );
+        }
+    }
+    // Between them, decoded poses, not repeats; the clip covers the same ground.
+    for t in 1..119 {
+        assert_ne!(
+            fast.features[t * d..][..d],
+            fast.features[(t - 1) * d..][..d],
+            "frame {t}"
+        );
+    }
+    let (a, b) = (s.to_clip(&fast), s.to_clip(&slow));
+    assert_eq!(a.fps, 30.0);
+    let end = |c: &motion_studio::clip::Clip| c.frame(c.frames() - 1)[0];
+    let travel = end(&b).with_y(0.0).length();
+    assert!(travel > 1.0, "jogging travels: {travel} m");
+    assert!(
+        end(&a).distance(end(&b)) < 0.05 * travel,
+        "{} vs {}",
+        end(&a),
+        end(&b)
+    );
+    // Bad rates and spans are errors.
+    assert!(s.sample_at(&jog, 60, 0.0, 5).is_err());
+    assert!(s.sample_at(&jog, 60, f32::NAN, 5).is_err());
+    assert!(
+        s.sample_at(&jog, MAX_FRAMES, 1.0, 5).is_err(),
+        "9,000 model frames"
+    );
+    assert_eq!(s.sample_at(&jog, 60, 15.0, 5).unwrap(), slow);
 }

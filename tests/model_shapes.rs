@@ -5,7 +5,8 @@ mod model_common;
 use burn::prelude::*;
 use model_common::{CLASSES, DIM, tiny_model};
 use motion_studio::device::inference_device;
-use motion_studio::train::data::{one_hot, seeded_rng, standard_normal, uniform};
+use motion_studio::model::one_hot;
+use motion_studio::rng::{seeded_rng, standard_normal, uniform};
 
 fn inputs(
     batch: usize,

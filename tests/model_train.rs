@@ -7,8 +7,10 @@ use burn::module::Module;
 use burn::prelude::*;
 use model_common::{CLASSES, DIM, synthetic_set, tiny_model, tiny_train};
 use motion_studio::device::{inference_device, training_device};
+use motion_studio::model::ModelError;
 use motion_studio::model::{ModelConfig, TrainConfig};
-use motion_studio::train::{Batch, ModelError, Trainer, seeded_rng};
+use motion_studio::rng::seeded_rng;
+use motion_studio::train::{Batch, Trainer};
 
 #[test]
 fn a_short_run_trains_both_stages_and_the_classifier_beats_chance() {

@@ -391,7 +391,8 @@ fn a_panic_in_the_training_thread_is_an_error_and_the_studio_keeps_working() {
     h.state_mut()
         .training
         .attach(session, "Training a stand-in".into());
-    for _ in 0..100 {
+    // Up to 10 s: on a loaded machine the thread may take a while to start.
+    for _ in 0..500 {
         h.run_steps(1);
         if !h.state().training.is_running() {
             break;

@@ -67,11 +67,6 @@ fn a_run_logs_every_step_and_writes_a_checkpoint_that_generates() {
             .count()
             >= 3
     );
-    assert!(
-        events
-            .iter()
-            .any(|e| matches!(e, TrainEvent::Sample { .. }))
-    );
 
     // The checkpoint alone generates, the same clip every time it is loaded.
     let s = Sampler::from_checkpoint(&ckpt).unwrap();

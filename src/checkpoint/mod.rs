@@ -18,63 +18,31 @@
 //! truncated, corrupted, another format version, weights that do not fit the sizes
 //! in the header, or a model of other sizes than the caller expects) is a
 //! [`ModelError::Checkpoint`] naming the file, never a panic.
+//!
+//! This module owns the file format only; the trainer writes its state through
+//! [`write_checkpoint`] and resumes from [`Checkpoint::section`]s (`train::save`), and
+//! the sampler reads the generator alone, so inference never depends on training.
+
+mod data_info;
+
+pub use data_info::DataInfo;
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 
-use burn::module::{Module, ModuleVisitor, Param};
-use burn::optim::ModuleOptimizer;
+use burn::module::Module;
 use burn::prelude::*;
 use burn::store::ModuleRecord;
 use burn::tensor::Bytes;
 use serde::{Deserialize, Serialize};
 
-use super::{ModelError, Trainer, TrainingSet};
-use crate::model::{Generator, ModelConfig, Networks, TrainConfig};
+use crate::model::{Generator, ModelConfig, ModelError, Networks, TrainConfig};
 
 const MAGIC: &[u8; 8] = b"MSCKPT\r\n";
 /// The format this code writes and reads.
 pub const FORMAT_VERSION: u32 = 1;
-const NETWORKS: [&str; 4] = ["generator", "classifier", "discriminator", "critic"];
-
-/// What a checkpoint keeps of the training data, so that it alone can generate.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct DataInfo {
-    /// Pose feature size D.
-    pub dim: usize,
-    /// Class names, in the model's label order.
-    pub class_names: Vec<String>,
-    /// Per-dimension mean of the raw features.
-    pub norm_mean: Vec<f32>,
-    /// Per-dimension std of the raw features.
-    pub norm_std: Vec<f32>,
-    /// Frames per second.
-    pub fps: f32,
-    /// Joint names of the skeleton.
-    pub joint_names: Vec<String>,
-    /// Parent of each joint (-1 for the root).
-    pub joint_parents: Vec<i32>,
-    /// Rest offset of each joint from its parent (metres), the skeleton BVH export
-    /// fits rotations to. Empty in checkpoints that predate it.
-    #[serde(default)]
-    pub rest_offsets: Vec<[f32; 3]>,
-}
-
-impl DataInfo {
-    /// Everything of `set` but its clips.
-    pub fn from_training_set(set: &TrainingSet) -> Self {
-        DataInfo {
-            dim: set.dim,
-            class_names: set.class_names.clone(),
-            norm_mean: set.norm_mean.clone(),
-            norm_std: set.norm_std.clone(),
-            fps: set.fps,
-            joint_names: set.joint_names.clone(),
-            joint_parents: set.joint_parents.clone(),
-            rest_offsets: Vec::new(),
-        }
-    }
-}
+/// The network sections, in file order.
+pub const NETWORKS: [&str; 4] = ["generator", "classifier", "discriminator", "critic"];
 
 /// Name and byte length of one section.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -114,62 +82,16 @@ pub struct Checkpoint {
     sections: Vec<(String, Vec<u8>)>,
 }
 
-fn error(path: &Path, message: impl Into<String>) -> ModelError {
+/// A [`ModelError::Checkpoint`] naming `path`.
+pub(crate) fn error(path: &Path, message: impl Into<String>) -> ModelError {
     ModelError::Checkpoint {
         path: path.to_path_buf(),
         message: message.into(),
     }
 }
 
-impl Trainer {
-    /// Writes a checkpoint of the networks, optimizers and step, atomically.
-    pub fn save_checkpoint(&self, path: &Path, data: &DataInfo) -> Result<(), ModelError> {
-        let record = |m: ModuleRecord| m.into_bytes().map(|b| b.to_vec());
-        let optim = |o: &ModuleOptimizer| o.into_bytes().map(|b| b.to_vec());
-        let nets = &self.nets;
-        // A step that failed (a NaN in its batch, say) has already applied its update:
-        // never let such weights replace the last good checkpoint.
-        if let Some(name) = non_finite_network(nets) {
-            return Err(error(
-                path,
-                format!("not written: the {name}'s weights are not finite"),
-            ));
-        }
-        nets.generator.decoder.sync_running_stats();
-        let parts = [
-            ("generator", record(nets.generator.clone().into_record())),
-            ("classifier", record(nets.classifier.clone().into_record())),
-            (
-                "discriminator",
-                record(nets.discriminator.clone().into_record()),
-            ),
-            ("critic", record(nets.critic.clone().into_record())),
-            ("optim.decoder", optim(&self.decoder_optim)),
-            ("optim.critic", optim(&self.critic_optim)),
-            ("optim.generator", optim(&self.generator_optim)),
-            ("optim.classifier", optim(&self.classifier_optim)),
-            ("optim.discriminator", optim(&self.discriminator_optim)),
-        ];
-        let mut sections = Vec::with_capacity(parts.len());
-        for (name, bytes) in parts {
-            let bytes = bytes.map_err(|e| error(path, format!("encoding {name}: {e}")))?;
-            sections.push((name.to_string(), bytes));
-        }
-        let header = CheckpointHeader {
-            format_version: FORMAT_VERSION,
-            model: self.model.clone(),
-            train: self.config.clone(),
-            step: self.step,
-            decoder_frozen: self.decoder_frozen,
-            data: data.clone(),
-            sections: vec![],
-        };
-        write_checkpoint(path, header, &sections)
-    }
-}
-
 /// Writes `header` (its section list filled in from `sections`) and the sections to
-/// `path` atomically. [`Trainer::save_checkpoint`] is the usual way in.
+/// `path` atomically. `Trainer::save_checkpoint` is the usual way in.
 pub fn write_checkpoint(
     path: &Path,
     mut header: CheckpointHeader,
@@ -193,36 +115,10 @@ pub fn write_checkpoint(
     }
     let checksum = blake3::hash(&buf);
     buf.extend_from_slice(checksum.as_bytes());
-    crate::error::write_atomic(path, &buf).map_err(|e| match e {
+    crate::fs::write_atomic(path, &buf).map_err(|e| match e {
         crate::Error::Io { source, .. } => error(path, format!("writing: {source}")),
         other => error(path, other.to_string()),
     })
-}
-
-/// The first network with a NaN or infinite parameter, if any.
-fn non_finite_network(nets: &Networks) -> Option<&'static str> {
-    struct AllFinite(bool);
-    impl ModuleVisitor for AllFinite {
-        fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
-            self.0 = self.0 && param.val().is_finite().all().into_scalar::<bool>();
-        }
-    }
-    fn finite<M: Module>(module: &M) -> bool {
-        let mut visitor = AllFinite(true);
-        module.visit(&mut visitor);
-        visitor.0
-    }
-    let checks = [
-        finite(&nets.generator),
-        finite(&nets.classifier),
-        finite(&nets.discriminator),
-        finite(&nets.critic),
-    ];
-    NETWORKS
-        .into_iter()
-        .zip(checks)
-        .find(|(_, ok)| !ok)
-        .map(|(name, _)| name)
 }
 
 /// Model and training keys added after format version 1 first shipped, with the value
@@ -246,47 +142,6 @@ fn with_later_keys(mut header: serde_json::Value) -> serde_json::Value {
         }
     }
     header
-}
-
-/// What sampling and playing a clip rely on: a skeleton whose features fill the
-/// model's pose (3 per joint), parents before children, and usable statistics. A file
-/// that passes the checksum but breaks these would otherwise panic far from here.
-fn check_data(data: &DataInfo, model: &ModelConfig) -> Result<(), String> {
-    let joints = data.joint_names.len();
-    if data.dim != model.pose_dim || 3 * joints != data.dim {
-        return Err(format!(
-            "{} features for {joints} joints, the model makes {}",
-            data.dim, model.pose_dim
-        ));
-    }
-    if data.class_names.len() != model.classes {
-        return Err(format!(
-            "{} class names for {} classes",
-            data.class_names.len(),
-            model.classes
-        ));
-    }
-    let parents_ok = data.joint_parents.len() == joints
-        && (data.joint_parents.iter().enumerate()).all(|(j, &p)| p >= -1 && p < j as i32);
-    if !parents_ok {
-        return Err("the joint parents do not form a skeleton".into());
-    }
-    if !data.rest_offsets.is_empty() && data.rest_offsets.len() != joints {
-        return Err(format!(
-            "{} rest offsets for {joints} joints",
-            data.rest_offsets.len()
-        ));
-    }
-    let usable = data.norm_mean.len() == data.dim
-        && data.norm_std.len() == data.dim
-        && data.norm_mean.iter().all(|v| v.is_finite())
-        && data.norm_std.iter().all(|v| v.is_finite() && *v > 0.0)
-        && data.fps.is_finite()
-        && data.fps > 0.0;
-    if !usable {
-        return Err("the normalisation or the frame rate is unusable".into());
-    }
-    Ok(())
 }
 
 impl Checkpoint {
@@ -354,7 +209,7 @@ impl Checkpoint {
             .model
             .validate()
             .map_err(|e| error(path, format!("header: {e}")))?;
-        check_data(&header.data, &header.model).map_err(|e| {
+        header.data.check(&header.model).map_err(|e| {
             error(
                 path,
                 format!("header: the data description does not fit the model: {e}"),
@@ -392,7 +247,8 @@ impl Checkpoint {
         &self.sections
     }
 
-    fn section(&self, name: &str) -> Result<&[u8], ModelError> {
+    /// The bytes of the section `name`, or an error naming the file.
+    pub fn section(&self, name: &str) -> Result<&[u8], ModelError> {
         self.sections
             .iter()
             .find(|(n, _)| n == name)
@@ -429,33 +285,5 @@ impl Checkpoint {
             discriminator: self.load(NETWORKS[2], fresh.discriminator)?,
             critic: self.load(NETWORKS[3], fresh.critic)?,
         })
-    }
-
-    /// A trainer that continues where this checkpoint stopped: networks, optimizer
-    /// states, step counter and stage. `device` must have autodiff.
-    pub fn into_trainer(self, device: &Device) -> Result<Trainer, ModelError> {
-        let nets = self.networks(device)?;
-        let mut trainer = Trainer::from_networks(
-            self.header.model.clone(),
-            self.header.train.clone(),
-            nets,
-            self.header.step,
-            device,
-        );
-        let optim = |name: &str, o: ModuleOptimizer| -> Result<ModuleOptimizer, ModelError> {
-            let bytes = Bytes::from_bytes_vec(self.section(name)?.to_vec());
-            o.from_bytes(bytes)
-                .map_err(|e| error(&self.path, format!("loading `{name}`: {e}")))
-        };
-        trainer.decoder_optim = optim("optim.decoder", trainer.decoder_optim)?;
-        trainer.critic_optim = optim("optim.critic", trainer.critic_optim)?;
-        trainer.generator_optim = optim("optim.generator", trainer.generator_optim)?;
-        trainer.classifier_optim = optim("optim.classifier", trainer.classifier_optim)?;
-        trainer.discriminator_optim = optim("optim.discriminator", trainer.discriminator_optim)?;
-        if self.header.decoder_frozen {
-            trainer.nets.generator.decoder = trainer.nets.generator.decoder.freeze();
-            trainer.decoder_frozen = true;
-        }
-        Ok(trainer)
     }
 }

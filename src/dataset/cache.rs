@@ -6,7 +6,8 @@
 //! A damaged cache file is ignored and rebuilt, never trusted.
 
 use super::Dataset;
-use crate::error::{Result, read_file, write_atomic};
+use crate::error::Result;
+use crate::fs::{read_file, write_atomic};
 use std::path::{Path, PathBuf};
 
 const CACHE_VERSION: u32 = 1;

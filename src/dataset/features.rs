@@ -16,7 +16,7 @@
 use crate::skeleton::Skeleton;
 use glam::Vec3;
 
-/// HDM05 / CMU bone names: each joint sits at its bone's start (see `formats::asf_amc`).
+/// HDM05 / CMU bone names: each joint sits at its bone's start (see `formats::asf`).
 const CMU_SUBSET: [&str; 17] = [
     "root",
     "lfemur",
@@ -177,7 +177,13 @@ pub fn resample(positions: &[Vec3], joints: usize, from: f32, to: f32) -> Vec<Ve
     out
 }
 
-/// Pose features of `frames * joints` subset positions (root first), `frames * 3J`.
+/// Where a frame's features hold the root's travel over the ground to the next frame
+/// (x and z, metres per frame): the values a change of frame rate rescales.
+pub const TRAVEL: [usize; 2] = [1, 2];
+
+/// Pose features of `frames * joints` subset positions (root first), `frames * 3J`:
+/// per frame the root's height, its travel to the next frame ([`TRAVEL`]), and every
+/// other joint relative to the root.
 pub fn encode(positions: &[Vec3], joints: usize) -> Vec<f32> {
     let frames = positions.len() / joints;
     let mut out = Vec::with_capacity(frames * 3 * joints);

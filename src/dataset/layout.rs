@@ -7,7 +7,7 @@
 //! 3. class folders: `<root>/<class>/*` with no split folders: in each class, with the
 //!    files sorted by name, every fifth clip (the 5th, 10th, ...) is held out for test.
 //!
-//! Files are `.bvh` or `.amc` (whose ASF is found as `formats::asf_amc::find_skeleton`
+//! Files are `.bvh` or `.amc` (whose ASF is found as `formats::amc::find_skeleton`
 //! describes). Everything else is ignored.
 
 use crate::error::{Error, Result};

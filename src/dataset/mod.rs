@@ -2,20 +2,24 @@
 //!
 //! `Dataset::load(folder, &DataConfig)` finds the clips (`layout`), reads them with
 //! their skeletons (`formats`), runs FK, keeps a fixed joint subset, resamples to
-//! the target rate and encodes pose features (`features`), and computes
-//! normalisation statistics on the train split only. The result is cached
+//! the target rate and encodes pose features (`features`). The result is cached
 //! (`cache`), so the second load of the same files with the same options is fast.
+//! Features stay raw here: the model's [`Normalisation`] is fitted on the train split
+//! by the training set (`train::TrainingSet::from_dataset`) and travels in its
+//! checkpoint.
 
 pub mod cache;
 pub mod features;
 pub mod inspect;
 pub mod layout;
+pub mod normalisation;
 
 use crate::error::{Error, Result};
 use crate::formats;
 use crate::kinematics;
 use features::JointSubset;
 pub use layout::{LayoutKind, Split};
+pub use normalisation::Normalisation;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -58,32 +62,6 @@ pub struct Sample {
     pub features: Vec<f32>,
 }
 
-/// Per-dimension mean and standard deviation of the train split's frames.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct NormStats {
-    pub mean: Vec<f32>,
-    /// Never below `MIN_STD`: a dimension that never moves is left unscaled.
-    pub std: Vec<f32>,
-}
-
-impl NormStats {
-    pub const MIN_STD: f32 = 1e-4;
-
-    pub fn normalise(&self, features: &mut [f32]) {
-        let d = self.mean.len();
-        for (i, v) in features.iter_mut().enumerate() {
-            *v = (*v - self.mean[i % d]) / self.std[i % d];
-        }
-    }
-
-    pub fn denormalise(&self, features: &mut [f32]) {
-        let d = self.mean.len();
-        for (i, v) in features.iter_mut().enumerate() {
-            *v = *v * self.std[i % d] + self.mean[i % d];
-        }
-    }
-}
-
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Dataset {
     pub root: PathBuf,
@@ -96,7 +74,6 @@ pub struct Dataset {
     /// Frame rates of the source files, as found.
     pub source_fps: Vec<f32>,
     pub samples: Vec<Sample>,
-    pub stats: NormStats,
     /// Clips left out, with the reason (too short).
     pub skipped: Vec<(PathBuf, String)>,
 }
@@ -157,7 +134,7 @@ impl Dataset {
         let mut asfs = HashMap::new();
         for asf_path in skeletons.values() {
             if !asfs.contains_key(asf_path) {
-                asfs.insert(asf_path.clone(), formats::asf_amc::read_asf(asf_path)?);
+                asfs.insert(asf_path.clone(), formats::asf::read_asf(asf_path)?);
             }
         }
         let processed: Vec<Result<Processed>> = layout
@@ -167,7 +144,7 @@ impl Dataset {
                 let (skeleton, motion) = match skeletons.get(&clip.path) {
                     Some(asf_path) => {
                         let asf = &asfs[asf_path];
-                        (asf.skeleton(), formats::asf_amc::read_amc(&clip.path, asf)?)
+                        (asf.skeleton(), formats::amc::read_amc(&clip.path, asf)?)
                     }
                     None => {
                         let bvh =
@@ -243,14 +220,12 @@ impl Dataset {
             samples.push(sample);
         }
         let (joints, parents, _) = joints.expect("discover found clips");
-        let dim = 3 * joints.len();
-        let stats = norm_stats(samples.iter().filter(|s| s.split == Split::Train), dim)
-            .ok_or_else(|| {
-                Error::Invalid(format!(
-                    "{}: no train clips to compute normalisation from",
-                    root.display()
-                ))
-            })?;
+        if !samples.iter().any(|s| s.split == Split::Train) {
+            return Err(Error::Invalid(format!(
+                "{}: no train clips (every clip is in the test split or too short)",
+                root.display()
+            )));
+        }
         Ok(Dataset {
             root: root.to_path_buf(),
             layout: layout.kind,
@@ -260,7 +235,6 @@ impl Dataset {
             parents,
             source_fps,
             samples,
-            stats,
             skipped,
         })
     }
@@ -274,31 +248,11 @@ impl Dataset {
         self.samples.iter().filter(move |s| s.split == split)
     }
 
-    /// Normalised features of a sample.
-    pub fn normalised(&self, sample: &Sample) -> Vec<f32> {
-        let mut f = sample.features.clone();
-        self.stats.normalise(&mut f);
-        f
-    }
-
-    /// Every window of `frames` frames of a split, normalised, starting every
-    /// `stride` frames and always including the clip's end; clips shorter than
-    /// `frames` give one window, padded by holding their last pose.
-    /// Returns `(windows * frames * dim values, class of each window)`.
+    /// Every window of `frames` frames of a split, raw (not normalised), starting
+    /// every `stride` frames and always including the clip's end; clips shorter than
+    /// `frames` give one window, padded by holding their last pose; empty clips give
+    /// none. Returns `(windows * frames * dim values, class of each window)`.
     pub fn windows(&self, split: Split, frames: usize, stride: usize) -> (Vec<f32>, Vec<usize>) {
-        let (mut data, labels) = self.raw_windows(split, frames, stride);
-        self.stats.normalise(&mut data);
-        (data, labels)
-    }
-
-    /// [`windows`](Self::windows) left un-normalised, for a caller with statistics of
-    /// its own (a model's). Empty clips give no window.
-    pub fn raw_windows(
-        &self,
-        split: Split,
-        frames: usize,
-        stride: usize,
-    ) -> (Vec<f32>, Vec<usize>) {
         let dim = self.dim();
         let stride = stride.max(1);
         let mut data = Vec::new();
@@ -329,7 +283,7 @@ impl Dataset {
             return vec![glam::Vec3::ZERO; self.joints.len()];
         };
         let first = self.decode(&sample.features[..self.dim()]);
-        crate::export::bvh_fit::rest_from_frame(&self.parents, &first)
+        crate::kinematics::offsets_from_positions(&self.parents, &first)
     }
 
     /// World positions (metres, Y up) of the kept joints from un-normalised features.
@@ -351,7 +305,7 @@ fn skeleton_files(layout: &layout::Layout) -> Result<HashMap<PathBuf, PathBuf>> 
     let mut out = HashMap::new();
     for clip in &layout.clips {
         if formats::extension(&clip.path).as_deref() == Some("amc") {
-            let asf = formats::asf_amc::find_skeleton(&clip.path).ok_or_else(|| {
+            let asf = formats::amc::find_skeleton(&clip.path).ok_or_else(|| {
                 Error::Invalid(format!(
                     "{}: no ASF skeleton found for this AMC file (looked for HDM_<actor>.asf or <subject>.asf beside it and in skeletons/ folders above it)",
                     clip.path.display()
@@ -361,32 +315,4 @@ fn skeleton_files(layout: &layout::Layout) -> Result<HashMap<PathBuf, PathBuf>> 
         }
     }
     Ok(out)
-}
-
-fn norm_stats<'a>(samples: impl Iterator<Item = &'a Sample>, dim: usize) -> Option<NormStats> {
-    let mut sum = vec![0.0f64; dim];
-    let mut sq = vec![0.0f64; dim];
-    let mut n = 0usize;
-    for s in samples {
-        for frame in s.features.chunks(dim) {
-            for (d, &v) in frame.iter().enumerate() {
-                sum[d] += v as f64;
-                sq[d] += (v as f64) * (v as f64);
-            }
-            n += 1;
-        }
-    }
-    if n == 0 {
-        return None;
-    }
-    let mean: Vec<f64> = sum.iter().map(|s| s / n as f64).collect();
-    let std = sq
-        .iter()
-        .zip(&mean)
-        .map(|(q, m)| ((q / n as f64 - m * m).max(0.0).sqrt() as f32).max(NormStats::MIN_STD))
-        .collect();
-    Some(NormStats {
-        mean: mean.iter().map(|&m| m as f32).collect(),
-        std,
-    })
 }

@@ -11,7 +11,7 @@
 //! ||a||^2 + ||b||^2 - 2 a.b) shared by the 14 bandwidths, in row blocks so memory stays
 //! bounded, and the kernel sums run on rayon.
 
-use gemm::{Parallelism, gemm};
+use crate::matmul::{Mat, Parallelism, Src, matmul};
 use rayon::prelude::*;
 
 use super::{EvalError, count_vectors};
@@ -156,36 +156,15 @@ fn gram_block(
     out: &mut [f64],
 ) {
     let (m, n, k) = (rows.len(), b.len() - cols_start, a.dim);
-    debug_assert_eq!(out.len(), m * n);
-    let lhs = a.data[rows.start * k..rows.end * k].as_ptr();
-    let rhs = b.data[cols_start * k..].as_ptr();
-    // SAFETY: dst is m x n row-major (col stride 1, row stride n) inside `out`; lhs is
-    // the m x k row-major slice of `a`; rhs is b^T (k x n: element (p, c) at c * k + p)
-    // inside the slice of `b`. No aliasing: `out` is a separate buffer. With
-    // read_dst = false, dst is overwritten with 1.0 * lhs * rhs.
-    unsafe {
-        gemm(
-            m,
-            n,
-            k,
-            out.as_mut_ptr(),
-            1,
-            n as isize,
-            false,
-            lhs,
-            1,
-            k as isize,
-            rhs,
-            k as isize,
-            1,
-            0.0,
-            1.0,
-            false,
-            false,
-            false,
-            Parallelism::Rayon(0),
-        );
-    }
+    // a's rows times b's rows transposed (k x n: element (p, c) at c * k + p).
+    matmul(
+        Mat::rows(out, n),
+        Src::rows(&a.data[rows.start * k..rows.end * k], k),
+        Src::transposed(&b.data[cols_start * k..], k),
+        (m, k, n),
+        false,
+        Parallelism::Rayon(0),
+    );
 }
 
 /// The MMD^2 estimate per bandwidth: 2 sum_{i<j} h_ij / (m (m - 1)) with

@@ -5,13 +5,16 @@
 //! A feature set is a row-major slice: `n` vectors of `dim` floats each (for sequences,
 //! `frames * dim` floats per vector, frame-major).
 
+mod candidate;
 pub mod fid;
+pub mod long;
 pub mod mmd;
 pub mod plot;
 pub mod protocol;
 pub mod real;
 pub mod recogniser;
 pub mod report;
+mod scoring;
 pub mod stats;
 
 /// Why a statistic could not be computed: bad shapes or values, never a panic.

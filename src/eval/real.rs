@@ -3,11 +3,11 @@
 
 use rand::seq::SliceRandom;
 
+use crate::checkpoint::DataInfo;
 use crate::dataset::{Dataset, Split};
-use crate::train::TrainRng;
-use crate::train::checkpoint::DataInfo;
+use crate::rng::SeededRng;
 
-/// Per class, every window of `frames` frames of `split` ([`Dataset::raw_windows`]:
+/// Per class, every window of `frames` frames of `split` ([`Dataset::windows`]:
 /// starting every `stride` frames, the clip's end included, a shorter clip padded by
 /// holding its last pose), normalised with the model's statistics:
 /// `windows * frames * dim` values each.
@@ -20,22 +20,18 @@ pub fn class_windows(
 ) -> Vec<Vec<f32>> {
     let dim = ds.dim();
     let per_window = frames * dim;
-    let (raw, labels) = ds.raw_windows(split, frames, stride);
+    let (mut windows, labels) = ds.windows(split, frames, stride);
+    info.norm.normalise(&mut windows);
     let mut out = vec![Vec::new(); ds.classes.len()];
-    for (window, &class) in raw.chunks(per_window).zip(&labels) {
-        out[class].extend(
-            window
-                .iter()
-                .enumerate()
-                .map(|(i, v)| (v - info.norm_mean[i % dim]) / info.norm_std[i % dim]),
-        );
+    for (window, &class) in windows.chunks(per_window).zip(&labels) {
+        out[class].extend_from_slice(window);
     }
     out
 }
 
 /// `n` of the windows in `windows` (each `per_window` values), drawn without
 /// replacement while there are enough, then with replacement.
-pub fn subset(windows: &[f32], per_window: usize, n: usize, rng: &mut TrainRng) -> Vec<f32> {
+pub fn subset(windows: &[f32], per_window: usize, n: usize, rng: &mut SeededRng) -> Vec<f32> {
     let have = windows.len() / per_window.max(1);
     if have == 0 {
         return Vec::new();

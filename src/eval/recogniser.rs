@@ -16,7 +16,8 @@ use burn::tensor::activation::softmax;
 use crate::device::{inference_device, training_device};
 use crate::model::Classifier;
 use crate::model::classifier::SequenceNetConfig;
-use crate::train::data::{one_hot, seeded_rng};
+use crate::model::one_hot;
+use crate::rng::seeded_rng;
 use crate::train::{TrainingSet, cross_entropy};
 
 /// How the recogniser is trained. It sees velocities scaled to unit rms (see
@@ -58,7 +59,6 @@ impl Default for RecogniserConfig {
 #[derive(Debug, Clone)]
 pub struct Recogniser {
     net: Classifier,
-    classes: usize,
     device: Device,
 }
 
@@ -103,7 +103,7 @@ impl Recogniser {
         let mut net = Classifier {
             velocity_scale,
             net: SequenceNetConfig {
-                d_input: 2 * set.dim,
+                d_input: 2 * set.dim(),
                 hidden: config.hidden,
                 head_hidden: config.head_hidden,
                 d_output: classes,
@@ -125,14 +125,8 @@ impl Recogniser {
         let device = inference_device();
         Self {
             net: net.valid().to_device(&device),
-            classes,
             device,
         }
-    }
-
-    /// Number of classes.
-    pub fn classes(&self) -> usize {
-        self.classes
     }
 
     /// Features and probabilities of `clips` (normalised, `n * frames * dim`), in

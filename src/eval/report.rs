@@ -49,6 +49,38 @@ pub struct FloorScores {
     pub per_class: BTreeMap<String, ClassScores>,
 }
 
+/// 10-second clips of every class, second by second (see `eval::long`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LongScores {
+    /// Generated clips per class.
+    pub clips_per_class: usize,
+    /// Frames per clip (10 s at the model's rate).
+    pub frames: usize,
+    /// Per second: root-relative joint acceleration of generated clips over that of
+    /// real test clips of the class, mean over classes (1 is real's).
+    pub acceleration_ratio: Vec<f64>,
+    /// Per second: root-relative joint speed, the same way.
+    pub speed_ratio: Vec<f64>,
+    /// Bone-length coefficient of variation over frames, mean over bones and clips.
+    pub bone_length_cv: f64,
+    /// MMD_seq of training-length windows cut from seconds 5-10 against the real test
+    /// windows of Table 1, mean over classes.
+    pub mmd_seq_late: f64,
+}
+
+/// The same figures for real clips.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RealLongScores {
+    /// Bone-length CV of real test clips.
+    pub bone_length_cv: f64,
+    /// Per second: real train clips that last that long, over real test clips (none
+    /// where no train clip of any class lasts that long).
+    pub train_acceleration_ratio: Vec<Option<f64>>,
+    pub train_speed_ratio: Vec<Option<f64>>,
+    /// Longest real clip, seconds.
+    pub longest_clip_seconds: f64,
+}
+
 /// 50/50 mixes of two classes: the recogniser's average probability of each.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct MixScore {
@@ -81,6 +113,8 @@ pub struct ModelScores {
     pub mixes: Vec<MixScore>,
     /// Mean over the mixes of the smaller of the two probabilities.
     pub mix_min_probability: f64,
+    /// 10-second clips.
+    pub long: LongScores,
 }
 
 /// `report.json`.
@@ -95,6 +129,8 @@ pub struct Report {
     pub repeats: usize,
     pub recogniser_steps: usize,
     pub real_floor: FloorScores,
+    /// Real clips' long-clip figures.
+    pub real_long: RealLongScores,
     /// Model name (its file stem) -> scores; the first `--model` is `model_order[0]`.
     pub models: BTreeMap<String, ModelScores>,
     /// Names in the order given on the command line.
@@ -235,7 +271,58 @@ impl Report {
                 m.mixes.len()
             );
         }
+        self.long_table(&mut s);
         s
+    }
+
+    /// The long-clip table: what 16-frame windows cannot show.
+    fn long_table(&self, s: &mut String) {
+        let real = &self.real_long;
+        let seconds = |v: &[f64]| {
+            v.iter()
+                .map(|x| format!("{x:.2}"))
+                .collect::<Vec<_>>()
+                .join(" ")
+        };
+        let _ = writeln!(
+            s,
+            "\n## Long clips: 10 seconds, second by second\n\n\
+             Root-relative joint acceleration and speed of generated clips over real test \
+             clips' of the class (1.00 is real), each second from the first to the tenth; \
+             bone-length variation; MMD_seq of windows from seconds 5-10 against the real \
+             test windows (x the floor of Table 1). Real clips last {:.1} s at most.\n",
+            real.longest_clip_seconds
+        );
+        let _ = writeln!(
+            s,
+            "| | acceleration / real, per second | speed / real, per second | bone-length CV | late MMD_seq (x floor) |"
+        );
+        let _ = writeln!(s, "|---|---|---|---|---|");
+        let optional = |v: &[Option<f64>]| {
+            v.iter()
+                .map(|x| x.map_or("-".to_string(), |x| format!("{x:.2}")))
+                .collect::<Vec<_>>()
+                .join(" ")
+        };
+        let _ = writeln!(
+            s,
+            "| real train clips | {} | {} | {:.2}% | |",
+            optional(&real.train_acceleration_ratio),
+            optional(&real.train_speed_ratio),
+            100.0 * real.bone_length_cv
+        );
+        for (name, m) in self.ordered() {
+            let l = &m.long;
+            let _ = writeln!(
+                s,
+                "| {name} | {} | {} | {:.2}% | {} ({:.2}) |",
+                seconds(&l.acceleration_ratio),
+                seconds(&l.speed_ratio),
+                100.0 * l.bone_length_cv,
+                f(l.mmd_seq_late),
+                l.mmd_seq_late / self.real_floor.mmd_seq
+            );
+        }
     }
 
     fn ordered(&self) -> impl Iterator<Item = (&String, &ModelScores)> {

@@ -2,7 +2,7 @@
 //! mean and 95% confidence interval over repeated evaluations, diversity (spread of all
 //! generated features) and multimodality (spread within one action class).
 //!
-//! The random pairs come from a caller's RNG (`&mut crate::train::TrainRng` or any
+//! The random pairs come from a caller's RNG (`&mut crate::rng::SeededRng` or any
 //! `rand::Rng`) so an evaluation is reproducible from its seed.
 
 use rand::{Rng, RngExt};
@@ -112,7 +112,7 @@ fn distance(a: &[f32], b: &[f32]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::train::seeded_rng;
+    use crate::rng::seeded_rng;
 
     #[test]
     fn mean_and_interval_of_a_known_list() {

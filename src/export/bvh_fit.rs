@@ -21,21 +21,6 @@ use crate::kinematics::Motion;
 use crate::skeleton::{Joint, Skeleton};
 use glam::{DMat3, DQuat, DVec3, Vec3};
 
-/// Rest offsets from one frame of positions: the bone vectors of that pose.
-pub fn rest_from_frame(parents: &[i32], frame: &[Vec3]) -> Vec<Vec3> {
-    parents
-        .iter()
-        .enumerate()
-        .map(|(j, &p)| {
-            if p < 0 {
-                Vec3::ZERO
-            } else {
-                frame[j] - frame[p as usize]
-            }
-        })
-        .collect()
-}
-
 /// The skeleton of a fit: names and parents of the clip, offsets from `rest`.
 pub fn skeleton(names: &[String], parents: &[i32], rest: &[Vec3]) -> Skeleton {
     let children = |j: usize| parents.contains(&(j as i32));
@@ -155,65 +140,12 @@ fn best_rotation(pairs: &[(DVec3, DVec3)], hint: DQuat) -> DQuat {
             k[i + 1][j + 1] = e(i, j) + e(j, i) - if i == j { sigma } else { 0.0 };
         }
     }
-    let (values, vectors) = jacobi_eigen(k);
-    let best = (0..4)
-        .max_by(|&a, &c| values[a].total_cmp(&values[c]))
-        .expect("four eigenvalues");
-    let v = [
-        vectors[0][best],
-        vectors[1][best],
-        vectors[2][best],
-        vectors[3][best],
-    ];
+    // A 4x4 symmetric eigenproblem: nalgebra's solver, as for FID and the latent plot.
+    let eigen = nalgebra::Matrix4::from_fn(|r, c| k[r][c]).symmetric_eigen();
+    let best = eigen.eigenvalues.imax();
+    let v = eigen.eigenvectors.column(best);
     let q = DQuat::from_xyzw(v[1], v[2], v[3], v[0]).normalize();
     if q.dot(hint) < 0.0 { -q } else { q }
-}
-
-/// Eigenvalues and eigenvectors (columns) of a symmetric 4x4 matrix, by cyclic Jacobi
-/// rotations: small, exact to rounding, and never fails to converge.
-fn jacobi_eigen(mut a: [[f64; 4]; 4]) -> ([f64; 4], [[f64; 4]; 4]) {
-    let mut v = [[0.0f64; 4]; 4];
-    for (i, row) in v.iter_mut().enumerate() {
-        row[i] = 1.0;
-    }
-    for _sweep in 0..50 {
-        let off: f64 = (0..4)
-            .flat_map(|i| (0..4).filter(move |&j| j != i).map(move |j| (i, j)))
-            .map(|(i, j)| a[i][j] * a[i][j])
-            .sum();
-        if off < 1e-24 {
-            break;
-        }
-        for p in 0..3 {
-            for q in p + 1..4 {
-                if a[p][q].abs() < 1e-300 {
-                    continue;
-                }
-                let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
-                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-                let t = if theta == 0.0 { 1.0 } else { t };
-                let c = 1.0 / (t * t + 1.0).sqrt();
-                let s = t * c;
-                // A <- A J (columns p, q), then A <- J^T A (rows p, q).
-                for row in a.iter_mut() {
-                    let (arp, arq) = (row[p], row[q]);
-                    row[p] = c * arp - s * arq;
-                    row[q] = s * arp + c * arq;
-                }
-                let (row_p, row_q) = (a[p], a[q]);
-                for r in 0..4 {
-                    a[p][r] = c * row_p[r] - s * row_q[r];
-                    a[q][r] = s * row_p[r] + c * row_q[r];
-                }
-                for row in v.iter_mut() {
-                    let (vp, vq) = (row[p], row[q]);
-                    row[p] = c * vp - s * vq;
-                    row[q] = s * vp + c * vq;
-                }
-            }
-        }
-    }
-    ([a[0][0], a[1][1], a[2][2], a[3][3]], v)
 }
 
 /// Joints that move against their parent rather than turn about it: their distance

@@ -1,21 +1,25 @@
-//! Clips out to the files other tools read: clip JSON, BVH (rotations fitted to the
-//! positions), NPY, CSV, an animated GIF and a PNG contact sheet.
+//! Clips out to the files other tools read: clip JSON, BVH and glTF (rotations fitted
+//! to the positions), NPY, CSV, an animated GIF and a PNG contact sheet.
 //!
 //! `write_clip` picks the format from the extension and writes atomically: the file
 //! appears complete or not at all, and an existing file is replaced only then.
 
 pub mod bvh_fit;
 pub mod csv;
+mod format;
 pub mod npy;
 pub mod render2d;
 
 use crate::clip::Clip;
-use crate::error::{Error, Result, write_atomic};
-use crate::formats::bvh;
+use crate::error::{Error, Result};
+use crate::formats::{bvh, gltf};
+use crate::fs::write_atomic;
+use crate::kinematics::Motion;
+use crate::skeleton::Skeleton;
 use glam::Vec3;
 use std::path::Path;
 
-pub const EXTENSIONS: [&str; 6] = ["json", "bvh", "npy", "csv", "gif", "png"];
+pub use format::Format;
 
 #[derive(Debug, Clone, Default)]
 pub struct ExportOptions {
@@ -27,11 +31,12 @@ pub struct ExportOptions {
     pub sheet_every: Option<usize>,
 }
 
-/// The BVH text of a clip, rotations fitted to its positions.
-pub fn clip_to_bvh(clip: &Clip, rest: Option<&[Vec3]>) -> Result<String> {
+/// A clip's skeleton and joint rotations fitted to its positions (on `rest`, else its
+/// first frame), and which joints translate (see [`bvh_fit::translating_joints`]).
+fn fitted(clip: &Clip, rest: Option<&[Vec3]>) -> Result<(Skeleton, Motion, Vec<bool>)> {
     if clip.frames() == 0 {
         return Err(Error::Invalid(
-            "cannot write a BVH of a clip with no frames".into(),
+            "cannot fit rotations to a clip with no frames".into(),
         ));
     }
     let rest = match rest {
@@ -43,7 +48,7 @@ pub fn clip_to_bvh(clip: &Clip, rest: Option<&[Vec3]>) -> Result<String> {
                 clip.joints.len()
             )));
         }
-        None => bvh_fit::rest_from_frame(&clip.parents, clip.frame(0)),
+        None => crate::kinematics::offsets_from_positions(&clip.parents, clip.frame(0)),
     };
     let translating = bvh_fit::translating_joints(&clip.parents, &clip.positions);
     let motion = bvh_fit::fit(
@@ -54,6 +59,12 @@ pub fn clip_to_bvh(clip: &Clip, rest: Option<&[Vec3]>) -> Result<String> {
         &translating,
     );
     let skeleton = bvh_fit::skeleton(&clip.joints, &clip.parents, &rest);
+    Ok((skeleton, motion, translating))
+}
+
+/// The BVH text of a clip, rotations fitted to its positions.
+pub fn clip_to_bvh(clip: &Clip, rest: Option<&[Vec3]>) -> Result<String> {
+    let (skeleton, motion, translating) = fitted(clip, rest)?;
     let mut channels = bvh::standard_channels(&skeleton);
     for (j, chans) in channels.iter_mut().enumerate() {
         if translating[j] {
@@ -71,37 +82,26 @@ pub fn clip_to_bvh(clip: &Clip, rest: Option<&[Vec3]>) -> Result<String> {
     bvh::write(&skeleton, &channels, &motion)
 }
 
-/// The output format a path's extension names, or an error listing the formats.
-pub fn format_of(path: &Path) -> Result<String> {
-    let ext = crate::formats::extension(path).unwrap_or_default();
-    if EXTENSIONS.contains(&ext.as_str()) {
-        Ok(ext)
-    } else {
-        Err(Error::Invalid(format!(
-            "{}: unknown output format (expected .{})",
-            path.display(),
-            EXTENSIONS.join(", .")
-        )))
-    }
-}
-
 /// Encodes a clip in the format its path's extension names.
 pub fn encode(path: &Path, clip: &Clip, options: &ExportOptions) -> Result<Vec<u8>> {
     clip.validate()
         .map_err(|m| Error::Invalid(format!("{}: {m}", path.display())))?;
-    Ok(match format_of(path)?.as_str() {
-        "json" => clip.to_json().into_bytes(),
-        "bvh" => clip_to_bvh(clip, options.rest.as_deref())?.into_bytes(),
-        "npy" => npy::encode(clip),
-        "csv" => csv::encode(clip).into_bytes(),
-        "gif" => render2d::gif(clip)?,
-        "png" => {
+    Ok(match Format::of(path)? {
+        Format::Json => clip.to_json().into_bytes(),
+        Format::Bvh => clip_to_bvh(clip, options.rest.as_deref())?.into_bytes(),
+        Format::Glb => {
+            let (skeleton, motion, _) = fitted(clip, options.rest.as_deref())?;
+            gltf::write_glb(&skeleton, &motion)?
+        }
+        Format::Npy => npy::encode(clip),
+        Format::Csv => csv::encode(clip).into_bytes(),
+        Format::Gif => render2d::gif(clip)?,
+        Format::Png => {
             let every = options
                 .sheet_every
                 .unwrap_or_else(|| render2d::sheet_step(clip.frames(), 8));
             render2d::contact_sheet(clip, every)?
         }
-        _ => unreachable!("format_of only returns listed formats"),
     })
 }
 

@@ -10,6 +10,7 @@
 //! cells per row, showing every k-th frame (k chosen for 8 cells unless given).
 
 use crate::clip::Clip;
+use crate::render::palette;
 use crate::skeleton::{Side, side_of};
 use glam::{Vec2, Vec3};
 
@@ -24,8 +25,8 @@ const COLOURS: [[u8; 3]; 6] = [
     [255, 255, 255], // background
     [190, 190, 190], // ground
     [60, 64, 72],    // centre
-    [37, 99, 235],   // left
-    [234, 88, 12],   // right
+    palette::LEFT,
+    palette::RIGHT,
     [148, 163, 184], // timeline
 ];
 const BACKGROUND: u8 = 0;

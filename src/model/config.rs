@@ -12,19 +12,18 @@ use super::{Classifier, Critic, Discriminator, Generator};
 
 /// The model's sizes.
 ///
-/// Defaults follow PAPER-NOTES (the authors' code) where these 2 CPU cores can afford
+/// Defaults follow `../shared/docs/PAPER-NOTES.md` (the authors' code) where these 2
+/// CPU cores can afford
 /// them: latent 12, noise 64, generator LSTM 256, decoder 1024, critic 1024. The
 /// classifier and discriminator are smaller than the authors' (BiLSTM 256 each way,
 /// head 1024 on a 25,088-wide concatenation of all steps): they mean-pool the BiLSTM
 /// over time (any length, and a small head) and use 64 units each way and a 256-wide
 /// head. C and D run four times per generator step (real and fake clips each), so
-/// their width sets the cost of stage 2. `benches/model.rs` (flex backend, release,
-/// batch 32, T = 32, K = 11, D = 57, on 2 cores shared with another build, load
-/// about 3) measured one stage-2 iteration (1 D step + 2 G steps) at 0.74-0.79 s
-/// with these defaults, 2.35 s with the authors' C/D sizes, and 0.60 s with the
-/// generator LSTM halved to 128 as well (kept at the authors' 256: it is the
-/// method's core); 12,500 iterations take about 2.7 hours instead of 8. (Those were
-/// the step-by-step LSTMs; with the fused op, 0.36 s: BENCHMARKS.md.)
+/// their width sets the cost of stage 2: with the step-by-step LSTMs of the time
+/// (`benches/model.rs`, batch 32, T = 32), one stage-2 iteration took 0.74-0.79 s
+/// at these sizes, 2.35 s at the authors' C/D sizes, and 0.60 s with the generator
+/// LSTM halved to 128 as well (kept at the authors' 256: it is the method's core).
+/// Today's figures, with the fused LSTM, are in BENCHMARKS.md.
 #[derive(Config, Debug, PartialEq)]
 pub struct ModelConfig {
     /// Number of action classes K (the length of y).
@@ -161,7 +160,8 @@ impl ModelConfig {
     }
 }
 
-/// The training schedule and loss weights (PAPER-NOTES, "Losses and schedule").
+/// The training schedule and loss weights (`../shared/docs/PAPER-NOTES.md`, "Losses
+/// and schedule").
 #[derive(Config, Debug, PartialEq)]
 pub struct TrainConfig {
     /// Seeds burn's parameter init and every batch and noise draw.
@@ -226,8 +226,8 @@ pub struct TrainConfig {
     /// as both classes in only 11 of 55 pairs. D never sees these clips: no real clip
     /// carries a mixed label, so D would tell them apart by the label alone. Tried on
     /// HDM05 with 8 clips a step over the shipped schedule, it did not help: 10 and 11
-    /// of 55 pairs at weights 0.5 and 2.0 (FID 4.47 and 6.75 against the shipped
-    /// model's 4.11), so the shipped configs leave it off.
+    /// of 55 pairs at weights 0.5 and 2.0 (FID 4.47 and 6.75 against 4.11 for the same
+    /// schedule without it), so the shipped configs leave it off.
     #[config(default = 0)]
     pub mix_clips: usize,
     /// Weight of the mixtures' soft cycle loss (with `mix_clips` > 0).

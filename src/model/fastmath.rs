@@ -17,6 +17,39 @@ pub fn avx512() -> bool {
     avx2_fma() && std::is_x86_feature_detected!("avx512f")
 }
 
+/// `fn name(args) -> R` that runs `generic(args)` compiled for AVX-512, else for AVX2
+/// + FMA, where the CPU has them (else as compiled): one copy of the run-time
+/// dispatch for every kernel. `generic` must be `#[inline(always)]`, so each build
+/// gets its own code; it gives the same bits in each, for the reason at [`avx2_fma`].
+macro_rules! simd_dispatch {
+    ($(#[$meta:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) = $generic:path) => {
+        $(#[$meta])*
+        $vis fn $name($($arg: $ty),*) {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx512f,avx2,fma")]
+                unsafe fn avx512($($arg: $ty),*) {
+                    $generic($($arg),*)
+                }
+                #[target_feature(enable = "avx2,fma")]
+                unsafe fn avx2($($arg: $ty),*) {
+                    $generic($($arg),*)
+                }
+                if $crate::model::fastmath::avx512() {
+                    // SAFETY: the CPU has the features, checked just above.
+                    return unsafe { avx512($($arg),*) };
+                }
+                if $crate::model::fastmath::avx2_fma() {
+                    // SAFETY: the CPU has the features, checked just above.
+                    return unsafe { avx2($($arg),*) };
+                }
+            }
+            $generic($($arg),*)
+        }
+    };
+}
+pub(crate) use simd_dispatch;
+
 /// 1 / (1 + e^-x).
 #[inline(always)]
 pub fn sigmoid(x: f32) -> f32 {

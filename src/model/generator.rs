@@ -95,7 +95,7 @@ pub struct GeneratorOutput {
 }
 
 impl GeneratorConfig {
-    /// Decoder weights N(0, 0.02), biases 0 (PAPER-NOTES); LSTM see [`LstmConfig`].
+    /// Decoder weights N(0, 0.02), biases 0 (`../shared/docs/PAPER-NOTES.md`); LSTM see [`LstmConfig`].
     pub fn init(&self, device: &Device) -> Generator {
         let normal = Initializer::Normal {
             mean: 0.0,

@@ -2,7 +2,7 @@
 //!
 //! `burn::nn::Lstm` runs eight small matmuls per time step (one per gate and input);
 //! this layer runs two (input and recurrent, all four gates at once). It also puts
-//! the forget-gate bias at 1 (Jozefowicz et al. 2015; PAPER-NOTES), which
+//! the forget-gate bias at 1 (Jozefowicz et al. 2015; `../shared/docs/PAPER-NOTES.md`), which
 //! `burn::nn::Lstm` has no option for. The initial state is zero.
 //!
 //! On the CPU backend [`Lstm::forward`] runs the whole sequence as one fused op

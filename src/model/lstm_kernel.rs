@@ -17,10 +17,9 @@
 
 use rayon::prelude::*;
 
-#[cfg(target_arch = "x86_64")]
-use super::fastmath::{avx2_fma, avx512};
-use super::fastmath::{sigmoid, tanh};
-use super::matmul::{Mat, Parallelism, Src, matmul, product};
+use super::fastmath::simd_dispatch;
+use super::lstm_cell;
+use crate::matmul::{Mat, Parallelism, Src, matmul, product};
 
 /// Training batches are large enough to share between rayon's threads.
 const THREADS: Parallelism = Parallelism::Rayon(0);
@@ -184,51 +183,17 @@ struct Recurrence<'a> {
     order: &'a [usize],
 }
 
-/// The forward recurrence over one group of sequences, in place: gates [b*S, 4H]
-/// (the input projections on entry, the activations on return), out, cells and
-/// cells_tanh [b*S, H].
-fn forward_steps(
-    r: Recurrence<'_>,
-    gates: &mut [f32],
-    out: &mut [f32],
-    cells: &mut [f32],
-    cells_tanh: &mut [f32],
-) {
-    #[cfg(target_arch = "x86_64")]
-    if avx512() {
-        // SAFETY: the CPU has the features, checked just above.
-        return unsafe { forward_steps_avx512(r, gates, out, cells, cells_tanh) };
-    }
-    #[cfg(target_arch = "x86_64")]
-    if avx2_fma() {
-        // SAFETY: the CPU has both features, checked just above.
-        return unsafe { forward_steps_avx2(r, gates, out, cells, cells_tanh) };
-    }
-    forward_steps_any(r, gates, out, cells, cells_tanh)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx2,fma")]
-unsafe fn forward_steps_avx512(
-    r: Recurrence<'_>,
-    gates: &mut [f32],
-    out: &mut [f32],
-    cells: &mut [f32],
-    cells_tanh: &mut [f32],
-) {
-    forward_steps_any(r, gates, out, cells, cells_tanh)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn forward_steps_avx2(
-    r: Recurrence<'_>,
-    gates: &mut [f32],
-    out: &mut [f32],
-    cells: &mut [f32],
-    cells_tanh: &mut [f32],
-) {
-    forward_steps_any(r, gates, out, cells, cells_tanh)
+simd_dispatch! {
+    /// The forward recurrence over one group of sequences, in place: gates [b*S, 4H]
+    /// (the input projections on entry, the activations on return), out, cells and
+    /// cells_tanh [b*S, H].
+    fn forward_steps(
+        r: Recurrence<'_>,
+        gates: &mut [f32],
+        out: &mut [f32],
+        cells: &mut [f32],
+        cells_tanh: &mut [f32],
+    ) = forward_steps_any
 }
 
 /// [`forward_steps`] for whatever target features the caller was compiled with.
@@ -266,10 +231,7 @@ fn forward_steps_any(
         for b in 0..batch {
             let row = b * steps + t;
             let gate = &mut gates[row * g4..(row + 1) * g4];
-            activate(gate, h);
-            let (i, rest) = gate.split_at(h);
-            let (f, rest) = rest.split_at(h);
-            let (g, o) = rest.split_at(h);
+            lstm_cell::activate(gate);
             let at = row * h..(row + 1) * h;
             // The state before the step (zero at the first), then this step's.
             match previous {
@@ -277,14 +239,7 @@ fn forward_steps_any(
                 None => c_prev.fill(0.0),
             }
             let (c_row, tc_row) = (&mut cells[at.clone()], &mut cells_tanh[at.clone()]);
-            let out_row = &mut out[at];
-            for k in 0..h {
-                let c = f[k] * c_prev[k] + i[k] * g[k];
-                let tc = tanh(c);
-                c_row[k] = c;
-                tc_row[k] = tc;
-                out_row[k] = o[k] * tc;
-            }
+            lstm_cell::update(gate, &c_prev, c_row, tc_row, &mut out[at]);
         }
         previous = Some(t);
     }
@@ -394,42 +349,10 @@ struct TapeChunk<'a> {
     cells_tanh: &'a [f32],
 }
 
-/// The backward recurrence over one group of sequences: d_out [b*S, H] -> the
-/// pre-activation gate gradients d_gates [b*S, 4H].
-fn backward_steps(r: Recurrence<'_>, tape: TapeChunk<'_>, d_out: &[f32], d_gates: &mut [f32]) {
-    #[cfg(target_arch = "x86_64")]
-    if avx512() {
-        // SAFETY: the CPU has the features, checked just above.
-        return unsafe { backward_steps_avx512(r, tape, d_out, d_gates) };
-    }
-    #[cfg(target_arch = "x86_64")]
-    if avx2_fma() {
-        // SAFETY: the CPU has both features, checked just above.
-        return unsafe { backward_steps_avx2(r, tape, d_out, d_gates) };
-    }
-    backward_steps_any(r, tape, d_out, d_gates)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx2,fma")]
-unsafe fn backward_steps_avx512(
-    r: Recurrence<'_>,
-    tape: TapeChunk<'_>,
-    d_out: &[f32],
-    d_gates: &mut [f32],
-) {
-    backward_steps_any(r, tape, d_out, d_gates)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn backward_steps_avx2(
-    r: Recurrence<'_>,
-    tape: TapeChunk<'_>,
-    d_out: &[f32],
-    d_gates: &mut [f32],
-) {
-    backward_steps_any(r, tape, d_out, d_gates)
+simd_dispatch! {
+    /// The backward recurrence over one group of sequences: d_out [b*S, H] -> the
+    /// pre-activation gate gradients d_gates [b*S, 4H].
+    fn backward_steps(r: Recurrence<'_>, tape: TapeChunk<'_>, d_out: &[f32], d_gates: &mut [f32]) = backward_steps_any
 }
 
 /// [`backward_steps`] for whatever target features the caller was compiled with.
@@ -508,22 +431,5 @@ fn cell_backward(
         d_gates[2 * h + j] = dc * i * (1.0 - g * g);
         d_gates[3 * h + j] = dh * tc[j] * o * (1.0 - o);
         d_c[j] = dc * f;
-    }
-}
-
-/// sigmoid on the i, f, o gates and tanh on g, in place on one row [4H].
-#[inline(always)]
-fn activate(gate: &mut [f32], h: usize) {
-    let (ifg, o) = gate.split_at_mut(3 * h);
-    let (i_f, g) = ifg.split_at_mut(2 * h);
-    // Separate loops (not a chained iterator) so each one vectorises.
-    for v in i_f.iter_mut() {
-        *v = sigmoid(*v);
-    }
-    for v in o.iter_mut() {
-        *v = sigmoid(*v);
-    }
-    for v in g {
-        *v = tanh(*v);
     }
 }

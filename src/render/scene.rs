@@ -1,6 +1,7 @@
 //! Draw data for the skeleton view, built on the CPU from joint positions.
 
-use crate::skeleton::{Side, side_of};
+use super::palette;
+use crate::skeleton::side_of;
 use bytemuck::{Pod, Zeroable};
 use glam::Vec3;
 
@@ -32,16 +33,12 @@ pub struct Scene {
     pub background: [f32; 4],
 }
 
-pub const LEFT: [f32; 4] = [0.15, 0.39, 0.92, 1.0];
-pub const RIGHT: [f32; 4] = [0.92, 0.35, 0.05, 1.0];
-pub const CENTRE: [f32; 4] = [0.78, 0.80, 0.84, 1.0];
+/// The centre of the body, light on the view's dark background.
+const CENTRE: [u8; 3] = [199, 204, 214];
 
+/// A joint's colour by its body side (see [`palette`]).
 pub fn side_colour(name: &str) -> [f32; 4] {
-    match side_of(name) {
-        Side::Left => LEFT,
-        Side::Right => RIGHT,
-        Side::Centre => CENTRE,
-    }
+    palette::rgba(palette::side_rgb(side_of(name), CENTRE))
 }
 
 /// Bones and joints of one pose. `tint` scales the colours (a dimmer figure for the

@@ -1,57 +1,15 @@
-//! The studio window: state, persistence, layout, keyboard, and the screenshot mode.
+//! The studio window: its parts, what happens on a change, and the layout of the
+//! panels. What it remembers is in `state`, the keys in `keys`, the screenshot mode
+//! in `screenshot`.
 
 use super::engine::{Generated, Model};
-use super::{export_menu, latent_plot, mixer, player::Player, training::TrainingPanel};
+use super::real_clips::RealClipPicker;
+use super::screenshot::Screenshot;
+use super::state::{StudioOptions, Tab, UiState, shipped_models};
+use super::{export_menu, latent_plot, mixer, training::TrainingPanel};
 use crate::clip::Clip;
 use eframe::egui;
-use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
-
-/// What the studio remembers between runs.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(default)]
-pub struct UiState {
-    pub model_path: Option<PathBuf>,
-    pub mix: Vec<f32>,
-    pub blend: mixer::BlendState,
-    pub seed: u64,
-    pub frames: usize,
-    pub length_in_seconds: bool,
-    pub player: Player,
-    pub data_folder: Option<PathBuf>,
-}
-
-impl Default for UiState {
-    fn default() -> Self {
-        Self {
-            model_path: None,
-            mix: Vec::new(),
-            blend: mixer::BlendState { a: 0, b: 1, t: 0.5 },
-            seed: 7,
-            frames: 90,
-            length_in_seconds: false,
-            player: Player::default(),
-            data_folder: None,
-        }
-    }
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Tab {
-    Generate,
-    Train,
-}
-
-/// How the studio starts.
-#[derive(Debug, Clone, Default)]
-pub struct StudioOptions {
-    /// Open this checkpoint instead of the remembered or shipped one.
-    pub model: Option<PathBuf>,
-    /// Render a few frames, save a PNG of the window here and quit.
-    pub screenshot: Option<PathBuf>,
-    /// Ignore remembered state (tests, screenshots).
-    pub fresh: bool,
-}
 
 pub struct StudioApp {
     pub state: UiState,
@@ -61,31 +19,14 @@ pub struct StudioApp {
     pub current: Option<Generated>,
     pub others: Vec<Vec<[f64; 2]>>,
     pub real: Option<Clip>,
-    real_source: Option<super::real_clips::RealClips>,
-    real_class: String,
+    real_clips: RealClipPicker,
     pub error: Option<String>,
     pub notice: Option<String>,
     pub training: TrainingPanel,
     dirty: bool,
     /// The other-seed paths no longer match the clip.
     others_stale: bool,
-    screenshot: Option<(PathBuf, u32)>,
-    screenshot_done: std::sync::Arc<std::sync::atomic::AtomicBool>,
-}
-
-/// Checkpoints shipped in `assets/`, the first the default.
-pub fn shipped_models() -> Vec<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
-    let mut found: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .map(|rd| {
-            rd.filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|p| p.extension().is_some_and(|e| e == "ckpt"))
-                .collect()
-        })
-        .unwrap_or_default();
-    // hdm05 first: it is the default model.
-    found.sort_by_key(|p| (!p.to_string_lossy().contains("hdm05"), p.clone()));
-    found
+    screenshot: Option<Screenshot>,
 }
 
 impl StudioApp {
@@ -100,7 +41,7 @@ impl StudioApp {
                 .and_then(|s| eframe::get_value::<UiState>(s, eframe::APP_KEY))
                 .unwrap_or_default()
         };
-        let mut app = Self::with_state(state, options.screenshot.map(|p| (p, 0)));
+        let mut app = Self::with_state(state, options.screenshot);
         let path = options
             .model
             .or_else(|| app.state.model_path.clone().filter(|p| p.is_file()))
@@ -112,7 +53,7 @@ impl StudioApp {
     }
 
     /// A studio with no window behind it (tests drive it through egui_kittest).
-    pub fn with_state(state: UiState, screenshot: Option<(PathBuf, u32)>) -> Self {
+    pub fn with_state(state: UiState, screenshot: Option<PathBuf>) -> Self {
         Self {
             state,
             tab: Tab::Generate,
@@ -121,15 +62,13 @@ impl StudioApp {
             current: None,
             others: Vec::new(),
             real: None,
-            real_source: None,
-            real_class: String::new(),
+            real_clips: RealClipPicker::default(),
             error: None,
             notice: None,
             training: TrainingPanel::default(),
             dirty: true,
             others_stale: true,
-            screenshot,
-            screenshot_done: Default::default(),
+            screenshot: screenshot.map(Screenshot::new),
         }
     }
 
@@ -183,8 +122,7 @@ impl StudioApp {
         match super::real_clips::RealClips::load(folder) {
             Ok(source) => {
                 self.state.data_folder = Some(folder.to_path_buf());
-                self.real_source = Some(source);
-                self.real_class.clear();
+                self.real_clips.set_source(source);
                 self.refresh_real_clip();
             }
             Err(e) => self.error = Some(format!("Data set folder: {e}")),
@@ -262,56 +200,10 @@ impl StudioApp {
             .map(|(i, _)| i)
             .unwrap_or(0);
         let class = model.classes().get(main).cloned().unwrap_or_default();
-        if self
-            .real_source
-            .as_ref()
-            .is_none_or(|s| &s.folder != folder)
-        {
-            // Loading parses (or reads the cache of) the whole data set: only when
-            // the folder changes, never on a slider move.
-            match super::real_clips::RealClips::load(folder) {
-                Ok(source) => self.real_source = Some(source),
-                Err(e) => {
-                    self.error = Some(format!("Real clips: {e}"));
-                    self.state.data_folder = None;
-                    self.real_source = None;
-                    self.real = None;
-                    return;
-                }
-            }
-            self.real_class.clear();
-        }
-        if class != self.real_class {
-            self.real = self.real_source.as_ref().and_then(|s| s.clip_for(&class));
-            self.real_class = class;
-        }
-    }
-
-    fn keyboard(&mut self, ctx: &egui::Context) {
-        if ctx.egui_wants_keyboard_input() {
-            return;
-        }
-        let (space, r, left, right) = ctx.input(|i| {
-            (
-                i.key_pressed(egui::Key::Space),
-                i.key_pressed(egui::Key::R),
-                i.key_pressed(egui::Key::ArrowLeft),
-                i.key_pressed(egui::Key::ArrowRight),
-            )
-        });
-        if space {
-            self.state.player.playing = !self.state.player.playing;
-        }
-        if r {
-            self.reseed();
-        }
-        if let Some(g) = &self.current {
-            if left {
-                self.state.player.step(&g.clip, -1);
-            }
-            if right {
-                self.state.player.step(&g.clip, 1);
-            }
+        if let Err(e) = self.real_clips.update(folder, &class, &mut self.real) {
+            self.error = Some(format!("Real clips: {e}"));
+            self.state.data_folder = None;
+            self.real = None;
         }
     }
 
@@ -506,49 +398,8 @@ impl eframe::App for StudioApp {
         {
             ctx.request_repaint();
         }
-        self.screenshot_step(ctx);
-    }
-}
-
-impl StudioApp {
-    /// Screenshot mode: let a few frames render, ask for a screenshot, save it from
-    /// the callback, then close the window.
-    fn screenshot_step(&mut self, ctx: &egui::Context) {
-        let Some((path, frames)) = &mut self.screenshot else {
-            return;
-        };
-        *frames += 1;
-        ctx.request_repaint();
-        if *frames == 10 {
-            let path = path.clone();
-            let done = self.screenshot_done.clone();
-            let repaint = ctx.clone();
-            let callback = egui::ScreenshotCallback::new(move |image| {
-                match save_png(&path, &image) {
-                    Ok(()) => eprintln!("saved {}", path.display()),
-                    Err(e) => eprintln!("error: screenshot not saved: {e}"),
-                }
-                done.store(true, std::sync::atomic::Ordering::SeqCst);
-                repaint.request_repaint();
-            });
-            ctx.send_viewport_cmd(egui::ViewportCommand::Screenshot(callback));
-        }
-        if self
-            .screenshot_done
-            .load(std::sync::atomic::Ordering::SeqCst)
-        {
-            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+        if let Some(shot) = &mut self.screenshot {
+            shot.step(ctx);
         }
     }
-}
-
-fn save_png(path: &Path, image: &egui::ColorImage) -> Result<(), String> {
-    let [w, h] = image.size;
-    let bytes: Vec<u8> = image.pixels.iter().flat_map(|c| c.to_array()).collect();
-    let img = image::RgbaImage::from_raw(w as u32, h as u32, bytes)
-        .ok_or("screenshot buffer has the wrong size")?;
-    let mut png = std::io::Cursor::new(Vec::new());
-    img.write_to(&mut png, image::ImageFormat::Png)
-        .map_err(|e| e.to_string())?;
-    crate::error::write_atomic(path, png.get_ref()).map_err(|e| e.to_string())
 }

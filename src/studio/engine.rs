@@ -2,8 +2,12 @@
 //! with its latent path in 2-D. The panels see only this, never the networks.
 
 use crate::clip::Clip;
-use crate::sample::{SampleRequest, Sampler};
+use crate::sample::Sampler;
 use std::path::{Path, PathBuf};
+
+/// The rate of the studio's clips, whatever the model's own: what the tools clips are
+/// exported to play at (frames between the model's are decoded from its latent path).
+pub const CLIP_FPS: f32 = 30.0;
 
 /// A generated clip, and its latent path projected to the model's fixed 2-D plane.
 #[derive(Debug, Clone)]
@@ -39,8 +43,9 @@ impl Model {
         self.sampler.classes()
     }
 
+    /// Frames per second of the clips it makes ([`CLIP_FPS`]).
     pub fn fps(&self) -> f32 {
-        self.sampler.data.fps
+        CLIP_FPS
     }
 
     /// Rest offsets of the data set's skeleton, for BVH export.
@@ -51,7 +56,7 @@ impl Model {
     pub fn generate(&self, mix: &[f32], frames: usize, seed: u64) -> Result<Generated, String> {
         let out = self
             .sampler
-            .sample(mix, frames, seed)
+            .sample_at(mix, frames, CLIP_FPS, seed)
             .map_err(|e| e.to_string())?;
         let latent_2d = self.pca.project_path(&out.latent);
         Ok(Generated {
@@ -60,23 +65,13 @@ impl Model {
         })
     }
 
-    /// Latent paths of other seeds, for context in the plot: one batched pass.
+    /// Latent paths of other seeds, for context in the plot.
     pub fn other_paths(&self, mix: &[f32], frames: usize, seeds: &[u64]) -> Vec<Vec<[f64; 2]>> {
-        let requests: Vec<SampleRequest> = seeds
+        seeds
             .iter()
-            .map(|&seed| SampleRequest {
-                mix: mix.to_vec(),
-                seed,
-            })
-            .collect();
-        self.sampler
-            .sample_batch(&requests, frames)
-            .map(|outs| {
-                outs.iter()
-                    .map(|o| self.pca.project_path(&o.latent))
-                    .collect()
-            })
-            .unwrap_or_default()
+            .filter_map(|&seed| self.sampler.sample_at(mix, frames, CLIP_FPS, seed).ok())
+            .map(|out| self.pca.project_path(&out.latent))
+            .collect()
     }
 }
 
@@ -137,28 +132,19 @@ impl Pca {
                 }
             }
         }
-        // Power iteration with deflation: two axes of a small (L x L) matrix.
-        let mut axes = [unit(0), unit(1)];
-        for k in 0..2 {
-            let mut v: Vec<f64> = (0..dim).map(|i| 1.0 + i as f64 * 0.01).collect();
-            for _ in 0..200 {
-                let mut w: Vec<f64> = (0..dim)
-                    .map(|i| (0..dim).map(|j| cov[i][j] * v[j]).sum())
-                    .collect();
-                if k == 1 {
-                    let d: f64 = w.iter().zip(&axes[0]).map(|(a, b)| a * b).sum();
-                    for (wi, ai) in w.iter_mut().zip(&axes[0]) {
-                        *wi -= d * ai;
-                    }
-                }
-                let norm = w.iter().map(|x| x * x).sum::<f64>().sqrt();
-                if norm < 1e-12 {
-                    break;
-                }
-                v = w.iter().map(|x| x / norm).collect();
-            }
-            axes[k] = v;
-        }
+        // The two leading eigenvectors of the (L x L) covariance, each turned to point
+        // along (1, 1.01, 1.02, ...) so that a path keeps its orientation from one
+        // model load to the next.
+        let eigen = nalgebra::DMatrix::from_fn(dim, dim, |i, j| cov[i][j]).symmetric_eigen();
+        let mut order: Vec<usize> = (0..dim).collect();
+        order.sort_by(|&a, &b| eigen.eigenvalues[b].total_cmp(&eigen.eigenvalues[a]));
+        let axis = |k: usize| {
+            let v = eigen.eigenvectors.column(order[k]);
+            let along: f64 = (0..dim).map(|i| v[i] * (1.0 + i as f64 * 0.01)).sum();
+            let sign = if along < 0.0 { -1.0 } else { 1.0 };
+            (0..dim).map(|i| sign * v[i]).collect::<Vec<f64>>()
+        };
+        let axes = [axis(0), axis(1)];
         Self { dim, mean, axes }
     }
 

@@ -2,32 +2,23 @@
 //! dialog; `write` is what happens with the path picked, for the status line.
 
 use crate::clip::Clip;
-use crate::export::{self, ExportOptions};
+use crate::export::{self, ExportOptions, Format};
 use eframe::egui;
 use std::path::{Path, PathBuf};
-
-const FORMATS: [(&str, &str); 6] = [
-    ("BVH (Blender, MotionBuilder)", "bvh"),
-    ("Clip JSON", "json"),
-    ("NumPy .npy", "npy"),
-    ("CSV", "csv"),
-    ("Animated GIF", "gif"),
-    ("PNG contact sheet", "png"),
-];
 
 /// The menu and its save dialog: the path the user picked (with the format's
 /// extension added when the name has none), or `None`.
 pub fn ui(ui: &mut egui::Ui) -> Option<PathBuf> {
     let mut chosen = None;
     ui.menu_button("Export", |ui| {
-        for (label, ext) in FORMATS {
-            if ui.button(label).clicked() {
-                chosen = Some(ext);
+        for format in Format::ALL {
+            if ui.button(format.label()).clicked() {
+                chosen = Some(format);
                 ui.close();
             }
         }
     });
-    let ext = chosen?;
+    let ext = chosen?.extension();
     let path = rfd::FileDialog::new()
         .set_file_name(format!("clip.{ext}"))
         .add_filter(ext, &[ext])

@@ -5,13 +5,17 @@
 pub mod app;
 pub mod engine;
 pub mod export_menu;
+mod keys;
 pub mod latent_plot;
 pub mod mixer;
 pub mod player;
 pub mod real_clips;
+mod screenshot;
+pub mod state;
 pub mod training;
 
-pub use app::{StudioApp, StudioOptions, UiState};
+pub use app::StudioApp;
+pub use state::{StudioOptions, Tab, UiState};
 
 /// Opens the studio window and runs it until it is closed.
 pub fn run(options: StudioOptions) -> Result<(), String> {

@@ -101,7 +101,7 @@ impl TrainingPanel {
                 }
                 TrainEvent::Cancelled => self.status = Some(Ok("Stopped.".into())),
                 TrainEvent::Failed(e) => self.status = Some(Err(format!("Training failed: {e}"))),
-                TrainEvent::Started { .. } | TrainEvent::Sample { .. } => {}
+                TrainEvent::Started { .. } => {}
             }
         }
         if any {

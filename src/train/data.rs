@@ -1,56 +1,18 @@
-//! Training data as the model sees it: normalised clips, and seeded random batches.
-//!
-//! Every random draw of training and sampling goes through [`TrainRng`], a seeded
-//! xoshiro256++ generator from `rand`, so results never depend on burn's global RNG.
+//! Training data as the model sees it: the train split's clips, normalised with
+//! statistics fitted on them alone, and seeded random batches of windows and frames.
 
 use burn::prelude::*;
-use rand::rngs::Xoshiro256PlusPlus;
-use rand::{RngExt, SeedableRng};
+use rand::RngExt;
 
-use super::ModelError;
-
-/// The seeded RNG behind every batch, noise and h_0 draw (portable and reproducible).
-pub type TrainRng = Xoshiro256PlusPlus;
-
-/// A [`TrainRng`] from a seed.
-pub fn seeded_rng(seed: u64) -> TrainRng {
-    TrainRng::seed_from_u64(seed)
-}
-
-/// `n` draws of U(lo, hi).
-pub fn uniform(rng: &mut TrainRng, n: usize, lo: f32, hi: f32) -> Vec<f32> {
-    (0..n).map(|_| rng.random_range(lo..hi)).collect()
-}
-
-/// `n` draws of N(0, 1) (Box-Muller, so no extra crate and no version drift).
-pub fn standard_normal(rng: &mut TrainRng, n: usize) -> Vec<f32> {
-    let mut out = Vec::with_capacity(n + 1);
-    while out.len() < n {
-        // u1 in (0, 1] so the log is finite.
-        let u1: f64 = 1.0 - rng.random::<f64>();
-        let u2: f64 = rng.random::<f64>();
-        let r = (-2.0 * u1.ln()).sqrt();
-        let theta = std::f64::consts::TAU * u2;
-        out.push((r * theta.cos()) as f32);
-        out.push((r * theta.sin()) as f32);
-    }
-    out.truncate(n);
-    out
-}
-
-/// Rows of one-hot labels: [labels.len(), classes].
-pub fn one_hot(labels: &[usize], classes: usize, device: &Device) -> Tensor<2> {
-    let mut data = vec![0.0f32; labels.len() * classes];
-    for (row, &label) in labels.iter().enumerate() {
-        data[row * classes + label] = 1.0;
-    }
-    Tensor::from_data(TensorData::new(data, [labels.len(), classes]), device)
-}
+use crate::checkpoint::DataInfo;
+use crate::dataset::{Dataset, Normalisation, Split, features};
+use crate::model::ModelError;
+use crate::rng::SeededRng;
 
 /// One clip of normalised features.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrainClip {
-    /// Class index into [`TrainingSet::class_names`].
+    /// Class index into the set's `info.class_names`.
     pub class: usize,
     /// Number of frames.
     pub frames: usize,
@@ -58,26 +20,15 @@ pub struct TrainClip {
     pub features: Vec<f32>,
 }
 
-/// Everything training needs, and what a checkpoint keeps so that it alone can
-/// generate (normalisation, classes, skeleton, frame rate).
+/// Everything training needs: normalised clips, and the [`DataInfo`] (classes,
+/// normalisation, skeleton, frame rate) a checkpoint keeps so that it alone can
+/// generate.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrainingSet {
     /// Normalised features, one clip each.
     pub clips: Vec<TrainClip>,
-    /// Pose feature size D.
-    pub dim: usize,
-    /// Class names; a clip's `class` indexes this.
-    pub class_names: Vec<String>,
-    /// Per-dimension mean of the raw features (length D).
-    pub norm_mean: Vec<f32>,
-    /// Per-dimension std of the raw features (length D).
-    pub norm_std: Vec<f32>,
-    /// Frames per second.
-    pub fps: f32,
-    /// Joint names of the skeleton the features describe.
-    pub joint_names: Vec<String>,
-    /// Parent index of each joint (-1 for the root).
-    pub joint_parents: Vec<i32>,
+    /// What the model learns of the data; `info.norm` normalised `clips`.
+    pub info: DataInfo,
 }
 
 /// A batch of windows.
@@ -99,9 +50,37 @@ pub struct FrameBatch {
 }
 
 impl TrainingSet {
-    /// Builds a set from raw (not normalised) clips: computes the per-dimension mean and
-    /// std over all frames (std floored at 1e-4 so constant dimensions stay finite) and
-    /// normalises every clip with them.
+    /// The training set of a data set's train split (the model's statistics come from
+    /// it alone): clips shorter than the window held on their last pose (see
+    /// [`features::pad_by_holding`]), the rest offsets from the data set's first train
+    /// clip.
+    pub fn from_dataset(ds: &Dataset, window: usize) -> Result<Self, ModelError> {
+        let dim = ds.dim();
+        let clips = ds
+            .split(Split::Train)
+            .map(|s| {
+                let features = features::pad_by_holding(&s.features, dim, window);
+                TrainClip {
+                    class: s.class,
+                    frames: features.len() / dim,
+                    features,
+                }
+            })
+            .collect();
+        let mut set = Self::from_features(
+            clips,
+            dim,
+            ds.classes.clone(),
+            ds.config.fps,
+            ds.joints.clone(),
+            ds.parents.clone(),
+        )?;
+        set.info.rest_offsets = ds.rest_offsets().iter().map(|v| v.to_array()).collect();
+        Ok(set)
+    }
+
+    /// Builds a set from raw (not normalised) clips: fits the [`Normalisation`] over
+    /// all their frames and normalises every clip with it.
     pub fn from_features(
         raw: Vec<TrainClip>,
         dim: usize,
@@ -110,63 +89,50 @@ impl TrainingSet {
         joint_names: Vec<String>,
         joint_parents: Vec<i32>,
     ) -> Result<Self, ModelError> {
-        let mut sum = vec![0.0f64; dim];
-        let mut sum_sq = vec![0.0f64; dim];
-        let mut count = 0usize;
-        for clip in &raw {
-            if dim == 0 || clip.features.len() != clip.frames * dim {
-                return Err(ModelError::Data(format!(
-                    "a clip holds {} values, not frames ({}) * dim ({dim})",
-                    clip.features.len(),
-                    clip.frames
-                )));
-            }
-            for frame in clip.features.chunks(dim) {
-                for (k, &v) in frame.iter().enumerate() {
-                    sum[k] += v as f64;
-                    sum_sq[k] += (v as f64) * (v as f64);
-                }
-            }
-            count += clip.frames;
-        }
-        if count == 0 {
-            return Err(ModelError::Data("the training set has no frames".into()));
-        }
-        let n = count as f64;
-        let norm_mean: Vec<f32> = sum.iter().map(|s| (s / n) as f32).collect();
-        let norm_std: Vec<f32> = sum_sq
+        if let Some(clip) = raw
             .iter()
-            .zip(&sum)
-            .map(|(sq, s)| ((sq / n - (s / n).powi(2)).max(0.0).sqrt() as f32).max(1e-4))
-            .collect();
+            .find(|c| dim == 0 || c.features.len() != c.frames * dim)
+        {
+            return Err(ModelError::Data(format!(
+                "a clip holds {} values, not frames ({}) * dim ({dim})",
+                clip.features.len(),
+                clip.frames
+            )));
+        }
+        let frames = raw.iter().flat_map(|c| c.features.chunks(dim));
+        let norm = Normalisation::fit(frames, dim)
+            .ok_or_else(|| ModelError::Data("the training set has no frames".into()))?;
         let clips = raw
             .into_iter()
             .map(|mut clip| {
-                for frame in clip.features.chunks_mut(dim) {
-                    for (k, v) in frame.iter_mut().enumerate() {
-                        *v = (*v - norm_mean[k]) / norm_std[k];
-                    }
-                }
+                norm.normalise(&mut clip.features);
                 clip
             })
             .collect();
         let set = TrainingSet {
             clips,
-            dim,
-            class_names,
-            norm_mean,
-            norm_std,
-            fps,
-            joint_names,
-            joint_parents,
+            info: DataInfo {
+                dim,
+                class_names,
+                norm,
+                fps,
+                joint_names,
+                joint_parents,
+                rest_offsets: Vec::new(),
+            },
         };
         set.validate()?;
         Ok(set)
     }
 
+    /// Pose feature size D.
+    pub fn dim(&self) -> usize {
+        self.info.dim
+    }
+
     /// Number of classes K.
     pub fn classes(&self) -> usize {
-        self.class_names.len()
+        self.info.classes()
     }
 
     /// The root mean square of x_{t+1} - x_t over every pair of consecutive frames of
@@ -174,7 +140,7 @@ impl TrainingSet {
     pub fn velocity_rms(&self) -> f64 {
         let (mut sum, mut n) = (0.0f64, 0usize);
         for clip in &self.clips {
-            let frames: Vec<&[f32]> = clip.features.chunks(self.dim).collect();
+            let frames: Vec<&[f32]> = clip.features.chunks(self.dim()).collect();
             for pair in frames.windows(2) {
                 for (a, b) in pair[0].iter().zip(pair[1]) {
                     sum += ((b - a) as f64).powi(2);
@@ -188,19 +154,20 @@ impl TrainingSet {
     /// Checks the invariants the batch samplers rely on.
     pub fn validate(&self) -> Result<(), ModelError> {
         let bad = |m: String| Err(ModelError::Data(m));
-        if self.dim == 0 || self.clips.is_empty() || self.class_names.is_empty() {
+        let info = &self.info;
+        if info.dim == 0 || self.clips.is_empty() || info.class_names.is_empty() {
             return bad("the training set needs clips, classes and dim >= 1".into());
         }
-        if self.norm_mean.len() != self.dim || self.norm_std.len() != self.dim {
-            return bad(format!("norm mean/std must have length dim = {}", self.dim));
+        if !info.norm.is_usable(info.dim) {
+            return bad(format!(
+                "the normalisation needs a finite mean and a positive std for each of the {} dimensions",
+                info.dim
+            ));
         }
-        if self.norm_std.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
-            return bad("norm std must be finite and positive".into());
+        if !(info.fps.is_finite() && info.fps > 0.0) {
+            return bad(format!("fps must be positive, got {}", info.fps));
         }
-        if !(self.fps.is_finite() && self.fps > 0.0) {
-            return bad(format!("fps must be positive, got {}", self.fps));
-        }
-        if self.joint_names.len() != self.joint_parents.len() {
+        if info.joint_names.len() != info.joint_parents.len() {
             return bad("joint names and parents differ in length".into());
         }
         for (i, clip) in self.clips.iter().enumerate() {
@@ -211,7 +178,7 @@ impl TrainingSet {
                     self.classes()
                 ));
             }
-            if clip.frames == 0 || clip.features.len() != clip.frames * self.dim {
+            if clip.frames == 0 || clip.features.len() != clip.frames * self.dim() {
                 return bad(format!(
                     "clip {i}: {} values for {} frames",
                     clip.features.len(),
@@ -231,10 +198,11 @@ impl TrainingSet {
         &self,
         batch: usize,
         window: usize,
-        rng: &mut TrainRng,
+        rng: &mut SeededRng,
         device: &Device,
     ) -> Batch {
-        let mut data = Vec::with_capacity(batch * window * self.dim);
+        let dim = self.dim();
+        let mut data = Vec::with_capacity(batch * window * dim);
         let mut labels = Vec::with_capacity(batch);
         for _ in 0..batch {
             let clip = &self.clips[rng.random_range(0..self.clips.len())];
@@ -245,28 +213,29 @@ impl TrainingSet {
             };
             for t in 0..window {
                 let frame = (start + t).min(clip.frames - 1);
-                data.extend_from_slice(&clip.features[frame * self.dim..(frame + 1) * self.dim]);
+                data.extend_from_slice(&clip.features[frame * dim..(frame + 1) * dim]);
             }
             labels.push(clip.class);
         }
         Batch {
-            poses: Tensor::from_data(TensorData::new(data, [batch, window, self.dim]), device),
+            poses: Tensor::from_data(TensorData::new(data, [batch, window, dim]), device),
             labels,
         }
     }
 
     /// `n` single frames, each from a random clip at a random time (stage 1).
-    pub fn sample_frames(&self, n: usize, rng: &mut TrainRng, device: &Device) -> FrameBatch {
-        let mut data = Vec::with_capacity(n * self.dim);
+    pub fn sample_frames(&self, n: usize, rng: &mut SeededRng, device: &Device) -> FrameBatch {
+        let dim = self.dim();
+        let mut data = Vec::with_capacity(n * dim);
         let mut labels = Vec::with_capacity(n);
         for _ in 0..n {
             let clip = &self.clips[rng.random_range(0..self.clips.len())];
             let frame = rng.random_range(0..clip.frames);
-            data.extend_from_slice(&clip.features[frame * self.dim..(frame + 1) * self.dim]);
+            data.extend_from_slice(&clip.features[frame * dim..(frame + 1) * dim]);
             labels.push(clip.class);
         }
         FrameBatch {
-            poses: Tensor::from_data(TensorData::new(data, [n, self.dim]), device),
+            poses: Tensor::from_data(TensorData::new(data, [n, dim]), device),
             labels,
         }
     }

@@ -5,77 +5,20 @@
 //! bidirectional GAN game of eq. 5 with the decoder frozen. Each step returns its losses
 //! as plain numbers, or an error if one of them is NaN or infinite.
 
-pub mod checkpoint;
 pub mod data;
 pub mod run_config;
+pub mod save;
 pub mod session;
 pub mod stage1;
 pub mod stage2;
-
-use std::path::PathBuf;
 
 use burn::module::{ModuleVisitor, Param};
 use burn::optim::{AdamConfig, ModuleOptimizer};
 use burn::prelude::*;
 
-use crate::model::{ModelConfig, Networks, TrainConfig};
-pub use data::{Batch, FrameBatch, TrainClip, TrainRng, TrainingSet, seeded_rng};
-
-/// What model training, checkpoints and sampling fail with.
-#[derive(Debug, thiserror::Error)]
-pub enum ModelError {
-    /// The training data do not fit together.
-    #[error("training data: {0}")]
-    Data(String),
-    /// A configuration is unusable.
-    #[error("configuration: {0}")]
-    Config(String),
-    /// A loss became NaN or infinite; training must stop.
-    #[error("{stage} step {step}: loss `{name}` is {value} (not finite); stopping")]
-    NonFinite {
-        /// "stage1" or "stage2".
-        stage: &'static str,
-        /// The trainer's step counter when it happened.
-        step: u64,
-        /// Which loss.
-        name: &'static str,
-        /// Its value.
-        value: f32,
-    },
-    /// A loss grew past [`DIVERGED`]: the run blew up (a learning rate far too high)
-    /// even though every number is still finite; training must stop.
-    #[error(
-        "{stage} step {step}: loss `{name}` is {value:e}, beyond {DIVERGED:e}: training diverged \
-         (is the learning rate too high?); stopping"
-    )]
-    Diverged {
-        /// "stage1" or "stage2".
-        stage: &'static str,
-        /// The trainer's step counter when it happened.
-        step: u64,
-        /// Which loss.
-        name: &'static str,
-        /// Its value.
-        value: f32,
-    },
-    /// A checkpoint could not be written or read.
-    #[error("checkpoint {}: {message}", path.display())]
-    Checkpoint {
-        /// The file.
-        path: PathBuf,
-        /// What went wrong.
-        message: String,
-    },
-    /// A sampling request is out of range.
-    #[error("sampling: {0}")]
-    Sample(String),
-}
-
-/// The largest loss magnitude a run may report. The losses are means over z-scored
-/// features and a latent in [-1, 1]^L, and stay within a few hundred in healthy runs;
-/// with a learning rate of 1e6 they reached 1e29 at the first step yet stayed finite,
-/// and the run went on to overwrite its good checkpoint with the wreck.
-pub const DIVERGED: f32 = 1e10;
+use crate::model::{DIVERGED, ModelConfig, ModelError, Networks, TrainConfig};
+use crate::rng::{SeededRng, seeded_rng};
+pub use data::{Batch, FrameBatch, TrainClip, TrainingSet};
 
 /// Named losses (and metrics) of one step, in a fixed order.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -197,15 +140,6 @@ impl Trainer {
         &self.device
     }
 
-    /// A sampler of the current generator (for previews during training).
-    pub fn sampler(&self, data: &checkpoint::DataInfo) -> crate::sample::Sampler {
-        crate::sample::Sampler::from_generator(
-            self.nets.generator.clone(),
-            self.model.clone(),
-            data.clone(),
-        )
-    }
-
     /// The stage the next step belongs to.
     pub fn stage(&self) -> Stage {
         if self.step < self.config.stage1_steps as u64 {
@@ -227,7 +161,7 @@ impl Trainer {
 
     /// The RNG of step `step`: seeded from the run's seed and the step alone, so a run
     /// resumed from a checkpoint draws exactly what the uninterrupted run would have.
-    pub fn step_rng(&self, step: u64) -> TrainRng {
+    pub fn step_rng(&self, step: u64) -> SeededRng {
         // SplitMix64 of (seed, step): neighbouring steps get unrelated streams.
         let mut z = self.config.seed ^ step.wrapping_mul(0x9E37_79B9_7F4A_7C15);
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);

@@ -10,13 +10,11 @@
 //! `TrainingSession` runs `run` on its own thread, streams `TrainEvent`s through a
 //! channel, can be paused and cancelled, and turns a panic into a `Failed` event.
 
-use super::checkpoint::{Checkpoint, DataInfo};
-use super::data::{TrainClip, TrainingSet};
+use super::Trainer;
+use super::data::TrainingSet;
 use super::run_config::RunConfig;
-use super::{ModelError, Trainer};
-use crate::clip::Clip;
-use crate::dataset::{Dataset, Split, features};
-use crate::sample::Sampler;
+use crate::checkpoint::Checkpoint;
+use crate::dataset::Dataset;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -56,10 +54,6 @@ pub enum TrainEvent {
         losses: Vec<(String, f32)>,
         elapsed: f64,
     },
-    /// A clip from the current generator, made at each checkpoint.
-    Sample {
-        clip: Box<Clip>,
-    },
     Checkpoint {
         path: PathBuf,
         step: usize,
@@ -90,31 +84,6 @@ impl Control {
     fn cancelled(&self) -> bool {
         self.cancel.load(Ordering::SeqCst)
     }
-}
-
-/// The training set of a data set's train split: un-normalised features, clips
-/// shorter than the window held on their last pose (see `features::pad_by_holding`).
-pub fn training_set(ds: &Dataset, window: usize) -> Result<TrainingSet, ModelError> {
-    let dim = ds.dim();
-    let clips = ds
-        .split(Split::Train)
-        .map(|s| {
-            let features = features::pad_by_holding(&s.features, dim, window);
-            TrainClip {
-                class: s.class,
-                frames: features.len() / dim,
-                features,
-            }
-        })
-        .collect();
-    TrainingSet::from_features(
-        clips,
-        dim,
-        ds.classes.clone(),
-        ds.config.fps,
-        ds.joints.clone(),
-        ds.parents.clone(),
-    )
 }
 
 /// (stage-1 steps, stage-2 steps) for a total, in the config's proportion.
@@ -150,7 +119,7 @@ fn open_log(path: &Path, resume_at: Option<u64>) -> Result<std::fs::File, String
             step.zip(resume_at).is_some_and(|(s, at)| s <= at)
         })
         .collect();
-    crate::error::write_atomic(path, kept.as_bytes()).map_err(|e| e.to_string())?;
+    crate::fs::write_atomic(path, kept.as_bytes()).map_err(|e| e.to_string())?;
     std::fs::OpenOptions::new()
         .append(true)
         .open(path)
@@ -177,10 +146,8 @@ pub fn run(
         config.train.stage2_steps = s2;
     }
     let ds = Dataset::load(&request.data, &config.data).map_err(|e| e.to_string())?;
-    let set = training_set(&ds, config.train.window).map_err(|e| e.to_string())?;
-    let mut data_info = DataInfo::from_training_set(&set);
-    data_info.rest_offsets = ds.rest_offsets().iter().map(|v| v.to_array()).collect();
-    let mut model = config.model_config(set.classes(), set.dim)?;
+    let set = TrainingSet::from_dataset(&ds, config.train.window).map_err(|e| e.to_string())?;
+    let mut model = config.model_config(set.classes(), set.dim())?;
     if model.velocity_scale == 0.0 {
         // Measured, so the same data give the same value and --resume finds it again.
         model.velocity_scale = 1.0 / set.velocity_rms().max(1e-6);
@@ -199,8 +166,7 @@ pub fn run(
     let mut trainer = if request.resume {
         let c = Checkpoint::read(&checkpoint).map_err(|e| e.to_string())?;
         c.expect_model(&model).map_err(|e| e.to_string())?;
-        if c.header.data.class_names != data_info.class_names || c.header.data.dim != data_info.dim
-        {
+        if c.header.data.class_names != set.info.class_names || c.header.data.dim != set.info.dim {
             return Err(format!(
                 "{}: trained on other data (classes {:?}), cannot resume on {}",
                 checkpoint.display(),
@@ -208,21 +174,21 @@ pub fn run(
                 request.data.display()
             ));
         }
-        let mut t = c.into_trainer(&device).map_err(|e| e.to_string())?;
+        let mut t = Trainer::resume(c, &device).map_err(|e| e.to_string())?;
         // The schedule of this request (more steps, say) applies from here on.
         t.config = config.train.clone();
         t
     } else {
         Trainer::new(model, config.train.clone(), &device).map_err(|e| e.to_string())?
     };
-    crate::error::write_atomic(&request.out.join(CONFIG_FILE), config.to_toml().as_bytes())
+    crate::fs::write_atomic(&request.out.join(CONFIG_FILE), config.to_toml().as_bytes())
         .map_err(|e| e.to_string())?;
 
     let (s1, s2) = (config.train.stage1_steps, config.train.stage2_steps);
     let total = s1 + s2;
     emit(TrainEvent::Started {
         total,
-        classes: set.class_names.clone(),
+        classes: set.info.class_names.clone(),
         clips: set.clips.len(),
     });
     let log_path = request.out.join(LOG_FILE);
@@ -230,25 +196,12 @@ pub fn run(
     let started = Instant::now();
     let save = |trainer: &Trainer, emit: &mut dyn FnMut(TrainEvent)| -> Result<(), String> {
         trainer
-            .save_checkpoint(&checkpoint, &data_info)
+            .save_checkpoint(&checkpoint, &set.info)
             .map_err(|e| e.to_string())?;
         emit(TrainEvent::Checkpoint {
             path: checkpoint.clone(),
             step: trainer.step as usize,
         });
-        let sampler = Sampler::from_generator(
-            trainer.nets.generator.clone(),
-            trainer.model.clone(),
-            data_info.clone(),
-        );
-        let mut mix = vec![0.0; sampler.classes().len()];
-        let class = trainer.step as usize % mix.len();
-        mix[class] = 1.0;
-        if let Ok(out) = sampler.sample(&mix, 60, trainer.step) {
-            emit(TrainEvent::Sample {
-                clip: Box::new(sampler.to_clip(&out)),
-            });
-        }
         Ok(())
     };
     let log_every = config.train.log_every.max(1);

@@ -7,8 +7,10 @@
 use burn::optim::GradientsParams;
 use burn::prelude::*;
 
-use super::data::{FrameBatch, TrainRng, TrainingSet, one_hot, uniform};
-use super::{Losses, ModelError, Trainer};
+use super::data::{FrameBatch, TrainingSet};
+use super::{Losses, Trainer};
+use crate::model::{ModelError, one_hot};
+use crate::rng::{SeededRng, uniform};
 
 impl Trainer {
     /// Draws `critic_steps` batches of `stage1_batch` real frames and runs
@@ -16,7 +18,7 @@ impl Trainer {
     pub fn stage1_iteration(
         &mut self,
         data: &TrainingSet,
-        rng: &mut TrainRng,
+        rng: &mut SeededRng,
     ) -> Result<Losses, ModelError> {
         let batches: Vec<FrameBatch> = (0..self.config.critic_steps.max(1))
             .map(|_| data.sample_frames(self.config.stage1_batch, rng, &self.device))
@@ -31,7 +33,7 @@ impl Trainer {
     pub fn stage1_step(
         &mut self,
         real: &[FrameBatch],
-        rng: &mut TrainRng,
+        rng: &mut SeededRng,
     ) -> Result<Losses, ModelError> {
         if real.is_empty() {
             return Err(ModelError::Config(

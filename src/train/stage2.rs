@@ -21,7 +21,9 @@ use burn::prelude::*;
 use burn::tensor::activation::softmax;
 use rand::RngExt;
 
-use super::data::{Batch, TrainRng, TrainingSet, one_hot, standard_normal, uniform};
+use super::data::{Batch, TrainingSet};
+use crate::model::one_hot;
+use crate::rng::{SeededRng, standard_normal, uniform};
 
 /// A one-hot label drawn from softmax(logits) with Gumbel noise `gumbel` (the
 /// Gumbel-max trick), carrying the gradient of softmax(logits + gumbel) back to the
@@ -47,7 +49,7 @@ pub fn straight_through_label(logits: Tensor<2>, gumbel: Tensor<2>) -> Tensor<2>
 
 /// `n` two-class mixtures over `classes` (>= 2) classes, row-major [n, classes]:
 /// l e_a + (1 - l) e_b with a != b uniform and l ~ U(0, 1).
-fn mixture_labels(rng: &mut TrainRng, n: usize, classes: usize) -> Vec<f32> {
+fn mixture_labels(rng: &mut SeededRng, n: usize, classes: usize) -> Vec<f32> {
     let mut out = vec![0.0f32; n * classes];
     for row in out.chunks_exact_mut(classes) {
         let a = rng.random_range(0..classes);
@@ -60,13 +62,14 @@ fn mixture_labels(rng: &mut TrainRng, n: usize, classes: usize) -> Vec<f32> {
 }
 
 /// `n` draws of the standard Gumbel distribution, -ln(-ln u).
-fn gumbel_noise(rng: &mut TrainRng, n: usize) -> Vec<f32> {
+fn gumbel_noise(rng: &mut SeededRng, n: usize) -> Vec<f32> {
     uniform(rng, n, f32::EPSILON, 1.0)
         .into_iter()
         .map(|u| -(-u.ln()).ln())
         .collect()
 }
-use super::{Losses, ModelError, Trainer, accuracy, bce_with_logits, cross_entropy};
+use super::{Losses, Trainer, accuracy, bce_with_logits, cross_entropy};
+use crate::model::ModelError;
 
 impl Trainer {
     /// Draws `stage2_batch` windows of `window` frames and runs
@@ -74,7 +77,7 @@ impl Trainer {
     pub fn stage2_iteration(
         &mut self,
         data: &TrainingSet,
-        rng: &mut TrainRng,
+        rng: &mut SeededRng,
     ) -> Result<Losses, ModelError> {
         let batch = data.sample_windows(
             self.config.stage2_batch,
@@ -92,7 +95,7 @@ impl Trainer {
     /// `mix_clips` > 0: a constant C's cross-entropy against the mixtures' soft labels); and
     /// `c_acc`, C's accuracy on the real batch (a metric, not a loss). The smoothness
     /// and box terms average over every generated clip, mixtures included.
-    pub fn stage2_step(&mut self, real: &Batch, rng: &mut TrainRng) -> Result<Losses, ModelError> {
+    pub fn stage2_step(&mut self, real: &Batch, rng: &mut SeededRng) -> Result<Losses, ModelError> {
         let [batch, frames, _] = real.poses.dims();
         if frames < 2 || batch == 0 {
             return Err(ModelError::Config(format!(
@@ -100,7 +103,7 @@ impl Trainer {
             )));
         }
         if !self.decoder_frozen && !self.config.finetune_decoder {
-            // Stage 2 trains only the LSTM, the v head, C and D (PAPER-NOTES). Freezing
+            // Stage 2 trains only the LSTM, the v head, C and D (`../shared/docs/PAPER-NOTES.md`). Freezing
             // also puts the decoder's BatchNorm on its running statistics.
             self.nets.generator.decoder.sync_running_stats();
             self.nets.generator.decoder = self.nets.generator.decoder.clone().freeze();
@@ -284,7 +287,7 @@ impl Trainer {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::train::seeded_rng;
+    use crate::rng::seeded_rng;
 
     #[test]
     fn mixture_labels_mix_two_distinct_classes_and_sum_to_one() {

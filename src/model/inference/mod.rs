@@ -18,7 +18,7 @@ mod panels;
 mod recurrence;
 
 use super::generator::Generator;
-use super::matmul::{Mat, Parallelism, Src, matmul};
+use crate::matmul::{Mat, Parallelism, Src, matmul};
 use panels::{Panels, matvec_acc};
 use recurrence::GateWeights;
 
@@ -160,16 +160,6 @@ impl InferenceGenerator {
         })
     }
 
-    /// Multiply-adds of one clip of `frames` frames, counted from the sizes (the
-    /// per-clip label folding and the element-wise gate work left out).
-    pub fn multiply_adds(&self, frames: usize) -> usize {
-        let steps = frames.saturating_sub(1);
-        let lstm = (self.noise + self.hidden) * 4 * self.hidden;
-        let head = self.hidden * self.latent;
-        let decoder = self.latent * self.decoder_hidden + self.decoder_hidden * self.pose_dim;
-        steps * (lstm + head) + frames * decoder
-    }
-
     /// One clip of `noise.len() / Z + 1` frames, as
     /// [`Generator::forward_bounded`] computes it.
     ///
@@ -256,6 +246,28 @@ impl InferenceGenerator {
             poses: self.decode::<FMA>(y, &latents),
             latents,
         }
+    }
+
+    /// The frame decoder alone, on any latent frames (points between the path's
+    /// frames, say) with label y [K].
+    ///
+    /// latents [T, L] -> poses [T, D]
+    pub fn decode_frames(&self, y: &[f32], latents: &[f32]) -> Vec<f32> {
+        assert_eq!(y.len(), self.classes, "one weight per class");
+        assert_eq!(latents.len() % self.latent, 0, "latents are [T, L]");
+        #[cfg(target_arch = "x86_64")]
+        if crate::model::fastmath::avx2_fma() {
+            // SAFETY: the CPU has both features, checked just above.
+            return unsafe { self.decode_avx2(y, latents) };
+        }
+        self.decode::<false>(y, latents)
+    }
+
+    /// [`decode_frames`](Self::decode_frames) compiled for AVX2 and FMA.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn decode_avx2(&self, y: &[f32], latents: &[f32]) -> Vec<f32> {
+        self.decode::<true>(y, latents)
     }
 
     /// The frame decoder on every latent frame: latents [T, L] -> poses [T, D].

@@ -12,8 +12,8 @@
 //! second vCPU is descheduled. One thread it is; a batch runs its clips in parallel.
 
 use super::panels::{Panels, matvec_acc};
-use crate::model::fastmath::{sigmoid, tanh};
-use crate::model::matmul::{Mat, Parallelism, Src, matmul};
+use crate::matmul::{Mat, Parallelism, Src, matmul};
+use crate::model::lstm_cell;
 
 /// The LSTM's weights for the recurrence, gate order (i, f, g, o).
 #[derive(Debug, Clone)]
@@ -84,26 +84,44 @@ impl GateWeights {
         &self,
         previous: &[f32],
         gates: &mut [f32],
-        cell: &mut [f32],
+        state: &mut CellState,
         out: &mut [f32],
     ) {
         matvec_acc::<FMA>(gates, previous, &self.recurrent);
-        lstm_cell(gates, cell, out);
+        state.advance(gates, out);
     }
 }
 
-/// The LSTM cell of H units from their gate pre-activations [4H] (i, f, g, o):
-/// updates the cell and writes the new hidden state.
-#[inline(always)]
-fn lstm_cell(gates: &[f32], cell: &mut [f32], hidden: &mut [f32]) {
-    let h = cell.len();
-    let (i, rest) = gates.split_at(h);
-    let (f, rest) = rest.split_at(h);
-    let (g, o) = rest.split_at(h);
-    for k in 0..h {
-        let c = sigmoid(f[k]) * cell[k] + sigmoid(i[k]) * tanh(g[k]);
-        cell[k] = c;
-        hidden[k] = sigmoid(o[k]) * tanh(c);
+/// The cell of H units between steps, with the buffers one update writes.
+struct CellState {
+    cell: Vec<f32>,
+    next: Vec<f32>,
+    cell_tanh: Vec<f32>,
+}
+
+impl CellState {
+    /// The zero state.
+    fn new(hidden: usize) -> Self {
+        CellState {
+            cell: vec![0.0; hidden],
+            next: vec![0.0; hidden],
+            cell_tanh: vec![0.0; hidden],
+        }
+    }
+
+    /// One update from the gate pre-activations [4H] (activated in place), writing
+    /// the new hidden state [H].
+    #[inline(always)]
+    fn advance(&mut self, gates: &mut [f32], hidden: &mut [f32]) {
+        lstm_cell::activate(gates);
+        lstm_cell::update(
+            gates,
+            &self.cell,
+            &mut self.next,
+            &mut self.cell_tanh,
+            hidden,
+        );
+        std::mem::swap(&mut self.cell, &mut self.next);
     }
 }
 
@@ -116,14 +134,14 @@ pub fn run<const FMA: bool>(lstm: &GateWeights, y: &[f32], noise: &[f32]) -> Vec
     let steps = gates.len() / (4 * hidden);
     let mut out = vec![0.0; steps * hidden];
     let mut previous = vec![0.0; hidden]; // hidden_{t-1}, zero at the start
-    let mut cell = vec![0.0; hidden];
+    let mut state = CellState::new(hidden);
     for (t, step_gates) in gates.chunks_exact_mut(4 * hidden).enumerate() {
         let row = &mut out[t * hidden..(t + 1) * hidden];
         if t == 0 {
             // The state starts at zero: no recurrent term to add.
-            lstm_cell(step_gates, &mut cell, row);
+            state.advance(step_gates, row);
         } else {
-            lstm.step::<FMA>(&previous, step_gates, &mut cell, row);
+            lstm.step::<FMA>(&previous, step_gates, &mut state, row);
         }
         previous.copy_from_slice(row);
     }

@@ -1,0 +1,81 @@
+//! What a model knows of the data it learnt: feature size, classes, normalisation,
+//! skeleton and frame rate. The training set carries one, the checkpoint stores it,
+//! and the sampler and evaluation read it back, so it alone can generate.
+
+use serde::{Deserialize, Serialize};
+
+use crate::dataset::Normalisation;
+use crate::model::ModelConfig;
+
+/// What a checkpoint keeps of the training data, so that it alone can generate.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DataInfo {
+    /// Pose feature size D.
+    pub dim: usize,
+    /// Class names, in the model's label order.
+    pub class_names: Vec<String>,
+    /// The statistics the model's features are normalised with (stored as the keys
+    /// `norm_mean` and `norm_std`).
+    #[serde(flatten)]
+    pub norm: Normalisation,
+    /// Frames per second.
+    pub fps: f32,
+    /// Joint names of the skeleton.
+    pub joint_names: Vec<String>,
+    /// Parent of each joint (-1 for the root).
+    pub joint_parents: Vec<i32>,
+    /// Rest offset of each joint from its parent (metres), the skeleton BVH export
+    /// fits rotations to. Empty in checkpoints that predate it.
+    #[serde(default)]
+    pub rest_offsets: Vec<[f32; 3]>,
+}
+
+impl DataInfo {
+    /// Number of classes K.
+    pub fn classes(&self) -> usize {
+        self.class_names.len()
+    }
+
+    /// The skeleton's rest offsets, when there are some for every joint.
+    pub fn rest_offsets(&self) -> Option<Vec<glam::Vec3>> {
+        let r = &self.rest_offsets;
+        (r.len() == self.joint_names.len() && !r.is_empty())
+            .then(|| r.iter().map(|&v| glam::Vec3::from_array(v)).collect())
+    }
+
+    /// What sampling and playing a clip rely on: a skeleton whose features fill the
+    /// model's pose (3 per joint), parents before children, and usable statistics. A
+    /// file that passes the checksum but breaks these would otherwise panic far from
+    /// here.
+    pub fn check(&self, model: &ModelConfig) -> Result<(), String> {
+        let joints = self.joint_names.len();
+        if self.dim != model.pose_dim || 3 * joints != self.dim {
+            return Err(format!(
+                "{} features for {joints} joints, the model makes {}",
+                self.dim, model.pose_dim
+            ));
+        }
+        if self.class_names.len() != model.classes {
+            return Err(format!(
+                "{} class names for {} classes",
+                self.class_names.len(),
+                model.classes
+            ));
+        }
+        let parents_ok = self.joint_parents.len() == joints
+            && (self.joint_parents.iter().enumerate()).all(|(j, &p)| p >= -1 && p < j as i32);
+        if !parents_ok {
+            return Err("the joint parents do not form a skeleton".into());
+        }
+        if !self.rest_offsets.is_empty() && self.rest_offsets.len() != joints {
+            return Err(format!(
+                "{} rest offsets for {joints} joints",
+                self.rest_offsets.len()
+            ));
+        }
+        if !(self.norm.is_usable(self.dim) && self.fps.is_finite() && self.fps > 0.0) {
+            return Err("the normalisation or the frame rate is unusable".into());
+        }
+        Ok(())
+    }
+}
