@@ -351,9 +351,11 @@ fn replay_glb(bytes: &[u8]) -> Vec<glam::Vec3> {
     for f in 0..frames {
         let (mut world_pos, mut world_rot) =
             (vec![glam::Vec3::ZERO; n], vec![glam::Quat::IDENTITY; n]);
-        for j in 0..n {
-            let t = translations[j].get(f).copied().unwrap_or(rest[j]);
-            let r = rotations[j][f];
+        for (j, (node_rotations, node_translations)) in
+            rotations.iter().zip(&translations).enumerate()
+        {
+            let t = node_translations.get(f).copied().unwrap_or(rest[j]);
+            let r = node_rotations[f];
             (world_pos[j], world_rot[j]) = match parent[j] {
                 Some(p) => (world_pos[p] + world_rot[p] * t, world_rot[p] * r),
                 None => (t, r),

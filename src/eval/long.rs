@@ -184,21 +184,21 @@ impl LongReference {
         for c in 0..classes {
             per_class_train.push(motion_of(Split::Train, c, LONG_SECONDS));
         }
+        // The mean over classes of a train figure over the class's test figure.
+        let ratio = |train: &dyn Fn(usize) -> Option<f64>, test: &dyn Fn(usize) -> Option<f64>| {
+            let r: Vec<f64> = (0..classes)
+                .filter_map(|c| Some(train(c)? / test(c).filter(|v| *v > 0.0)?))
+                .collect();
+            (!r.is_empty()).then(|| r.iter().sum::<f64>() / r.len() as f64)
+        };
         for second in 0..LONG_SECONDS {
-            let ratios = |pick: &dyn Fn(&(PerSecond, PerSecond), usize) -> Option<f64>,
-                          real: usize| {
-                let r: Vec<f64> = (0..classes)
-                    .filter_map(|c| {
-                        let value = pick(&per_class_train[c], second)?;
-                        let reference = reference.per_class[c]?;
-                        let real = if real == 0 { reference.0 } else { reference.1 };
-                        (real > 0.0).then(|| value / real)
-                    })
-                    .collect();
-                (!r.is_empty()).then(|| r.iter().sum::<f64>() / r.len() as f64)
-            };
-            speed.push(ratios(&|p, s| p.0.means()[s], 0));
-            acc.push(ratios(&|p, s| p.1.means()[s], 1));
+            let test_speed = |c: usize| reference.per_class[c].map(|r| r.0);
+            let test_acc = |c: usize| reference.per_class[c].map(|r| r.1);
+            speed.push(ratio(
+                &|c| per_class_train[c].0.means()[second],
+                &test_speed,
+            ));
+            acc.push(ratio(&|c| per_class_train[c].1.means()[second], &test_acc));
         }
         let test_cv: Vec<f64> = ds
             .split(Split::Test)

@@ -17,8 +17,8 @@ pub fn avx512() -> bool {
     avx2_fma() && std::is_x86_feature_detected!("avx512f")
 }
 
-/// `fn name(args) -> R` that runs `generic(args)` compiled for AVX-512, else for AVX2
-/// + FMA, where the CPU has them (else as compiled): one copy of the run-time
+/// `fn name(args)` that runs `generic(args)` compiled for AVX-512, else for AVX2 and
+/// FMA, where the CPU has them (else as compiled): one copy of the run-time
 /// dispatch for every kernel. `generic` must be `#[inline(always)]`, so each build
 /// gets its own code; it gives the same bits in each, for the reason at [`avx2_fma`].
 macro_rules! simd_dispatch {
