@@ -1,5 +1,6 @@
-//! What one slider move costs the studio: regenerating the clip (90 frames) and the
-//! four faint other-seed paths of the latent plot, with the default model sizes.
+//! What one slider move costs the studio: regenerating the clip (180 frames, the
+//! studio's default 6 s at 30 fps) and the four faint other-seed paths of the latent
+//! plot, with the default model sizes.
 //! (Weights do not change the cost, so an untrained model of the default sizes is
 //! used; drawing is on the GPU and not measured here.)
 //!
@@ -36,13 +37,13 @@ fn bench(c: &mut Criterion) {
     mix[3] = 0.4;
     let seeds = [11u64, 12, 13, 14];
     let mut group = c.benchmark_group("studio");
-    group.bench_function("slider_move/clip_90_frames", |b| {
-        b.iter(|| model.generate(&mix, 90, 7).unwrap())
+    group.bench_function("slider_move/clip_180_frames", |b| {
+        b.iter(|| model.generate(&mix, 180, 7).unwrap())
     });
     group.bench_function("slider_move/clip_and_4_other_paths", |b| {
         b.iter(|| {
-            let clip = model.generate(&mix, 90, 7).unwrap();
-            let others = model.other_paths(&mix, 90, &seeds);
+            let clip = model.generate(&mix, 180, 7).unwrap();
+            let others = model.other_paths(&mix, 180, &seeds);
             (clip, others)
         })
     });

@@ -253,8 +253,10 @@ impl Sampler {
     /// is decoded from the latent path at its time, interpolated linearly between the
     /// model's frames (a pose-space model, whose path is its poses, interpolates
     /// poses). No frame is repeated; the root's travel per frame is rescaled to the new
-    /// rate. At the model's own rate this is [`sample`](Self::sample), and at a whole
-    /// multiple of it every k-th frame is the model's frame.
+    /// rate. At the model's own rate this is [`sample`](Self::sample); at a whole
+    /// multiple of it every k-th frame is decoded from the model's own latent (the
+    /// same pose to within float rounding: the decoder's products run over another
+    /// number of rows).
     pub fn sample_at(
         &self,
         mix: &[f32],
