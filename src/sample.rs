@@ -248,6 +248,22 @@ impl Sampler {
         self.data.fps
     }
 
+    /// How many of the model's own frames `frames` frames at `fps` span (at least
+    /// [`MIN_FRAMES`]); an error past [`MAX_FRAMES`].
+    pub fn span(&self, frames: usize, fps: f32) -> Result<usize, ModelError> {
+        let step = self.data.fps as f64 / fps as f64;
+        let span = ((frames.max(1) - 1) as f64 * step - 1e-9).ceil() as usize + 1;
+        let span = span.max(MIN_FRAMES);
+        if span > MAX_FRAMES {
+            return Err(ModelError::Sample(format!(
+                "{frames} frames at {fps} fps span {span} of the model's frames at {} fps, \
+                 more than {MAX_FRAMES}",
+                self.data.fps
+            )));
+        }
+        Ok(span)
+    }
+
     /// One clip of `frames` frames at `fps` frames per second, whatever the model's own
     /// rate: the generator runs at its rate over the clip's span, and each output frame
     /// is decoded from the latent path at its time, interpolated linearly between the
@@ -279,15 +295,7 @@ impl Sampler {
         }
         // Model frames per output frame, and the model frames the clip spans.
         let step = self.data.fps as f64 / fps as f64;
-        let span = ((frames - 1) as f64 * step - 1e-9).ceil() as usize + 1;
-        let span = span.max(MIN_FRAMES);
-        if span > MAX_FRAMES {
-            return Err(ModelError::Sample(format!(
-                "{frames} frames at {fps} fps span {span} of the model's frames at {} fps, \
-                 more than {MAX_FRAMES}",
-                self.data.fps
-            )));
-        }
+        let span = self.span(frames, fps)?;
         let request = SampleRequest {
             mix: mix.to_vec(),
             seed,

@@ -2,7 +2,7 @@
 //! with its latent path in 2-D. The panels see only this, never the networks.
 
 use crate::clip::Clip;
-use crate::sample::Sampler;
+use crate::sample::{SampleRequest, Sampler};
 use std::path::{Path, PathBuf};
 
 /// The rate of the studio's clips, whatever the model's own: what the tools clips are
@@ -65,13 +65,28 @@ impl Model {
         })
     }
 
-    /// Latent paths of other seeds, for context in the plot.
+    /// Latent paths of other seeds over the clip's time span, for context in the plot:
+    /// one batched pass at the model's own rate (a faint path needs no frames in
+    /// between).
     pub fn other_paths(&self, mix: &[f32], frames: usize, seeds: &[u64]) -> Vec<Vec<[f64; 2]>> {
-        seeds
+        let Ok(span) = self.sampler.span(frames, CLIP_FPS) else {
+            return Vec::new();
+        };
+        let requests: Vec<SampleRequest> = seeds
             .iter()
-            .filter_map(|&seed| self.sampler.sample_at(mix, frames, CLIP_FPS, seed).ok())
-            .map(|out| self.pca.project_path(&out.latent))
-            .collect()
+            .map(|&seed| SampleRequest {
+                mix: mix.to_vec(),
+                seed,
+            })
+            .collect();
+        self.sampler
+            .sample_batch(&requests, span)
+            .map(|outs| {
+                outs.iter()
+                    .map(|o| self.pca.project_path(&o.latent))
+                    .collect()
+            })
+            .unwrap_or_default()
     }
 }
 
