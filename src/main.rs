@@ -364,6 +364,7 @@ fn sample(model: &Path, mix: &str, frames: usize, fps: f32, seed: u64, out: &Pat
     let clip = sampler.to_clip(&generated);
     let options = export::ExportOptions {
         rest: sampler.rest_offsets(),
+        rig: sampler.rig_motion(&generated),
         ..Default::default()
     };
     export::write_clip(out, &clip, &options)?;

@@ -15,8 +15,10 @@ use burn::prelude::*;
 use crate::checkpoint::{Checkpoint, DataInfo};
 use crate::clip::Clip;
 use crate::device::inference_device;
+use crate::kinematics::Motion;
 use crate::model::{Generator, InferenceGenerator, ModelConfig, ModelError};
 use crate::rng::{seeded_rng, standard_normal, uniform};
+use crate::skeleton::Skeleton;
 
 /// The sampler holds a residual model's latent path in [-1, 1]^L, the box its decoder
 /// was pretrained on (see [`Generator::forward_bounded`]): training windows are short
@@ -40,6 +42,9 @@ pub struct SampleOutput {
     pub features: Vec<f32>,
     /// frames * L latent path h_1..h_T, frame-major.
     pub latent: Vec<f32>,
+    /// frames * (3 + 6R) rotation features (`dataset::rig`, un-normalised) that made
+    /// `features`, from a rotation decoder: what exports write without a fit.
+    pub rotations: Option<Vec<f32>>,
     /// The mixture used, after normalisation (sums to one).
     pub mix: Vec<f32>,
     /// The seed used.
@@ -201,6 +206,7 @@ impl Sampler {
                     fps: self.data.fps,
                     features: out.poses,
                     latent: out.latents,
+                    rotations: out.rotations,
                     mix: mixes[i].clone(),
                     seed: requests[i].seed,
                 }
@@ -235,6 +241,7 @@ impl Sampler {
                 fps: self.data.fps,
                 features: poses[i * frames * dim..(i + 1) * frames * dim].to_vec(),
                 latent: latents[i * frames * latent..(i + 1) * frames * latent].to_vec(),
+                rotations: None,
                 mix,
                 seed: request.seed,
             })
@@ -304,21 +311,31 @@ impl Sampler {
         let times: Vec<f64> = (0..frames).map(|i| i as f64 * step).collect();
         let latent_dim = base.latent.len() / span;
         let latent = interpolate(&base.latent, latent_dim, &times);
-        let mut features = match &self.fast {
+        let (mut features, mut rotations) = match &self.fast {
             Some(fast) => fast.decode_frames(&base.mix, &latent),
-            None => interpolate(&base.features, self.model.pose_dim, &times),
+            None => (
+                interpolate(&base.features, self.model.pose_dim, &times),
+                None,
+            ),
         };
         self.data.norm.denormalise(&mut features);
-        for frame in features.chunks_mut(self.model.pose_dim) {
-            for k in crate::dataset::features::TRAVEL {
-                frame[k] *= step as f32;
+        let rescale = |rows: &mut [f32], dim: usize| {
+            for frame in rows.chunks_mut(dim) {
+                for k in crate::dataset::features::TRAVEL {
+                    frame[k] *= step as f32;
+                }
             }
+        };
+        rescale(&mut features, self.model.pose_dim);
+        if let Some(r) = &mut rotations {
+            rescale(r, self.model.rotation_dim);
         }
         Ok(SampleOutput {
             frames,
             fps,
             features,
             latent,
+            rotations,
             mix: base.mix,
             seed,
         })
@@ -357,6 +374,13 @@ impl Sampler {
         clip.extra
             .insert("seed".into(), serde_json::json!(out.seed));
         clip
+    }
+
+    /// A rotation model's clip as joint rotations on its rig: the skeleton and motion
+    /// BVH and glTF export write as they are (`None` for a position model).
+    pub fn rig_motion(&self, out: &SampleOutput) -> Option<(Skeleton, Motion)> {
+        let rig = &self.data.rotations.as_ref()?.rig;
+        Some(rig.motion(out.rotations.as_ref()?, out.fps))
     }
 
     /// The skeleton's rest offsets, when the checkpoint has them.

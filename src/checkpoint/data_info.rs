@@ -5,7 +5,18 @@
 use serde::{Deserialize, Serialize};
 
 use crate::dataset::Normalisation;
-use crate::model::ModelConfig;
+use crate::dataset::rig::Rig;
+use crate::model::{ModelConfig, PoseFk};
+
+/// What the rotation decoder needs of the data: the rigid skeleton and the statistics
+/// of its rotation features.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RotationInfo {
+    pub rig: Rig,
+    /// Serialised as `norm_mean` and `norm_std` inside `rotations`.
+    #[serde(flatten)]
+    pub norm: Normalisation,
+}
 
 /// What a checkpoint keeps of the training data, so that it alone can generate.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -28,6 +39,9 @@ pub struct DataInfo {
     /// fits rotations to. Empty in checkpoints that predate it.
     #[serde(default)]
     pub rest_offsets: Vec<[f32; 3]>,
+    /// The rig and rotation statistics; absent in checkpoints that predate them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rotations: Option<RotationInfo>,
 }
 
 impl DataInfo {
@@ -41,6 +55,26 @@ impl DataInfo {
         let r = &self.rest_offsets;
         (r.len() == self.joint_names.len() && !r.is_empty())
             .then(|| r.iter().map(|&v| glam::Vec3::from_array(v)).collect())
+    }
+
+    /// The forward kinematics a rotation decoder runs through (`None` for a position
+    /// decoder), or why this file cannot give it.
+    pub fn pose_fk(&self, model: &ModelConfig) -> Result<Option<PoseFk>, String> {
+        if !model.rotations {
+            return Ok(None);
+        }
+        let info = (self.rotations.as_ref())
+            .ok_or("the model decodes rotations but the file has no rig")?;
+        if info.rig.dim() != model.rotation_dim || info.rig.position_dim() != self.dim {
+            return Err(format!(
+                "the rig makes {} rotation and {} position features, the model {} and {}",
+                info.rig.dim(),
+                info.rig.position_dim(),
+                model.rotation_dim,
+                self.dim
+            ));
+        }
+        PoseFk::new(info.rig.clone(), info.norm.clone(), self.norm.clone()).map(Some)
     }
 
     /// What sampling and playing a clip rely on: a skeleton whose features fill the
@@ -76,6 +110,6 @@ impl DataInfo {
         if !(self.norm.is_usable(self.dim) && self.fps.is_finite() && self.fps > 0.0) {
             return Err("the normalisation or the frame rate is unusable".into());
         }
-        Ok(())
+        self.pose_fk(model).map(|_| ())
     }
 }

@@ -25,7 +25,7 @@
 
 mod data_info;
 
-pub use data_info::DataInfo;
+pub use data_info::{DataInfo, RotationInfo};
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
@@ -273,14 +273,22 @@ impl Checkpoint {
 
     /// The generator on `device` (what a sampler needs).
     pub fn generator(&self, device: &Device) -> Result<Generator, ModelError> {
-        self.load("generator", self.header.model.init_generator(device))
+        let generator = self.load("generator", self.header.model.init_generator(device))?;
+        Ok(generator.with_fk(self.pose_fk()?))
+    }
+
+    /// The rotation decoder's forward kinematics, from the file's data section.
+    fn pose_fk(&self) -> Result<Option<crate::model::PoseFk>, ModelError> {
+        (self.header.data.pose_fk(&self.header.model)).map_err(|m| error(&self.path, m))
     }
 
     /// All four networks on `device`.
     pub fn networks(&self, device: &Device) -> Result<Networks, ModelError> {
         let fresh = self.header.model.init(device);
         Ok(Networks {
-            generator: self.load(NETWORKS[0], fresh.generator)?,
+            generator: self
+                .load(NETWORKS[0], fresh.generator)?
+                .with_fk(self.pose_fk()?),
             classifier: self.load(NETWORKS[1], fresh.classifier)?,
             discriminator: self.load(NETWORKS[2], fresh.discriminator)?,
             critic: self.load(NETWORKS[3], fresh.critic)?,

@@ -10,7 +10,7 @@ use crate::error::Result;
 use crate::fs::{read_file, write_atomic};
 use std::path::{Path, PathBuf};
 
-const CACHE_VERSION: u32 = 1;
+const CACHE_VERSION: u32 = 2;
 
 /// Where caches go: `$MOTION_STUDIO_CACHE`, else `$XDG_CACHE_HOME/motion-studio`,
 /// else `~/.cache/motion-studio`, else the system temp folder.

@@ -13,6 +13,7 @@ pub mod features;
 pub mod inspect;
 pub mod layout;
 pub mod normalisation;
+pub mod rig;
 
 use crate::error::{Error, Result};
 use crate::formats;
@@ -21,6 +22,7 @@ use features::JointSubset;
 pub use layout::{LayoutKind, Split};
 pub use normalisation::Normalisation;
 use rayon::prelude::*;
+use rig::{Rig, RigMap};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -60,6 +62,10 @@ pub struct Sample {
     pub frames: usize,
     /// `frames * dim` features (see `features`).
     pub features: Vec<f32>,
+    /// `frames * rig.dim()` rotation features of the same frames (see `rig`).
+    pub rotations: Vec<f32>,
+    /// This clip's bone offsets on the data set's rig (its actor's skeleton).
+    pub rig_offsets: Vec<[f32; 3]>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -71,6 +77,9 @@ pub struct Dataset {
     /// The skeleton the features describe: the kept joints, root first.
     pub joints: Vec<String>,
     pub parents: Vec<i32>,
+    /// The rigid skeleton the rotation features move, with the mean bone offsets of
+    /// the train clips.
+    pub rig: Rig,
     /// Frame rates of the source files, as found.
     pub source_fps: Vec<f32>,
     pub samples: Vec<Sample>,
@@ -158,10 +167,14 @@ impl Dataset {
                     JointSubset::from_names(&skeleton, &config.joints)
                 }
                 .map_err(|m| Error::Invalid(format!("{}: {m}", clip.path.display())))?;
+                let rig_map = RigMap::new(&skeleton, &subset)
+                    .map_err(|m| Error::Invalid(format!("{}: {m}", clip.path.display())))?;
                 let world = kinematics::forward(&skeleton, &motion);
                 let kept = subset.select(&world, skeleton.len());
                 let resampled = features::resample(&kept, subset.len(), motion.fps, config.fps);
                 let feats = features::encode(&resampled, subset.len());
+                let rotations = rig_map.encode(&skeleton, &motion, config.fps);
+                let rig = rig_map.rig(&motion);
                 let source = clip
                     .path
                     .strip_prefix(root)
@@ -177,12 +190,16 @@ impl Dataset {
                         source,
                         frames: resampled.len() / subset.len(),
                         features: feats,
+                        rotations,
+                        rig_offsets: rig.offsets.clone(),
                     },
+                    rig,
                 })
             })
             .collect();
 
         let mut joints: Option<(Vec<String>, Vec<i32>, PathBuf)> = None;
+        let mut rigs: Vec<Rig> = Vec::new();
         let mut samples = Vec::new();
         let mut skipped = Vec::new();
         let mut source_fps: Vec<f32> = Vec::new();
@@ -192,6 +209,7 @@ impl Dataset {
                 parents,
                 fps,
                 sample,
+                rig,
             } = item?;
             match &joints {
                 None => joints = Some((names, parents, sample.source.clone())),
@@ -207,6 +225,18 @@ impl Dataset {
                 }
                 Some(_) => {}
             }
+            if let Some(first) = rigs.first()
+                && first.names != rig.names
+            {
+                return Err(Error::Invalid(format!(
+                    "{}: mixed skeletons: {} moves the rig {:?}, {} moves {:?}",
+                    root.display(),
+                    joints.as_ref().expect("set with the first rig").2.display(),
+                    first.names,
+                    sample.source.display(),
+                    rig.names
+                )));
+            }
             if !source_fps.iter().any(|f| (f - fps).abs() < 1e-3) {
                 source_fps.push(fps);
             }
@@ -217,15 +247,18 @@ impl Dataset {
                 ));
                 continue;
             }
+            if sample.split == Split::Train {
+                rigs.push(rig);
+            }
             samples.push(sample);
         }
         let (joints, parents, _) = joints.expect("discover found clips");
-        if !samples.iter().any(|s| s.split == Split::Train) {
+        let Some(rig) = rig::mean_rig(&rigs) else {
             return Err(Error::Invalid(format!(
                 "{}: no train clips (every clip is in the test split or too short)",
                 root.display()
             )));
-        }
+        };
         Ok(Dataset {
             root: root.to_path_buf(),
             layout: layout.kind,
@@ -233,6 +266,7 @@ impl Dataset {
             config: config.clone(),
             joints,
             parents,
+            rig,
             source_fps,
             samples,
             skipped,
@@ -298,6 +332,7 @@ struct Processed {
     parents: Vec<i32>,
     fps: f32,
     sample: Sample,
+    rig: Rig,
 }
 
 /// The ASF file of every AMC clip of a layout.

@@ -1,5 +1,6 @@
-//! Clips out to the files other tools read: clip JSON, BVH and glTF (rotations fitted
-//! to the positions), NPY, CSV, an animated GIF and a PNG contact sheet.
+//! Clips out to the files other tools read: clip JSON, BVH and glTF (a rotation
+//! model's own joint rotations, or rotations fitted to the positions), NPY, CSV, an
+//! animated GIF and a PNG contact sheet.
 //!
 //! `write_clip` picks the format from the extension and writes atomically: the file
 //! appears complete or not at all, and an existing file is replaced only then.
@@ -29,6 +30,10 @@ pub struct ExportOptions {
     pub rest: Option<Vec<Vec3>>,
     /// Contact sheet: every k-th frame (default: eight cells).
     pub sheet_every: Option<usize>,
+    /// The clip as joint rotations on a rigid skeleton (a rotation model's clip, see
+    /// `Sampler::rig_motion`): BVH and glTF then write these as they are, with no fit,
+    /// and `rest` is not used.
+    pub rig: Option<(Skeleton, Motion)>,
 }
 
 /// A clip's skeleton and joint rotations fitted to its positions (on `rest`, else its
@@ -88,11 +93,19 @@ pub fn encode(path: &Path, clip: &Clip, options: &ExportOptions) -> Result<Vec<u
         .map_err(|m| Error::Invalid(format!("{}: {m}", path.display())))?;
     Ok(match Format::of(path)? {
         Format::Json => clip.to_json().into_bytes(),
-        Format::Bvh => clip_to_bvh(clip, options.rest.as_deref())?.into_bytes(),
-        Format::Glb => {
-            let (skeleton, motion, _) = fitted(clip, options.rest.as_deref())?;
-            gltf::write_glb(&skeleton, &motion)?
-        }
+        Format::Bvh => match &options.rig {
+            Some((skeleton, motion)) => {
+                bvh::write(skeleton, &bvh::standard_channels(skeleton), motion)?.into_bytes()
+            }
+            None => clip_to_bvh(clip, options.rest.as_deref())?.into_bytes(),
+        },
+        Format::Glb => match &options.rig {
+            Some((skeleton, motion)) => gltf::write_glb(skeleton, motion)?,
+            None => {
+                let (skeleton, motion, _) = fitted(clip, options.rest.as_deref())?;
+                gltf::write_glb(&skeleton, &motion)?
+            }
+        },
         Format::Npy => npy::encode(clip),
         Format::Csv => csv::encode(clip).into_bytes(),
         Format::Gif => render2d::gif(clip)?,

@@ -71,6 +71,16 @@ pub struct ModelConfig {
     /// |v_t| is clipped to this (per coordinate).
     #[config(default = 1.0)]
     pub v_clip: f64,
+    /// true: the frame decoder outputs each joint's rotation (6-D, Zhou et al. 2019)
+    /// and the root's height and travel, and forward kinematics on the data's rigid
+    /// skeleton (`model::fk`) turns them into the position features everything else
+    /// sees, so bones keep their length. false: the paper's decoder of positions.
+    #[config(default = false)]
+    pub rotations: bool,
+    /// The decoder's rotation feature size (3 + 6 R for R rig joints), from the data
+    /// like `pose_dim`; 0 with `rotations` off.
+    #[config(default = 0)]
+    pub rotation_dim: usize,
 }
 
 /// The four networks of one model, saved and loaded together.
@@ -112,6 +122,12 @@ impl ModelConfig {
         if !(self.v_clip.is_finite() && self.v_clip > 0.0) {
             return Err(format!("v_clip must be positive, got {}", self.v_clip));
         }
+        if self.rotations && self.rotation_dim == 0 {
+            return Err("the rotation decoder needs the data's rotation feature size".into());
+        }
+        if self.rotations && self.pose_space {
+            return Err("the pose-space baseline has no decoder to output rotations".into());
+        }
         Ok(())
     }
 
@@ -120,6 +136,11 @@ impl ModelConfig {
         GeneratorConfig {
             classes: self.classes,
             pose_dim: self.pose_dim,
+            decoder_dim: if self.rotations {
+                self.rotation_dim
+            } else {
+                self.pose_dim
+            },
             latent: self.latent,
             noise: self.noise,
             hidden: self.generator_hidden,

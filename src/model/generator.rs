@@ -4,6 +4,7 @@
 use burn::nn::{BatchNorm, BatchNormConfig, Initializer, Linear, LinearConfig, Relu};
 use burn::prelude::*;
 
+use super::fk::PoseFk;
 use super::lstm::{Lstm, LstmConfig};
 
 /// Sizes of a [`Generator`] (built from a [`ModelConfig`](super::ModelConfig)).
@@ -13,6 +14,8 @@ pub struct GeneratorConfig {
     pub classes: usize,
     /// D.
     pub pose_dim: usize,
+    /// The decoder's output: D, or the rotation features forward kinematics turns into D.
+    pub decoder_dim: usize,
     /// L.
     pub latent: usize,
     /// Noise per step.
@@ -29,7 +32,9 @@ pub struct GeneratorConfig {
     pub v_clip: f64,
 }
 
-/// GSDC: [h_t, y] -> Linear -> BatchNorm -> ReLU -> Linear -> x_t, shared by all frames.
+/// GSDC: [h_t, y] -> Linear -> BatchNorm -> ReLU -> Linear -> x_t, shared by all frames;
+/// in the rotation representation the last layer's output goes through forward
+/// kinematics to x_t.
 #[derive(Module, Debug)]
 pub struct FrameDecoder {
     /// [L + K] -> hidden.
@@ -38,8 +43,12 @@ pub struct FrameDecoder {
     pub norm: BatchNorm,
     /// ReLU.
     pub act: Relu,
-    /// hidden -> D, no output activation.
+    /// hidden -> D (or the rotation features), no output activation.
     pub fc2: Linear,
+    /// Rotation features -> positions: the rig and the normalisations, which come from
+    /// the data (the checkpoint's `DataInfo`), not from the weights.
+    #[module(skip)]
+    pub fk: Option<PoseFk>,
 }
 
 impl FrameDecoder {
@@ -56,7 +65,11 @@ impl FrameDecoder {
     /// h: [N, L], y: [N, K] -> poses [N, D]
     pub fn forward(&self, h: Tensor<2>, y: Tensor<2>) -> Tensor<2> {
         let x = self.fc1.forward(Tensor::cat(vec![h, y], 1));
-        self.fc2.forward(self.act.forward(self.norm.forward(x)))
+        let out = self.fc2.forward(self.act.forward(self.norm.forward(x)));
+        match &self.fk {
+            Some(fk) => fk.forward(out),
+            None => out,
+        }
     }
 }
 
@@ -120,7 +133,8 @@ impl GeneratorConfig {
                 fc1: dense(self.latent + self.classes, self.decoder_hidden),
                 norm: BatchNormConfig::new(self.decoder_hidden).init(device),
                 act: Relu::new(),
-                fc2: dense(self.decoder_hidden, self.pose_dim),
+                fc2: dense(self.decoder_hidden, self.decoder_dim),
+                fk: None,
             },
             latent: self.latent,
             noise: self.noise,
@@ -132,6 +146,13 @@ impl GeneratorConfig {
 }
 
 impl Generator {
+    /// The generator with the forward kinematics its rotation decoder needs (see
+    /// [`FrameDecoder::fk`]); `None` for a position decoder.
+    pub fn with_fk(mut self, fk: Option<PoseFk>) -> Self {
+        self.decoder.fk = fk;
+        self
+    }
+
     /// Runs G for T = noise steps + 1 frames. h0 and the noise come in as tensors so a
     /// caller that draws them from a seeded RNG gets a deterministic sample.
     ///

@@ -7,6 +7,7 @@ pub mod critic;
 pub mod discriminator;
 mod error;
 mod fastmath;
+pub mod fk;
 pub mod generator;
 pub mod inference;
 pub mod lstm;
@@ -19,6 +20,7 @@ pub use config::{ModelConfig, Networks, TrainConfig};
 pub use critic::Critic;
 pub use discriminator::Discriminator;
 pub use error::{DIVERGED, ModelError};
+pub use fk::PoseFk;
 pub use generator::{FrameDecoder, Generator, GeneratorOutput};
 pub use inference::InferenceGenerator;
 

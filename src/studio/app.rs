@@ -105,7 +105,12 @@ impl StudioApp {
         let (Some(g), Some(model)) = (&self.current, &self.model) else {
             return;
         };
-        match export_menu::write(path, &g.clip, model.rest_offsets()) {
+        let options = crate::export::ExportOptions {
+            rest: model.rest_offsets(),
+            rig: g.rig.clone(),
+            ..Default::default()
+        };
+        match export_menu::write(path, &g.clip, &options) {
             Ok(m) => {
                 self.error = None;
                 self.notice = Some(m);

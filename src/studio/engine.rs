@@ -2,7 +2,9 @@
 //! with its latent path in 2-D. The panels see only this, never the networks.
 
 use crate::clip::Clip;
+use crate::kinematics::Motion;
 use crate::sample::{SampleRequest, Sampler};
+use crate::skeleton::Skeleton;
 use std::path::{Path, PathBuf};
 
 /// The rate of the studio's clips, whatever the model's own: what the tools clips are
@@ -14,6 +16,8 @@ pub const CLIP_FPS: f32 = 30.0;
 pub struct Generated {
     pub clip: Clip,
     pub latent_2d: Vec<[f64; 2]>,
+    /// A rotation model's clip as joint rotations, what BVH and glTF export write.
+    pub rig: Option<(Skeleton, Motion)>,
 }
 
 pub struct Model {
@@ -62,6 +66,7 @@ impl Model {
         Ok(Generated {
             clip: self.sampler.to_clip(&out),
             latent_2d,
+            rig: self.sampler.rig_motion(&out),
         })
     }
 

@@ -31,12 +31,8 @@ pub fn ui(ui: &mut egui::Ui) -> Option<PathBuf> {
 }
 
 /// Writes `clip` to `path` in the format its extension names, for the status line.
-pub fn write(path: &Path, clip: &Clip, rest: Option<Vec<glam::Vec3>>) -> Result<String, String> {
-    let options = ExportOptions {
-        rest,
-        ..Default::default()
-    };
-    export::write_clip(path, clip, &options)
+pub fn write(path: &Path, clip: &Clip, options: &ExportOptions) -> Result<String, String> {
+    export::write_clip(path, clip, options)
         .map(|()| format!("Exported {}", path.display()))
         .map_err(|e| format!("Export failed: {e}"))
 }

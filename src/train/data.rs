@@ -4,7 +4,7 @@
 use burn::prelude::*;
 use rand::RngExt;
 
-use crate::checkpoint::DataInfo;
+use crate::checkpoint::{DataInfo, RotationInfo};
 use crate::dataset::{Dataset, Normalisation, Split, features};
 use crate::model::ModelError;
 use crate::rng::SeededRng;
@@ -76,6 +76,14 @@ impl TrainingSet {
             ds.parents.clone(),
         )?;
         set.info.rest_offsets = ds.rest_offsets().iter().map(|v| v.to_array()).collect();
+        let rotation_dim = ds.rig.dim();
+        let frames = ds
+            .split(Split::Train)
+            .flat_map(|s| s.rotations.chunks(rotation_dim));
+        set.info.rotations = Normalisation::fit(frames, rotation_dim).map(|norm| RotationInfo {
+            rig: ds.rig.clone(),
+            norm,
+        });
         Ok(set)
     }
 
@@ -119,6 +127,7 @@ impl TrainingSet {
                 joint_names,
                 joint_parents,
                 rest_offsets: Vec::new(),
+                rotations: None,
             },
         };
         set.validate()?;

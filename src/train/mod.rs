@@ -16,6 +16,7 @@ use burn::module::{ModuleVisitor, Param};
 use burn::optim::{AdamConfig, ModuleOptimizer};
 use burn::prelude::*;
 
+use crate::checkpoint::DataInfo;
 use crate::model::{DIVERGED, ModelConfig, ModelError, Networks, TrainConfig};
 use crate::rng::{SeededRng, seeded_rng};
 pub use data::{Batch, FrameBatch, TrainClip, TrainingSet};
@@ -108,6 +109,14 @@ impl Trainer {
         Ok(Self::from_networks(model, config, nets, 0, device))
     }
 
+    /// Gives the rotation decoder the forward kinematics of the data it trains on (see
+    /// [`DataInfo::pose_fk`]); a position model is returned as it is.
+    pub fn on_data(mut self, info: &DataInfo) -> Result<Self, ModelError> {
+        let fk = info.pose_fk(&self.model).map_err(ModelError::Data)?;
+        self.nets.generator = self.nets.generator.with_fk(fk);
+        Ok(self)
+    }
+
     /// Continue from existing networks (a loaded checkpoint) at step `step`.
     pub fn from_networks(
         model: ModelConfig,
@@ -173,6 +182,11 @@ impl Trainer {
     /// stage 2) with its own [`step_rng`](Self::step_rng). This is the loop body of a
     /// training run; same seed and data give the same run, resumed or not.
     pub fn next_step(&mut self, data: &TrainingSet) -> Result<StepReport, ModelError> {
+        if self.model.rotations && self.nets.generator.decoder.fk.is_none() {
+            return Err(ModelError::Config(
+                "the rotation decoder has no rig: make the trainer with `on_data`".into(),
+            ));
+        }
         let stage = self.stage();
         let mut rng = self.step_rng(self.step);
         let losses = match stage {

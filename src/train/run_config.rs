@@ -11,7 +11,8 @@ use std::path::Path;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunConfig {
-    /// `[model]` as given; `classes` and `pose_dim` are filled in from the data.
+    /// `[model]` as given; `classes`, `pose_dim` and `rotation_dim` are filled in from
+    /// the data.
     pub model: toml::Table,
     pub train: TrainConfig,
     pub data: DataConfig,
@@ -91,6 +92,7 @@ impl RunConfig {
         let mut model_table = toml::Table::try_from(&model).map_err(|e| e.to_string())?;
         model_table.remove("classes");
         model_table.remove("pose_dim");
+        model_table.remove("rotation_dim");
         Ok(Self {
             model: model_table,
             train: overlay(&TrainConfig::new(), doc.get("train"), "train")?,
@@ -114,6 +116,7 @@ impl RunConfig {
         let mut given = self.model.clone();
         given.remove("classes");
         given.remove("pose_dim");
+        given.remove("rotation_dim");
         overlay(&defaults, Some(&toml::Value::Table(given)), "model")
     }
 

@@ -148,6 +148,10 @@ pub fn run(
     let ds = Dataset::load(&request.data, &config.data).map_err(|e| e.to_string())?;
     let set = TrainingSet::from_dataset(&ds, config.train.window).map_err(|e| e.to_string())?;
     let mut model = config.model_config(set.classes(), set.dim())?;
+    if model.rotations {
+        let rig = (set.info.rotations.as_ref()).map(|r| &r.rig);
+        model.rotation_dim = rig.map_or(0, |r| r.dim());
+    }
     if model.velocity_scale == 0.0 {
         // Measured, so the same data give the same value and --resume finds it again.
         model.velocity_scale = 1.0 / set.velocity_rms().max(1e-6);
@@ -179,7 +183,9 @@ pub fn run(
         t.config = config.train.clone();
         t
     } else {
-        Trainer::new(model, config.train.clone(), &device).map_err(|e| e.to_string())?
+        Trainer::new(model, config.train.clone(), &device)
+            .and_then(|t| t.on_data(&set.info))
+            .map_err(|e| e.to_string())?
     };
     crate::fs::write_atomic(&request.out.join(CONFIG_FILE), config.to_toml().as_bytes())
         .map_err(|e| e.to_string())?;

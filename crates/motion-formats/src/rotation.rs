@@ -6,7 +6,7 @@
 //! `atan2` form, so angles written out and read back rebuild the same rotation
 //! even near gimbal lock.
 
-use glam::{DMat3, DQuat, DVec3, Quat};
+use glam::{DMat3, DQuat, DVec3, Mat3, Quat, Vec3};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Axis {
@@ -126,6 +126,28 @@ pub fn decompose_continuous(q: DQuat, order: [Axis; 3], previous: Option<[f64; 3
     if dist(&u1) <= dist(&u2) { u1 } else { u2 }
 }
 
+/// The continuous 6-D representation of a rotation (Zhou et al., CVPR 2019): the
+/// first two columns of its matrix, `[c0.x, c0.y, c0.z, c1.x, c1.y, c1.z]`. Unlike
+/// Euler angles or quaternions it has no jumps, so a network can output it.
+pub fn to_6d(q: Quat) -> [f32; 6] {
+    let m = Mat3::from_quat(q.normalize());
+    let (a, b) = (m.x_axis, m.y_axis);
+    [a.x, a.y, a.z, b.x, b.y, b.z]
+}
+
+/// The rotation matrix nearest in spirit to any 6 numbers: Gram-Schmidt on the two
+/// columns, the third their cross product. Inverts [`to_6d`]; a degenerate input (a
+/// zero or parallel column) still gives a rotation.
+pub fn from_6d(v: [f32; 6]) -> Mat3 {
+    let a = Vec3::new(v[0], v[1], v[2]);
+    let b = Vec3::new(v[3], v[4], v[5]);
+    let c0 = a.try_normalize().unwrap_or(Vec3::X);
+    let c1 = (b - c0 * c0.dot(b))
+        .try_normalize()
+        .unwrap_or_else(|| c0.any_orthonormal_vector());
+    Mat3::from_cols(c0, c1, c0.cross(c1))
+}
+
 pub fn to_f32(q: DQuat) -> Quat {
     Quat::from_xyzw(q.x as f32, q.y as f32, q.z as f32, q.w as f32)
 }
@@ -190,5 +212,30 @@ mod tests {
             prev = Some(angles);
         }
         assert!((prev.unwrap()[0] - 719.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn six_d_round_trips_through_the_matrix() {
+        let mut seed = 99u64;
+        let mut rand = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        for _ in 0..1000 {
+            let angles = [rand() * 180.0, rand() * 89.0, rand() * 180.0];
+            let q = to_f32(compose(&[Axis::Z, Axis::X, Axis::Y], &angles));
+            let m = from_6d(to_6d(q));
+            assert!(m.abs_diff_eq(Mat3::from_quat(q), 1e-6), "{angles:?}");
+            let back = Quat::from_mat3(&m);
+            assert!(back.dot(q).abs() > 1.0 - 1e-6);
+        }
+        // Any 6 numbers give a rotation: orthonormal, determinant +1.
+        let m = from_6d([2.0, 0.1, -0.3, 0.5, 3.0, 0.2]);
+        assert!((m.determinant() - 1.0).abs() < 1e-6);
+        assert!((m.transpose() * m).abs_diff_eq(Mat3::IDENTITY, 1e-6));
+        let m = from_6d([0.0; 6]);
+        assert!((m.transpose() * m).abs_diff_eq(Mat3::IDENTITY, 1e-6));
     }
 }

@@ -17,6 +17,7 @@ use burn::prelude::*;
 mod panels;
 mod recurrence;
 
+use super::fk::PoseFk;
 use super::generator::Generator;
 use crate::matmul::{Mat, Parallelism, Src, matmul};
 use panels::{Panels, matvec_acc};
@@ -68,7 +69,7 @@ pub struct InferenceGenerator {
     hidden: usize,
     latent: usize,
     decoder_hidden: usize,
-    pose_dim: usize,
+    decoder_dim: usize,
     residual: bool,
     v_clip: f32,
     /// The LSTM's weights, gathered for the recurrence (see [`GateWeights`]).
@@ -81,9 +82,11 @@ pub struct InferenceGenerator {
     decoder_latent: Vec<f32>,
     decoder_label: Panels,
     decoder_bias: Vec<f32>,
-    /// [DH, D] row-major, and its bias.
+    /// [DH, D] row-major, and its bias (D: the rotation features, with `fk`).
     decoder_out: Vec<f32>,
     decoder_out_bias: Vec<f32>,
+    /// The rotation decoder's forward kinematics.
+    fk: Option<PoseFk>,
 }
 
 /// What [`InferenceGenerator::generate`] returns for one clip.
@@ -91,6 +94,9 @@ pub struct InferenceGenerator {
 pub struct InferenceOutput {
     /// frames x D decoded poses (normalised feature space), frame-major.
     pub poses: Vec<f32>,
+    /// frames x (3 + 6R) rotation features (un-normalised) of a rotation decoder,
+    /// which made `poses` by forward kinematics.
+    pub rotations: Option<Vec<f32>>,
     /// frames x L latent path h_1..h_T, frame-major.
     pub latents: Vec<f32>,
 }
@@ -139,14 +145,14 @@ impl InferenceGenerator {
         let latent = generator.latent;
         let decoder_out = dense(&generator.decoder.fc2);
         let head = dense(&generator.head);
-        let pose_dim = decoder_out.cols;
+        let decoder_dim = decoder_out.cols;
         Some(Self {
             noise,
             classes,
             hidden,
             latent,
             decoder_hidden: width,
-            pose_dim,
+            decoder_dim,
             residual: generator.residual,
             v_clip: generator.v_clip as f32,
             lstm,
@@ -157,6 +163,7 @@ impl InferenceGenerator {
             decoder_bias,
             decoder_out: decoder_out.weight,
             decoder_out_bias: decoder_out.bias,
+            fk: generator.decoder.fk.clone(),
         })
     }
 
@@ -242,8 +249,10 @@ impl InferenceGenerator {
                 latents.push(next);
             }
         }
+        let (poses, rotations) = self.kinematics(self.decode::<FMA>(y, &latents));
         InferenceOutput {
-            poses: self.decode::<FMA>(y, &latents),
+            poses,
+            rotations,
             latents,
         }
     }
@@ -251,16 +260,31 @@ impl InferenceGenerator {
     /// The frame decoder alone, on any latent frames (points between the path's
     /// frames, say) with label y [K].
     ///
-    /// latents [T, L] -> poses [T, D]
-    pub fn decode_frames(&self, y: &[f32], latents: &[f32]) -> Vec<f32> {
+    /// latents [T, L] -> poses [T, D], and a rotation decoder's rotation features
+    /// [T, 3 + 6R] (see [`InferenceOutput::rotations`])
+    pub fn decode_frames(&self, y: &[f32], latents: &[f32]) -> (Vec<f32>, Option<Vec<f32>>) {
         assert_eq!(y.len(), self.classes, "one weight per class");
         assert_eq!(latents.len() % self.latent, 0, "latents are [T, L]");
         #[cfg(target_arch = "x86_64")]
         if crate::model::fastmath::avx2_fma() {
             // SAFETY: the CPU has both features, checked just above.
-            return unsafe { self.decode_avx2(y, latents) };
+            return self.kinematics(unsafe { self.decode_avx2(y, latents) });
         }
-        self.decode::<false>(y, latents)
+        self.kinematics(self.decode::<false>(y, latents))
+    }
+
+    /// The decoder's output frames as poses: as they are, or through forward
+    /// kinematics (with the rotation features kept beside them).
+    fn kinematics(&self, decoded: Vec<f32>) -> (Vec<f32>, Option<Vec<f32>>) {
+        match &self.fk {
+            Some(fk) => {
+                let rotations = fk.rotation_features(&decoded);
+                let mut poses = fk.rig.position_features(&rotations);
+                fk.position.normalise(&mut poses);
+                (poses, Some(rotations))
+            }
+            None => (decoded, None),
+        }
     }
 
     /// [`decode_frames`](Self::decode_frames) compiled for AVX2 and FMA.
@@ -270,10 +294,11 @@ impl InferenceGenerator {
         self.decode::<true>(y, latents)
     }
 
-    /// The frame decoder on every latent frame: latents [T, L] -> poses [T, D].
+    /// The frame decoder's layers on every latent frame: latents [T, L] -> [T, D] (the
+    /// rotation features, normalised, of a rotation decoder).
     #[inline(always)]
     fn decode<const FMA: bool>(&self, y: &[f32], latents: &[f32]) -> Vec<f32> {
-        let (l, width, d) = (self.latent, self.decoder_hidden, self.pose_dim);
+        let (l, width, d) = (self.latent, self.decoder_hidden, self.decoder_dim);
         let frames = latents.len() / l;
         let mut label_bias = self.decoder_bias.clone();
         matvec_acc::<FMA>(&mut label_bias, y, &self.decoder_label);

@@ -1,0 +1,134 @@
+//! Forward kinematics in burn: the rotation decoder's output turned into the position
+//! features that C, D, the losses and the evaluation see, differentiably, so that the
+//! gradients of all of them reach the decoder. Bones keep their length by
+//! construction: every position is a chain of rotated rest offsets.
+//!
+//! The same kinematics on plain `f32`, for sampling and for the data, is
+//! [`Rig::position_features`]; `tests/model_inference.rs` checks the two agree.
+
+use burn::prelude::*;
+
+use crate::dataset::Normalisation;
+use crate::dataset::rig::{ROOT_VALUES, Rig};
+
+/// The rig and the two normalisations between which the decoder's output is turned.
+#[derive(Debug, Clone)]
+pub struct PoseFk {
+    pub rig: Rig,
+    /// Of the rotation features (the decoder's output space).
+    pub rotation: Normalisation,
+    /// Of the position features (the space C, D and the losses work in).
+    pub position: Normalisation,
+    /// Whether each rig joint has children (a leaf's world rotation is never needed).
+    has_children: Vec<bool>,
+}
+
+impl PoseFk {
+    /// Checks the sizes agree: the rig's, the two normalisations'.
+    pub fn new(rig: Rig, rotation: Normalisation, position: Normalisation) -> Result<Self, String> {
+        rig.check()?;
+        if !rotation.is_usable(rig.dim()) || !position.is_usable(rig.position_dim()) {
+            return Err(format!(
+                "the rig makes {} rotation and {} position features; the normalisations have {} and {}",
+                rig.dim(),
+                rig.position_dim(),
+                rotation.dim(),
+                position.dim()
+            ));
+        }
+        let mut has_children = vec![false; rig.len()];
+        for &p in &rig.parents[1..] {
+            has_children[p as usize] = true;
+        }
+        Ok(Self {
+            rig,
+            rotation,
+            position,
+            has_children,
+        })
+    }
+
+    /// Size of the decoder's output frame.
+    pub fn rotation_dim(&self) -> usize {
+        self.rig.dim()
+    }
+
+    /// The decoder's output frames, un-normalised: `frames * (3 + 6R)` rotation features.
+    pub fn rotation_features(&self, normalised: &[f32]) -> Vec<f32> {
+        let mut raw = normalised.to_vec();
+        self.rotation.denormalise(&mut raw);
+        raw
+    }
+
+    /// Normalised rotation features to normalised position features, frame by frame.
+    ///
+    /// r: [N, 3 + 6R] -> [N, 3J]
+    pub fn forward(&self, r: Tensor<2>) -> Tensor<2> {
+        let device = r.device();
+        let [n, _] = r.dims();
+        let row = |v: &[f32]| {
+            Tensor::<1>::from_data(TensorData::new(v.to_vec(), [v.len()]), &device)
+                .unsqueeze_dim::<2>(0)
+        };
+        let raw = r * row(&self.rotation.std) + row(&self.rotation.mean);
+        let joints = self.rig.len();
+        let mut rot: Vec<Tensor<3>> = Vec::with_capacity(joints);
+        let mut pos: Vec<Tensor<2>> = Vec::with_capacity(joints);
+        for j in 0..joints {
+            let local = rotation_matrices(raw.clone().narrow(1, ROOT_VALUES + 6 * j, 6)); // [N, 3, 3]
+            if j == 0 {
+                rot.push(local);
+                pos.push(Tensor::zeros([n, 3], &device));
+                continue;
+            }
+            let p = self.rig.parents[j] as usize;
+            let offset =
+                Tensor::<1>::from_data(TensorData::new(self.rig.offsets[j].to_vec(), [3]), &device)
+                    .reshape([1, 1, 3]);
+            // The parent's world rotation times the offset: [N, 3, 3] . [3] -> [N, 3].
+            let moved = (rot[p].clone() * offset).sum_dim(2).reshape([n, 3]);
+            pos.push(pos[p].clone() + moved);
+            rot.push(if self.has_children[j] {
+                rot[p].clone().matmul(local)
+            } else {
+                local
+            });
+        }
+        let mut columns = vec![raw.narrow(1, 0, ROOT_VALUES)];
+        columns.extend(self.rig.subset[1..].iter().map(|&j| pos[j].clone()));
+        (Tensor::cat(columns, 1) - row(&self.position.mean)) / row(&self.position.std)
+    }
+}
+
+/// Gram-Schmidt on each row's two 3-vectors: six: [N, 6] -> matrices [N, 3, 3] whose
+/// columns are the orthonormalised vectors and their cross product (`rotation::from_6d`).
+fn rotation_matrices(six: Tensor<2>) -> Tensor<3> {
+    let a = six.clone().narrow(1, 0, 3);
+    let b = six.narrow(1, 3, 3);
+    let c0 = unit(a);
+    let along = (c0.clone() * b.clone()).sum_dim(1); // [N, 1]
+    let c1 = unit(b - c0.clone() * along);
+    let c2 = cross(c0.clone(), c1.clone());
+    Tensor::stack(vec![c0, c1, c2], 2)
+}
+
+/// v: [N, 3] -> v / |v|, with a floor under |v| so the gradient stays finite.
+fn unit(v: Tensor<2>) -> Tensor<2> {
+    let norm = ((v.clone() * v.clone()).sum_dim(1) + 1e-12).sqrt(); // [N, 1]
+    v / norm
+}
+
+/// a, b: [N, 3] -> a x b [N, 3]
+fn cross(a: Tensor<2>, b: Tensor<2>) -> Tensor<2> {
+    let c = |t: &Tensor<2>, k: usize| t.clone().narrow(1, k, 1);
+    let (ax, ay, az) = (c(&a, 0), c(&a, 1), c(&a, 2));
+    let (bx, by, bz) = (c(&b, 0), c(&b, 1), c(&b, 2));
+    Tensor::cat(
+        vec![
+            ay.clone() * bz.clone() - az.clone() * by.clone(),
+            az * bx.clone() - ax.clone() * bz,
+            ax * by - ay * bx,
+        ],
+        1,
+    )
+}
