@@ -3,8 +3,9 @@
 //! gradients of all of them reach the decoder. Bones keep their length by
 //! construction: every position is a chain of rotated rest offsets.
 //!
-//! The same kinematics on plain `f32`, for sampling and for the data, is
-//! [`Rig::position_features`]; `tests/model_inference.rs` checks the two agree.
+//! On the CPU backend the kinematics run as one fused op (`fk_op`) whose forward is
+//! [`PoseFk::positions`], the sampler's own code; `tests/model_fk.rs` checks it
+//! against burn's ops and its gradients against finite differences.
 
 use burn::prelude::*;
 
@@ -53,17 +54,46 @@ impl PoseFk {
         self.rig.dim()
     }
 
-    /// The decoder's output frames, un-normalised: `frames * (3 + 6R)` rotation features.
+    /// The decoder's output frames, un-normalised: `frames * (3 + 6R)` rotation
+    /// features. A leaf joint's rotation moves no kept joint, so nothing trains it:
+    /// it is set to the data's mean rotation of that joint, not left to chance.
     pub fn rotation_features(&self, normalised: &[f32]) -> Vec<f32> {
         let mut raw = normalised.to_vec();
         self.rotation.denormalise(&mut raw);
+        let dim = self.rig.dim();
+        for frame in raw.chunks_exact_mut(dim) {
+            for j in (0..self.rig.len()).filter(|&j| !self.has_children[j]) {
+                let block = ROOT_VALUES + 6 * j..ROOT_VALUES + 6 * j + 6;
+                frame[block.clone()].copy_from_slice(&self.rotation.mean[block]);
+            }
+        }
         raw
+    }
+
+    /// [`forward`](Self::forward) on plain `f32`: `frames * (3 + 6R)` normalised
+    /// rotation features -> `frames * 3J` normalised position features.
+    pub fn positions(&self, normalised: &[f32]) -> Vec<f32> {
+        let mut positions = self
+            .rig
+            .position_features(&self.rotation_features(normalised));
+        self.position.normalise(&mut positions);
+        positions
     }
 
     /// Normalised rotation features to normalised position features, frame by frame.
     ///
     /// r: [N, 3 + 6R] -> [N, 3J]
     pub fn forward(&self, r: Tensor<2>) -> Tensor<2> {
+        match super::fk_op::fused_fk(self, r.clone()) {
+            Some(out) => out,
+            None => self.forward_generic(r),
+        }
+    }
+
+    /// [`forward`](Self::forward) in burn's own ops, for any backend.
+    ///
+    /// r: [N, 3 + 6R] -> [N, 3J]
+    pub fn forward_generic(&self, r: Tensor<2>) -> Tensor<2> {
         let device = r.device();
         let [n, _] = r.dims();
         let row = |v: &[f32]| {

@@ -8,6 +8,7 @@ pub mod discriminator;
 mod error;
 mod fastmath;
 pub mod fk;
+mod fk_op;
 pub mod generator;
 pub mod inference;
 pub mod lstm;

@@ -277,12 +277,7 @@ impl InferenceGenerator {
     /// kinematics (with the rotation features kept beside them).
     fn kinematics(&self, decoded: Vec<f32>) -> (Vec<f32>, Option<Vec<f32>>) {
         match &self.fk {
-            Some(fk) => {
-                let rotations = fk.rotation_features(&decoded);
-                let mut poses = fk.rig.position_features(&rotations);
-                fk.position.normalise(&mut poses);
-                (poses, Some(rotations))
-            }
+            Some(fk) => (fk.positions(&decoded), Some(fk.rotation_features(&decoded))),
             None => (decoded, None),
         }
     }

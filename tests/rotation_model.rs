@@ -1,0 +1,160 @@
+//! A model of the rotation representation, trained briefly on real Bandai data: its
+//! long clips keep every bone's length, and its BVH and glTF exports, read back by
+//! the BVH reader and by the `gltf` crate, replay the clip's own positions.
+
+mod common;
+
+use glam::{DQuat, DVec3, Vec3};
+use motion_studio::export::{self, ExportOptions};
+use motion_studio::formats::bvh::{self, BvhUnits};
+use motion_studio::kinematics;
+use motion_studio::sample::Sampler;
+use motion_studio::train::session::{self, Control, TrainRequest};
+use std::path::Path;
+
+/// Trains the tiny rotation model into `out`, returning its checkpoint.
+fn train(out: &Path) -> std::path::PathBuf {
+    let request = TrainRequest {
+        data: common::bandai2(),
+        out: out.to_path_buf(),
+        config: Some(common::fixture("tiny_rotation.toml")),
+        steps: None,
+        seed: Some(5),
+        resume: false,
+    };
+    session::run(&request, &Control::default(), &mut |_| {}).unwrap()
+}
+
+/// The largest distance between two `frames * joints` position tracks, metres.
+fn max_distance(a: &[Vec3], b: &[Vec3]) -> f32 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| p.distance(*q))
+        .fold(0.0, f32::max)
+}
+
+/// World positions of every node on every frame of a .glb, from the file alone:
+/// node rest translations, then per key world = parent world * T * R.
+fn replay_glb(bytes: &[u8]) -> (Vec<String>, Vec<Vec3>) {
+    let gltf = gltf::Gltf::from_slice(bytes).unwrap();
+    let blob = gltf.blob.as_deref().expect("a BIN chunk");
+    let nodes: Vec<_> = gltf.nodes().collect();
+    let n = nodes.len();
+    let mut parent = vec![None; n];
+    for node in &nodes {
+        for child in node.children() {
+            parent[child.index()] = Some(node.index());
+        }
+    }
+    let mut rotations: Vec<Vec<[f32; 4]>> = vec![Vec::new(); n];
+    let mut translations: Vec<Option<Vec<[f32; 3]>>> = vec![None; n];
+    for channel in gltf.animations().next().expect("an animation").channels() {
+        let node = channel.target().node().index();
+        let reader = channel.reader(|_| Some(blob));
+        match reader.read_outputs().unwrap() {
+            gltf::animation::util::ReadOutputs::Rotations(r) => {
+                rotations[node] = r.into_f32().collect()
+            }
+            gltf::animation::util::ReadOutputs::Translations(t) => {
+                translations[node] = Some(t.collect())
+            }
+            _ => panic!("unexpected channel"),
+        }
+    }
+    let frames = rotations[0].len();
+    let mut out = Vec::with_capacity(frames * n);
+    let mut world = vec![(DVec3::ZERO, DQuat::IDENTITY); n];
+    for f in 0..frames {
+        // Node order is the skeleton's: parents first.
+        for j in 0..n {
+            let rest = Vec3::from(nodes[j].transform().decomposed().0);
+            let t = translations[j].as_ref().map_or(rest, |t| Vec3::from(t[f]));
+            let r = rotations[j][f];
+            let r = DQuat::from_xyzw(r[0] as f64, r[1] as f64, r[2] as f64, r[3] as f64);
+            world[j] = match parent[j] {
+                Some(p) => (world[p].0 + world[p].1 * t.as_dvec3(), world[p].1 * r),
+                None => (t.as_dvec3(), r),
+            };
+            out.push(world[j].0.as_vec3());
+        }
+    }
+    let names = nodes
+        .iter()
+        .map(|n| n.name().unwrap_or("").to_string())
+        .collect();
+    (names, out)
+}
+
+/// The rows of the named joints out of `frames * names.len()` positions.
+fn pick(positions: &[Vec3], names: &[String], wanted: &[String]) -> Vec<Vec3> {
+    let index: Vec<usize> = wanted
+        .iter()
+        .map(|w| {
+            names
+                .iter()
+                .position(|n| n == w)
+                .unwrap_or_else(|| panic!("no {w}"))
+        })
+        .collect();
+    positions
+        .chunks(names.len())
+        .flat_map(|frame| index.iter().map(move |&i| frame[i]))
+        .collect()
+}
+
+#[test]
+fn a_rotation_models_long_clips_stay_rigid_and_export_exactly() {
+    let dir = tempfile::tempdir().unwrap();
+    let sampler = Sampler::from_checkpoint(&train(dir.path())).unwrap();
+    assert!(sampler.model.rotations);
+    let mix = sampler.parse_mix("walk=0.5,wave-right-hand=0.5").unwrap();
+    // Ten seconds at 30 fps.
+    let out = sampler.sample_at(&mix, 300, 30.0, 9).unwrap();
+    let clip = sampler.to_clip(&out);
+    let (skeleton, motion) = sampler.rig_motion(&out).expect("a rotation model's rig");
+    assert_eq!(motion.frames(), 300);
+
+    // Every bone of the rig keeps its length on every frame.
+    let world = kinematics::forward(&skeleton, &motion);
+    let n = skeleton.len();
+    let mut worst = 0.0f32;
+    for (j, joint) in skeleton.joints.iter().enumerate().skip(1) {
+        let p = joint.parent.unwrap();
+        for frame in world.chunks(n) {
+            let stretch = (frame[j].distance(frame[p]) - joint.offset.length()).abs();
+            worst = worst.max(stretch);
+        }
+    }
+    assert!(worst <= 1e-5, "a bone's length moves by {worst} m");
+
+    // The clip's positions are the rig's kinematics at the kept joints.
+    let names: Vec<String> = skeleton.joints.iter().map(|j| j.name.clone()).collect();
+    let rig_positions = pick(&world, &names, &clip.joints);
+    let off = max_distance(&rig_positions, &clip.positions);
+    assert!(off <= 1e-5, "the clip is {off} m off its rig");
+
+    // BVH, read back by the reader: its kinematics give the clip's positions.
+    let path = dir.path().join("clip.bvh");
+    let options = ExportOptions {
+        rest: sampler.rest_offsets(),
+        rig: Some((skeleton.clone(), motion.clone())),
+        ..Default::default()
+    };
+    export::write_clip(&path, &clip, &options).unwrap();
+    let read = bvh::read_file(&path, BvhUnits::Auto).unwrap();
+    let names_read = read.skeleton.names();
+    assert_eq!(names_read, names, "the data's own joint names");
+    let replayed = kinematics::forward(&read.skeleton, &read.motion);
+    let off = max_distance(&pick(&replayed, &names_read, &clip.joints), &clip.positions);
+    assert!(off <= 1e-3, "the BVH is {off} m off the clip");
+    eprintln!("the BVH is off the clip by {off:e} m");
+
+    // glTF, read back with the gltf crate.
+    let path = dir.path().join("clip.glb");
+    export::write_clip(&path, &clip, &options).unwrap();
+    let (node_names, replayed) = replay_glb(&std::fs::read(&path).unwrap());
+    let off = max_distance(&pick(&replayed, &node_names, &clip.joints), &clip.positions);
+    assert!(off <= 1e-3, "the glTF is {off} m off the clip");
+    eprintln!("bones stretch by at most {worst:e} m; the glTF is off by {off:e} m");
+}
