@@ -60,7 +60,7 @@ enum Command {
         frames: usize,
         /// Frames per second of the clip; frames between the model's own (15 fps for
         /// the shipped models) are decoded from its latent path, never repeated.
-        #[arg(long, default_value_t = 30.0)]
+        #[arg(long, default_value_t = motion_studio::sample::CLIP_FPS)]
         fps: f32,
         #[arg(long, default_value_t = 0)]
         seed: u64,

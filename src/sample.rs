@@ -25,6 +25,10 @@ use crate::skeleton::Skeleton;
 /// (16 frames for the shipped model) and past them the path can leave the box.
 pub const LATENT_BOUND: f64 = 1.0;
 
+/// The rate clips are made at unless asked otherwise (the command line's `--fps`,
+/// the studio, `eval`'s long clips): the rate of the tools clips are exported to.
+pub const CLIP_FPS: f32 = 30.0;
+
 /// Shortest clip [`Sampler::sample`] makes.
 pub const MIN_FRAMES: usize = 8;
 /// Longest clip [`Sampler::sample`] makes.

@@ -105,6 +105,20 @@ fn eval_writes_report_json_md_and_plots_with_the_real_floor() {
         "every pair of 11 classes"
     );
     assert_eq!(report.model_order, ["checkpoint", "baseline"]);
+    // Long clips: 10 seconds at the rate clips are played and exported at, every
+    // second scored.
+    let long = &a["long"];
+    assert_eq!(long["frames"], 300, "10 s at 30 fps");
+    for key in ["acceleration_ratio", "speed_ratio"] {
+        let per_second = long[key].as_array().unwrap();
+        assert_eq!(per_second.len(), 10, "{key}");
+        assert!(
+            per_second
+                .iter()
+                .all(|v| v.as_f64().unwrap().is_finite() && v.as_f64().unwrap() > 0.0)
+        );
+    }
+    assert_eq!(a["long"], b["long"]);
 
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     for needle in [
@@ -114,6 +128,8 @@ fn eval_writes_report_json_md_and_plots_with_the_real_floor() {
         "| checkpoint |",
         "| baseline |",
         "squat",
+        "## Long clips: 10 seconds",
+        "Clips at 30 fps",
     ] {
         assert!(md.contains(needle), "report.md lacks {needle:?}:\n{md}");
     }

@@ -213,15 +213,17 @@ impl LongReference {
         (reference, real)
     }
 
-    /// Frames of a long clip at the data's rate.
+    /// Frames of a long clip at the reference's rate.
     pub fn frames(&self) -> usize {
         (LONG_SECONDS as f32 * self.fps).round() as usize
     }
 }
 
 /// Long clips of one model: `clips` 10-second clips a class (more where the late
-/// windows need them to match `counts[c]`), measured against the reference; the late
-/// windows against `real_test[c]` (normalised, `window` frames each).
+/// windows need them to match `counts[c]`), made at the reference's rate (see
+/// [`Sampler::sample_at`]) and measured against it; the late windows, cut from the
+/// same clips at the model's own rate, against `real_test[c]` (normalised, `window`
+/// frames each, as in the short-window tables).
 pub(super) fn score(
     sampler: &Sampler,
     reference: &LongReference,
@@ -233,9 +235,9 @@ pub(super) fn score(
 ) -> Result<LongScores, String> {
     let frames = reference.frames();
     let dim = sampler.model.pose_dim;
-    let norm = &sampler.data.norm;
-    let late_from = (LATE_FROM_SECOND as f32 * reference.fps).round() as usize;
-    let per_clip_windows = (frames.saturating_sub(late_from + window)) / STRIDE + 1;
+    let model_frames = (LONG_SECONDS as f32 * sampler.fps()).round() as usize;
+    let late_from = (LATE_FROM_SECOND as f32 * sampler.fps()).round() as usize;
+    let per_clip_windows = (model_frames.saturating_sub(late_from + window)) / STRIDE + 1;
     let classes = counts.len();
     let (mut speed, mut acc) = (
         vec![Vec::new(); LONG_SECONDS],
@@ -253,16 +255,18 @@ pub(super) fn score(
                 seed: seed ^ 0x1096_0000_0000 ^ (((c as u64) << 20) | i as u64),
             })
             .collect();
-        let generated = sampler
-            .sample_batch_normalised(&requests, frames)
+        let at_model_rate = sampler
+            .sample_batch_normalised(&requests, model_frames)
             .map_err(|e| e.to_string())?;
-        let (mut v, mut a) = (PerSecond::new(LONG_SECONDS), PerSecond::new(LONG_SECONDS));
         let mut windows = Vec::new();
-        for out in &generated {
+        for out in &at_model_rate {
             windows.extend(windows_from(&out.features, dim, late_from, window, STRIDE));
-            let mut raw = out.features.clone();
-            norm.denormalise(&mut raw);
-            let positions = features::decode(&raw, reference.joints);
+        }
+        let (mut v, mut a) = (PerSecond::new(LONG_SECONDS), PerSecond::new(LONG_SECONDS));
+        for request in &requests {
+            let out = (sampler.sample_at(&request.mix, frames, reference.fps, request.seed))
+                .map_err(|e| e.to_string())?;
+            let positions = features::decode(&out.features, reference.joints);
             add_motion(&positions, reference.joints, reference.fps, &mut v, &mut a);
             cvs.push(bone_length_cv(&positions, &reference.parents));
         }

@@ -22,6 +22,7 @@ use super::scoring::{ClassMmd, FeatureScores, TestSet, accuracy, class_accuracy,
 use crate::checkpoint::DataInfo;
 use crate::dataset::{DataConfig, Dataset, Split};
 use crate::rng::{SeededRng, seeded_rng};
+use crate::sample::CLIP_FPS;
 use crate::train::TrainingSet;
 
 /// Frames between the starts of two real windows.
@@ -132,7 +133,14 @@ pub fn run(request: &EvalRequest, progress: &mut dyn FnMut(&str)) -> Result<Repo
 
     let (clips, labels) = pooled(&real.test, per_clip);
     let recognition = recogniser.recognise(&clips, frames, dim);
-    let (long, real_long) = LongReference::new(&ds);
+    // Long clips are measured at the rate users play and export them, against real
+    // clips at that rate.
+    let at_clip_rate = DataConfig {
+        fps: CLIP_FPS,
+        ..config.clone()
+    };
+    let clip_rate_ds = Dataset::load(&request.data, &at_clip_rate).map_err(|e| e.to_string())?;
+    let (long, real_long) = LongReference::new(&clip_rate_ds);
     let ctx = Context {
         request,
         real,

@@ -54,7 +54,7 @@ pub struct FloorScores {
 pub struct LongScores {
     /// Generated clips per class.
     pub clips_per_class: usize,
-    /// Frames per clip (10 s at the model's rate).
+    /// Frames per clip (10 s at `sample::CLIP_FPS`, the rate users play clips at).
     pub frames: usize,
     /// Per second: root-relative joint acceleration of generated clips over that of
     /// real test clips of the class, mean over classes (1 is real's).
@@ -287,10 +287,13 @@ impl Report {
         let _ = writeln!(
             s,
             "\n## Long clips: 10 seconds, second by second\n\n\
-             Root-relative joint acceleration and speed of generated clips over real test \
-             clips' of the class (1.00 is real), each second from the first to the tenth; \
-             bone-length variation; MMD_seq of windows from seconds 5-10 against the real \
-             test windows (x the floor of Table 1). Real clips last {:.1} s at most.\n",
+             Clips at {} fps, the rate the studio and exports use, and real clips resampled \
+             to it. Root-relative joint acceleration and speed of generated clips over real \
+             test clips' of the class (1.00 is real), each second from the first to the \
+             tenth; bone-length variation; MMD_seq of windows from seconds 5-10 (at the \
+             model's rate) against the real test windows (x the floor of Table 1). Real \
+             clips last {:.1} s at most.\n",
+            crate::sample::CLIP_FPS,
             real.longest_clip_seconds
         );
         let _ = writeln!(

@@ -7,9 +7,9 @@ use crate::sample::{SampleRequest, Sampler};
 use crate::skeleton::Skeleton;
 use std::path::{Path, PathBuf};
 
-/// The rate of the studio's clips, whatever the model's own: what the tools clips are
-/// exported to play at (frames between the model's are decoded from its latent path).
-pub const CLIP_FPS: f32 = 30.0;
+/// The rate of the studio's clips, whatever the model's own (frames between the
+/// model's are decoded from its latent path).
+pub use crate::sample::CLIP_FPS;
 
 /// A generated clip, and its latent path projected to the model's fixed 2-D plane.
 #[derive(Debug, Clone)]
