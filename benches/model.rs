@@ -109,8 +109,9 @@ fn lstm_layers(c: &mut Criterion) {
 }
 
 /// A 64-frame clip of a 50/50 mix from the shipped model: through the `Sampler` (the
-/// dedicated path, seeding and un-normalising included), and the same generator pass
-/// on burn's ops for comparison.
+/// dedicated path, seeding, forward kinematics and un-normalising included), at 30
+/// fps, from the position decoder it replaced, and the same generator pass on burn's
+/// ops for comparison.
 fn sampling(c: &mut Criterion) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/hdm05.ckpt");
     let sampler = Sampler::from_checkpoint(&path).expect("the shipped model");
@@ -123,6 +124,26 @@ fn sampling(c: &mut Criterion) {
         b.iter(|| {
             seed += 1;
             black_box(sampler.sample(&mix, 64, seed).unwrap())
+        })
+    });
+    // What a user asks for: 64 frames at 30 fps from the 15 fps model (32 model frames
+    // and 64 decoded from the latent path between them).
+    c.bench_function("sample_64_frames_at_30fps_b1", |b| {
+        b.iter(|| {
+            seed += 1;
+            black_box(sampler.sample_at(&mix, 64, 30.0, seed).unwrap())
+        })
+    });
+    // The same clip from the position decoder the shipped model replaced: what the
+    // rotation decoder's forward kinematics cost.
+    let positions = Sampler::from_checkpoint(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/baselines/hdm05-positions.ckpt"),
+    )
+    .expect("the position decoder");
+    c.bench_function("sample_64_frames_b1_position_decoder", |b| {
+        b.iter(|| {
+            seed += 1;
+            black_box(positions.sample(&mix, 64, seed).unwrap())
         })
     });
 

@@ -320,12 +320,21 @@ fn train(request: TrainRequest) -> Result<()> {
             total,
             classes,
             clips,
+            padded,
         } => {
             bar.set_length(total as u64);
             say(format!(
                 "{} classes, {clips} train clips, {total} steps",
                 classes.len()
             ));
+            if let Some(first) = padded.first() {
+                say(format!(
+                    "{} train clips are shorter than the window and hold their last pose \
+                     to fill it ({first}{})",
+                    padded.len(),
+                    if padded.len() > 1 { ", ..." } else { "" }
+                ));
+            }
         }
         TrainEvent::Progress {
             step,

@@ -128,7 +128,9 @@ fn bad_input_exits_non_zero_with_one_line_and_writes_nothing() {
     let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/hdm05.ckpt");
     let (out_run, out_eval) = (dir.path().join("run"), dir.path().join("eval"));
     let shot = dir.path().join("shot.jpg");
+    let glb_nowhere = dir.path().join("no-folder").join("clip.glb");
     let p = |p: &Path| p.to_str().unwrap().to_string();
+    let glb_nowhere = p(&glb_nowhere);
     let (hdm05, tiny) = (p(&common::hdm05()), p(&common::fixture("tiny.bvh")));
     let (model, none_ckpt, none_dir) = (p(&model), p(&none_ckpt), p(&none_dir));
     let (out, out_run, out_eval) = (p(&out), p(&out_run), p(&out_eval));
@@ -182,6 +184,18 @@ fn bad_input_exits_non_zero_with_one_line_and_writes_nothing() {
             "frames must be in 8..=600",
         ),
         (sample(&model, &["--frames", "lots"]), "lots"),
+        (
+            v(&[
+                "sample",
+                "--model",
+                &model,
+                "--mix",
+                "squat",
+                "--out",
+                &glb_nowhere,
+            ]),
+            "no-folder",
+        ),
         (
             v(&[
                 "sample",

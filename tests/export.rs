@@ -273,9 +273,12 @@ fn failed_exports_leave_existing_files_alone() {
 
 #[test]
 fn generated_clips_round_trip_through_bvh() {
-    // The shipped model: its bones stretch a little from frame to frame (2 cm on
-    // average), which BVH's fixed offsets cannot follow; the fit absorbs the rest.
-    let ckpt = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/hdm05.ckpt");
+    // The position decoder (the paper's, the model the shipped one replaced): its
+    // bones stretch a little from frame to frame (2 cm on average), which BVH's fixed
+    // offsets cannot follow; the fit absorbs the rest. (A rotation model's clips need
+    // no fit: tests/rotation_model.rs.)
+    let ckpt = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("assets/baselines/hdm05-positions.ckpt");
     let sampler = motion_studio::sample::Sampler::from_checkpoint(&ckpt).unwrap();
     let rest = sampler
         .rest_offsets()
@@ -305,7 +308,7 @@ fn generated_clips_round_trip_through_bvh() {
     }
     let mean_cm = sum / count as f64 * 100.0;
     eprintln!(
-        "BVH fit on 20 generated clips (assets/hdm05.ckpt): mean {mean_cm:.2} cm, max {:.2} cm",
+        "BVH fit on 20 generated clips (the position decoder): mean {mean_cm:.2} cm, max {:.2} cm",
         worst * 100.0
     );
     // Measured: mean 2.5 cm, max 30 cm over 22 clips of 48 frames.
@@ -368,7 +371,9 @@ fn replay_glb(bytes: &[u8]) -> Vec<glam::Vec3> {
 
 #[test]
 fn a_generated_clip_exports_the_same_motion_to_glb_as_to_bvh() {
-    let ckpt = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/hdm05.ckpt");
+    // Positions only (the fit path): the position decoder's clip.
+    let ckpt = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("assets/baselines/hdm05-positions.ckpt");
     let sampler = motion_studio::sample::Sampler::from_checkpoint(&ckpt).unwrap();
     let rest = sampler.rest_offsets().unwrap();
     let squat = sampler.parse_mix("squat").unwrap();

@@ -1,5 +1,7 @@
 //! The dedicated CPU inference path (src/model/inference/) gives the numbers burn's
-//! generator gives, on the shipped model's trained weights.
+//! generator gives, on the trained weights of the shipped model (rotation decoder,
+//! whose forward kinematics run in burn's fused op on one side and on plain f32 on
+//! the other) and of the position-decoder model it replaced.
 
 use std::path::Path;
 
@@ -11,8 +13,8 @@ use motion_studio::model::{Generator, InferenceGenerator};
 use motion_studio::rng::{seeded_rng, standard_normal, uniform};
 use motion_studio::sample::LATENT_BOUND;
 
-fn shipped() -> (Generator, Device) {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/hdm05.ckpt");
+fn shipped(name: &str) -> (Generator, Device) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(name);
     let device = inference_device();
     let checkpoint = Checkpoint::read(&path).expect("the shipped model loads");
     let generator = checkpoint.generator(&device).expect("its generator");
@@ -33,7 +35,17 @@ fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
 
 #[test]
 fn the_fused_path_gives_burns_numbers_on_the_shipped_model() {
-    let (generator, device) = shipped();
+    fused_path_gives_burns_numbers("assets/hdm05.ckpt", true);
+}
+
+#[test]
+fn the_fused_path_gives_burns_numbers_on_the_position_decoder() {
+    fused_path_gives_burns_numbers("assets/baselines/hdm05-positions.ckpt", false);
+}
+
+fn fused_path_gives_burns_numbers(name: &str, rotations: bool) {
+    let (generator, device) = shipped(name);
+    assert_eq!(generator.decoder.fk.is_some(), rotations, "{name}");
     let fast = InferenceGenerator::from_generator(&generator).expect("a latent model");
     let (classes, latent, noise) = (11, generator.latent, generator.noise);
     let mut one_hot = vec![0.0; classes];
@@ -55,6 +67,11 @@ fn the_fused_path_gives_burns_numbers_on_the_shipped_model() {
         let h0 = uniform(&mut rng, latent, -1.0, 1.0);
         let xi = standard_normal(&mut rng, (frames - 1) * noise);
         let ours = fast.generate(mix, &h0, &xi, bound.map(|b| b as f32));
+        assert_eq!(
+            ours.rotations.is_some(),
+            rotations,
+            "rotation features beside the poses"
+        );
         let burn = generator.forward_bounded(
             Tensor::from_data(TensorData::new(mix.clone(), [1, classes]), &device),
             Tensor::from_data(TensorData::new(h0, [1, latent]), &device),

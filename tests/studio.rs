@@ -385,6 +385,7 @@ fn a_panic_in_the_training_thread_is_an_error_and_the_studio_keeps_working() {
             total: 10,
             classes: vec![],
             clips: 0,
+            padded: vec![],
         });
         panic!("injected failure at step {}", 3)
     });

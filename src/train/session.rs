@@ -14,7 +14,7 @@ use super::Trainer;
 use super::data::TrainingSet;
 use super::run_config::RunConfig;
 use crate::checkpoint::Checkpoint;
-use crate::dataset::Dataset;
+use crate::dataset::{Dataset, Split};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -45,6 +45,9 @@ pub enum TrainEvent {
         total: usize,
         classes: Vec<String>,
         clips: usize,
+        /// Train clips shorter than the window (held on their last pose to fill it),
+        /// by their path in the data set.
+        padded: Vec<String>,
     },
     /// A logged step: its losses (and metrics), seconds since the run started.
     Progress {
@@ -196,6 +199,10 @@ pub fn run(
         total,
         classes: set.info.class_names.clone(),
         clips: set.clips.len(),
+        padded: (ds.split(Split::Train))
+            .filter(|s| s.frames < config.train.window)
+            .map(|s| s.source.display().to_string())
+            .collect(),
     });
     let log_path = request.out.join(LOG_FILE);
     let mut log = open_log(&log_path, request.resume.then_some(trainer.step))?;
