@@ -2,6 +2,7 @@
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
+use motion_studio::dataset::parts::BodyPart;
 use motion_studio::sample::Sampler;
 use motion_studio::train::session::{self, TrainEvent, TrainRequest};
 use motion_studio::{clip::Clip, dataset, export, formats, kinematics};
@@ -64,6 +65,11 @@ enum Command {
         fps: f32,
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// PART:MIX (repeatable): that body part follows its own mixture, in --mix's
+        /// form, the rest of the body --mix. PART: legs (with the root's travel),
+        /// torso, head, left_arm, right_arm. `--part right_arm:wave-right-hand`.
+        #[arg(long = "part", value_name = "PART:MIX")]
+        parts: Vec<String>,
         /// .json, .bvh, .glb, .npy, .csv, .gif or .png, by the extension.
         #[arg(long)]
         out: PathBuf,
@@ -190,8 +196,9 @@ fn run(cli: Cli) -> Result<()> {
             frames,
             fps,
             seed,
+            parts,
             out,
-        } => sample(&model, &mix, frames, fps, seed, &out)?,
+        } => sample(&model, &mix, &parts, frames, fps, seed, &out)?,
         Command::Eval {
             model,
             baseline,
@@ -365,11 +372,36 @@ fn train(request: TrainRequest) -> Result<()> {
     result.map(|_| ()).map_err(anyhow::Error::msg)
 }
 
-fn sample(model: &Path, mix: &str, frames: usize, fps: f32, seed: u64, out: &Path) -> Result<()> {
+fn sample(
+    model: &Path,
+    mix: &str,
+    parts: &[String],
+    frames: usize,
+    fps: f32,
+    seed: u64,
+    out: &Path,
+) -> Result<()> {
     export::Format::of(out)?;
     let sampler = Sampler::from_checkpoint(model)?;
     let weights = sampler.parse_mix(mix)?;
-    let generated = sampler.sample_at(&weights, frames, fps, seed)?;
+    let parts = parts
+        .iter()
+        .map(|text| {
+            let (part, part_mix) = text.split_once(':').ok_or_else(|| {
+                anyhow::anyhow!(
+                    "--part `{text}`: expected PART:MIX, e.g. right_arm:wave-right-hand"
+                )
+            })?;
+            let part: BodyPart = part
+                .parse()
+                .map_err(|e| anyhow::anyhow!("--part `{text}`: {e}"))?;
+            let part_mix = sampler
+                .parse_mix(part_mix)
+                .map_err(|e| anyhow::anyhow!("--part `{text}`: {e}"))?;
+            Ok((part, part_mix))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let generated = sampler.sample_parts(&weights, &parts, frames, fps, seed)?;
     let clip = sampler.to_clip(&generated);
     let options = export::ExportOptions {
         rest: sampler.rest_offsets(),

@@ -185,6 +185,15 @@ fn bad_input_exits_non_zero_with_one_line_and_writes_nothing() {
         ),
         (sample(&model, &["--frames", "lots"]), "lots"),
         (
+            sample(&model, &["--part", "tail:squat"]),
+            "unknown body part `tail`",
+        ),
+        (sample(&model, &["--part", "legs"]), "PART:MIX"),
+        (
+            sample(&model, &["--part", "legs:hop"]),
+            "unknown class `hop`",
+        ),
+        (
             v(&[
                 "sample",
                 "--model",

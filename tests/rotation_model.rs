@@ -158,3 +158,70 @@ fn a_rotation_models_long_clips_stay_rigid_and_export_exactly() {
     assert!(off <= 1e-3, "the glTF is {off} m off the clip");
     eprintln!("bones stretch by at most {worst:e} m; the glTF is off by {off:e} m");
 }
+
+#[test]
+fn body_parts_take_their_rotations_from_their_own_mixture() {
+    use motion_studio::dataset::parts::BodyPart;
+    use motion_studio::dataset::rig::ROOT_VALUES;
+    let dir = tempfile::tempdir().unwrap();
+    let sampler = Sampler::from_checkpoint(&train(dir.path())).unwrap();
+    let walk = sampler.parse_mix("walk").unwrap();
+    let wave = sampler.parse_mix("wave-right-hand").unwrap();
+    let parts = [(BodyPart::RightArm, wave.clone())];
+    let mixed = sampler.sample_parts(&walk, &parts, 90, 30.0, 4).unwrap();
+    let walking = sampler.sample_at(&walk, 90, 30.0, 4).unwrap();
+    let waving = sampler.sample_at(&wave, 90, 30.0, 4).unwrap();
+    let rig = &sampler.data.rotations.as_ref().unwrap().rig;
+    let of_joint = BodyPart::of_joints(&rig.names, &rig.parents);
+    let dim = rig.dim();
+    let rotations = |o: &motion_studio::sample::SampleOutput| o.rotations.clone().unwrap();
+    let (m, w, v) = (rotations(&mixed), rotations(&walking), rotations(&waving));
+    for f in 0..90 {
+        let frame = |r: &[f32]| r[f * dim..(f + 1) * dim].to_vec();
+        let (m, w, v) = (frame(&m), frame(&w), frame(&v));
+        assert_eq!(m[..ROOT_VALUES], w[..ROOT_VALUES], "the root walks");
+        for (j, part) in of_joint.iter().enumerate() {
+            let block = ROOT_VALUES + 6 * j..ROOT_VALUES + 6 * j + 6;
+            let source = if *part == BodyPart::RightArm { &v } else { &w };
+            assert_eq!(
+                m[block.clone()],
+                source[block],
+                "{} follows {part}'s clip",
+                rig.names[j]
+            );
+        }
+    }
+    assert!(of_joint.contains(&BodyPart::RightArm) && of_joint.contains(&BodyPart::Legs));
+    // Put together by forward kinematics: the positions are the rig's.
+    assert_eq!(mixed.features, rig.position_features(&m));
+    // The clip JSON says which part did what.
+    let clip = sampler.to_clip(&mixed);
+    assert_eq!(clip.extra["parts"]["right_arm"]["wave-right-hand"], 1.0);
+    assert_eq!(clip.extra["mix"]["walk"], 1.0);
+
+    // A part named twice is an error.
+    let twice = [
+        (BodyPart::Head, walk.clone()),
+        (BodyPart::Head, wave.clone()),
+    ];
+    let e = sampler
+        .sample_parts(&walk, &twice, 90, 30.0, 4)
+        .unwrap_err();
+    assert!(e.to_string().contains("`head` is given twice"), "{e}");
+}
+
+#[test]
+fn a_position_model_cannot_mix_by_part() {
+    use motion_studio::dataset::parts::BodyPart;
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/baselines/hdm05-positions.ckpt");
+    let sampler = Sampler::from_checkpoint(&path).unwrap();
+    let squat = sampler.parse_mix("squat").unwrap();
+    let e = sampler
+        .sample_parts(&squat, &[(BodyPart::LeftArm, squat.clone())], 30, 30.0, 1)
+        .unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("needs a model that decodes joint rotations"),
+        "{e}"
+    );
+}

@@ -123,7 +123,7 @@ pub fn write_checkpoint(
 
 /// Model and training keys added after format version 1 first shipped, with the value
 /// that means what their absence meant, so that older checkpoints still load.
-fn later_keys() -> [(&'static str, &'static str, serde_json::Value); 6] {
+fn later_keys() -> [(&'static str, &'static str, serde_json::Value); 8] {
     [
         ("model", "pose_space", false.into()),
         ("train", "latent_box_weight", 0.0.into()),
@@ -131,6 +131,8 @@ fn later_keys() -> [(&'static str, &'static str, serde_json::Value); 6] {
         ("model", "velocity_scale", 1.0.into()),
         ("train", "mix_clips", 0.into()),
         ("train", "mix_weight", 0.1.into()),
+        ("model", "rotations", false.into()),
+        ("model", "rotation_dim", 0.into()),
     ]
 }
 

@@ -13,6 +13,7 @@ pub mod features;
 pub mod inspect;
 pub mod layout;
 pub mod normalisation;
+pub mod parts;
 pub mod rig;
 
 use crate::error::{Error, Result};

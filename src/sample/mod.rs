@@ -7,6 +7,8 @@
 //! the generator is causal, a longer clip of the same seed and mix starts with the
 //! frames of a shorter one.
 
+mod parts;
+
 use std::path::Path;
 
 use burn::module::Module;
@@ -14,6 +16,7 @@ use burn::prelude::*;
 
 use crate::checkpoint::{Checkpoint, DataInfo};
 use crate::clip::Clip;
+use crate::dataset::parts::BodyPart;
 use crate::device::inference_device;
 use crate::kinematics::Motion;
 use crate::model::{Generator, InferenceGenerator, ModelConfig, ModelError};
@@ -51,6 +54,10 @@ pub struct SampleOutput {
     pub rotations: Option<Vec<f32>>,
     /// The mixture used, after normalisation (sums to one).
     pub mix: Vec<f32>,
+    /// Body parts that follow a mixture of their own (see
+    /// [`Sampler::sample_parts`]), each normalised; empty when the whole body follows
+    /// `mix`.
+    pub parts: Vec<(BodyPart, Vec<f32>)>,
     /// The seed used.
     pub seed: u64,
 }
@@ -212,6 +219,7 @@ impl Sampler {
                     latent: out.latents,
                     rotations: out.rotations,
                     mix: mixes[i].clone(),
+                    parts: Vec::new(),
                     seed: requests[i].seed,
                 }
             };
@@ -247,6 +255,7 @@ impl Sampler {
                 latent: latents[i * frames * latent..(i + 1) * frames * latent].to_vec(),
                 rotations: None,
                 mix,
+                parts: Vec::new(),
                 seed: request.seed,
             })
             .collect())
@@ -341,6 +350,7 @@ impl Sampler {
             latent,
             rotations,
             mix: base.mix,
+            parts: Vec::new(),
             seed,
         })
     }
@@ -364,17 +374,24 @@ impl Sampler {
             .chunks(latent_dim.max(1))
             .map(<[f32]>::to_vec)
             .collect();
-        let mix: serde_json::Map<String, serde_json::Value> = self
-            .classes()
-            .iter()
-            .zip(&out.mix)
-            .filter(|(_, w)| **w > 0.0)
-            .map(|(c, w)| (c.clone(), serde_json::json!(w)))
-            .collect();
+        let named = |mix: &[f32]| -> serde_json::Value {
+            let named: serde_json::Map<String, serde_json::Value> = (self.classes().iter())
+                .zip(mix)
+                .filter(|(_, w)| **w > 0.0)
+                .map(|(c, w)| (c.clone(), serde_json::json!(w)))
+                .collect();
+            serde_json::Value::Object(named)
+        };
         clip.extra
             .insert("latent".into(), serde_json::json!(latent));
-        clip.extra
-            .insert("mix".into(), serde_json::Value::Object(mix));
+        clip.extra.insert("mix".into(), named(&out.mix));
+        if !out.parts.is_empty() {
+            let parts: serde_json::Map<String, serde_json::Value> = (out.parts.iter())
+                .map(|(part, mix)| (part.name().to_string(), named(mix)))
+                .collect();
+            clip.extra
+                .insert("parts".into(), serde_json::Value::Object(parts));
+        }
         clip.extra
             .insert("seed".into(), serde_json::json!(out.seed));
         clip
