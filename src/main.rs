@@ -3,7 +3,7 @@
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 use motion_studio::dataset::parts::BodyPart;
-use motion_studio::sample::Sampler;
+use motion_studio::sample::{Key, Sampler, Timeline};
 use motion_studio::train::session::{self, TrainEvent, TrainRequest};
 use motion_studio::{clip::Clip, dataset, export, formats, kinematics};
 use std::path::{Path, PathBuf};
@@ -53,9 +53,17 @@ enum Command {
     Sample {
         #[arg(long)]
         model: PathBuf,
-        /// `walk=0.5,wave-right-hand=0.5`, or one class name.
-        #[arg(long)]
-        mix: String,
+        /// `walk=0.5,wave-right-hand=0.5`, or one class name: the whole clip's
+        /// mixture (the same as `--at 0:MIX`).
+        #[arg(long, required_unless_present = "keys")]
+        mix: Option<String>,
+        /// SECONDS:MIX (repeatable, in time order, the first at 0): from then on the
+        /// clip moves to that mixture. `--at 0:walk --at 4:wave-right-hand --at 8:walk`.
+        #[arg(long = "at", value_name = "SECONDS:MIX")]
+        keys: Vec<String>,
+        /// Seconds the class vector takes to move from one key's mixture to the next.
+        #[arg(long, default_value_t = motion_studio::sample::DEFAULT_TRANSITION)]
+        transition: f32,
         /// Frames, at --fps.
         #[arg(long, default_value_t = 180)]
         frames: usize,
@@ -193,12 +201,22 @@ fn run(cli: Cli) -> Result<()> {
         Command::Sample {
             model,
             mix,
+            keys,
+            transition,
             frames,
             fps,
             seed,
             parts,
             out,
-        } => sample(&model, &mix, &parts, frames, fps, seed, &out)?,
+        } => {
+            let request = SampleArgs {
+                mix,
+                keys,
+                transition,
+                parts,
+            };
+            sample(&model, &request, frames, fps, seed, &out)?
+        }
         Command::Eval {
             model,
             baseline,
@@ -372,10 +390,68 @@ fn train(request: TrainRequest) -> Result<()> {
     result.map(|_| ()).map_err(anyhow::Error::msg)
 }
 
+/// What `sample` was asked to compose: a mixture or keys over time, and parts.
+struct SampleArgs {
+    mix: Option<String>,
+    keys: Vec<String>,
+    transition: f32,
+    parts: Vec<String>,
+}
+
+impl SampleArgs {
+    /// The timeline of `--mix` and `--at`.
+    fn timeline(&self, sampler: &Sampler) -> Result<Timeline> {
+        let mut keys = Vec::new();
+        if let Some(mix) = &self.mix {
+            keys.push(Key {
+                seconds: 0.0,
+                mix: sampler.parse_mix(mix)?,
+            });
+        }
+        for text in &self.keys {
+            let (at, mix) = text.split_once(':').ok_or_else(|| {
+                anyhow::anyhow!("--at `{text}`: expected SECONDS:MIX, e.g. 4:wave-right-hand")
+            })?;
+            let seconds: f32 = at
+                .trim()
+                .parse()
+                .map_err(|_| anyhow::anyhow!("--at `{text}`: `{at}` is not a number of seconds"))?;
+            let mix = sampler
+                .parse_mix(mix)
+                .map_err(|e| anyhow::anyhow!("--at `{text}`: {e}"))?;
+            keys.push(Key { seconds, mix });
+        }
+        Ok(Timeline {
+            keys,
+            transition: self.transition,
+        })
+    }
+
+    /// The `--part`s.
+    fn parts(&self, sampler: &Sampler) -> Result<Vec<(BodyPart, Vec<f32>)>> {
+        self.parts
+            .iter()
+            .map(|text| {
+                let (part, mix) = text.split_once(':').ok_or_else(|| {
+                    anyhow::anyhow!(
+                        "--part `{text}`: expected PART:MIX, e.g. right_arm:wave-right-hand"
+                    )
+                })?;
+                let part: BodyPart = part
+                    .parse()
+                    .map_err(|e| anyhow::anyhow!("--part `{text}`: {e}"))?;
+                let mix = sampler
+                    .parse_mix(mix)
+                    .map_err(|e| anyhow::anyhow!("--part `{text}`: {e}"))?;
+                Ok((part, mix))
+            })
+            .collect()
+    }
+}
+
 fn sample(
     model: &Path,
-    mix: &str,
-    parts: &[String],
+    request: &SampleArgs,
     frames: usize,
     fps: f32,
     seed: u64,
@@ -383,25 +459,9 @@ fn sample(
 ) -> Result<()> {
     export::Format::of(out)?;
     let sampler = Sampler::from_checkpoint(model)?;
-    let weights = sampler.parse_mix(mix)?;
-    let parts = parts
-        .iter()
-        .map(|text| {
-            let (part, part_mix) = text.split_once(':').ok_or_else(|| {
-                anyhow::anyhow!(
-                    "--part `{text}`: expected PART:MIX, e.g. right_arm:wave-right-hand"
-                )
-            })?;
-            let part: BodyPart = part
-                .parse()
-                .map_err(|e| anyhow::anyhow!("--part `{text}`: {e}"))?;
-            let part_mix = sampler
-                .parse_mix(part_mix)
-                .map_err(|e| anyhow::anyhow!("--part `{text}`: {e}"))?;
-            Ok((part, part_mix))
-        })
-        .collect::<Result<Vec<_>>>()?;
-    let generated = sampler.sample_parts(&weights, &parts, frames, fps, seed)?;
+    let timeline = request.timeline(&sampler)?;
+    let parts = request.parts(&sampler)?;
+    let generated = sampler.sample_parts(&timeline, &parts, frames, fps, seed)?;
     let clip = sampler.to_clip(&generated);
     let options = export::ExportOptions {
         rest: sampler.rest_offsets(),

@@ -8,7 +8,7 @@ use glam::{DQuat, DVec3, Vec3};
 use motion_studio::export::{self, ExportOptions};
 use motion_studio::formats::bvh::{self, BvhUnits};
 use motion_studio::kinematics;
-use motion_studio::sample::Sampler;
+use motion_studio::sample::{Key, Sampler, Timeline};
 use motion_studio::train::session::{self, Control, TrainRequest};
 use std::path::Path;
 
@@ -168,7 +168,9 @@ fn body_parts_take_their_rotations_from_their_own_mixture() {
     let walk = sampler.parse_mix("walk").unwrap();
     let wave = sampler.parse_mix("wave-right-hand").unwrap();
     let parts = [(BodyPart::RightArm, wave.clone())];
-    let mixed = sampler.sample_parts(&walk, &parts, 90, 30.0, 4).unwrap();
+    let mixed = sampler
+        .sample_parts(&Timeline::constant(walk.clone()), &parts, 90, 30.0, 4)
+        .unwrap();
     let walking = sampler.sample_at(&walk, 90, 30.0, 4).unwrap();
     let waving = sampler.sample_at(&wave, 90, 30.0, 4).unwrap();
     let rig = &sampler.data.rotations.as_ref().unwrap().rig;
@@ -205,7 +207,7 @@ fn body_parts_take_their_rotations_from_their_own_mixture() {
         (BodyPart::Head, wave.clone()),
     ];
     let e = sampler
-        .sample_parts(&walk, &twice, 90, 30.0, 4)
+        .sample_parts(&Timeline::constant(walk.clone()), &twice, 90, 30.0, 4)
         .unwrap_err();
     assert!(e.to_string().contains("`head` is given twice"), "{e}");
 }
@@ -217,11 +219,92 @@ fn a_position_model_cannot_mix_by_part() {
     let sampler = Sampler::from_checkpoint(&path).unwrap();
     let squat = sampler.parse_mix("squat").unwrap();
     let e = sampler
-        .sample_parts(&squat, &[(BodyPart::LeftArm, squat.clone())], 30, 30.0, 1)
+        .sample_parts(
+            &Timeline::constant(squat.clone()),
+            &[(BodyPart::LeftArm, squat.clone())],
+            30,
+            30.0,
+            1,
+        )
         .unwrap_err();
     assert!(
         e.to_string()
             .contains("needs a model that decodes joint rotations"),
         "{e}"
     );
+}
+
+#[test]
+fn a_timeline_runs_on_from_one_key_to_the_next_without_a_cut() {
+    let dir = tempfile::tempdir().unwrap();
+    let sampler = Sampler::from_checkpoint(&train(dir.path())).unwrap();
+    let walk = sampler.parse_mix("walk").unwrap();
+    let wave = sampler.parse_mix("wave-right-hand").unwrap();
+    let key = |seconds: f32, mix: &Vec<f32>| Key {
+        seconds,
+        mix: mix.clone(),
+    };
+    let timeline = Timeline {
+        keys: vec![key(0.0, &walk), key(2.0, &wave), key(4.0, &walk)],
+        transition: 0.5,
+    };
+    let out = sampler.sample_timeline(&timeline, 180, 30.0, 6).unwrap();
+    assert_eq!((out.frames, out.fps), (180, 30.0));
+    // Before the first switch the clip is walk's own, bit for bit: the same latent
+    // path, as the generator is causal.
+    let walking = sampler.sample_at(&walk, 180, 30.0, 6).unwrap();
+    let (d, l) = (sampler.model.pose_dim, sampler.model.latent);
+    assert_eq!(out.features[..60 * d], walking.features[..60 * d]);
+    assert_eq!(out.latent[..60 * l], walking.latent[..60 * l]);
+    assert_ne!(
+        out.features[90 * d..],
+        walking.features[90 * d..],
+        "the keys change the clip"
+    );
+    // No cut: the latent moves at the switches as it does anywhere else.
+    let steps: Vec<f32> = out
+        .latent
+        .chunks(l)
+        .collect::<Vec<_>>()
+        .windows(2)
+        .map(|w| {
+            w[0].iter()
+                .zip(w[1])
+                .map(|(a, b)| (a - b).powi(2))
+                .sum::<f32>()
+                .sqrt()
+        })
+        .collect();
+    let typical = steps.iter().sum::<f32>() / steps.len() as f32;
+    for switch in [60, 120] {
+        let around = steps[switch - 3..switch + 3]
+            .iter()
+            .fold(0.0f32, |m, v| m.max(*v));
+        assert!(
+            around <= 4.0 * typical.max(1e-6),
+            "a jump at frame {switch}: {around} against {typical}"
+        );
+    }
+    // The clip JSON records the keys.
+    let clip = sampler.to_clip(&out);
+    assert_eq!(clip.extra["keys"][1]["at"], 2.0);
+    assert_eq!(clip.extra["keys"][1]["mix"]["wave-right-hand"], 1.0);
+    assert_eq!(clip.extra["transition"], 0.5);
+
+    // Keys that do not make a timeline say what would.
+    let bad = |keys: Vec<Key>, transition: f32| {
+        let t = Timeline { keys, transition };
+        sampler
+            .sample_timeline(&t, 180, 30.0, 6)
+            .unwrap_err()
+            .to_string()
+    };
+    let e = bad(vec![key(0.0, &walk), key(7.0, &wave)], 0.5);
+    assert!(e.contains("past the clip's end (6 s)"), "{e}");
+    let e = bad(vec![key(0.0, &walk), key(3.0, &wave), key(2.0, &walk)], 0.5);
+    assert!(e.contains("in time order"), "{e}");
+    let e = bad(vec![key(0.0, &walk), key(1.0, &wave), key(1.2, &walk)], 0.5);
+    assert!(e.contains("at least the transition apart"), "{e}");
+    let e = bad(vec![key(1.0, &walk)], 0.5);
+    assert!(e.contains("starts at 0"), "{e}");
 }

@@ -8,6 +8,9 @@
 //! frames of a shorter one.
 
 mod parts;
+mod timeline;
+
+pub use timeline::{DEFAULT_TRANSITION, Key, Timeline};
 
 use std::path::Path;
 
@@ -58,6 +61,9 @@ pub struct SampleOutput {
     /// [`Sampler::sample_parts`]), each normalised; empty when the whole body follows
     /// `mix`.
     pub parts: Vec<(BodyPart, Vec<f32>)>,
+    /// The keys the clip followed ([`Sampler::sample_timeline`]); `None` for one
+    /// mixture throughout.
+    pub timeline: Option<Timeline>,
     /// The seed used.
     pub seed: u64,
 }
@@ -220,6 +226,7 @@ impl Sampler {
                     rotations: out.rotations,
                     mix: mixes[i].clone(),
                     parts: Vec::new(),
+                    timeline: None,
                     seed: requests[i].seed,
                 }
             };
@@ -256,6 +263,7 @@ impl Sampler {
                 rotations: None,
                 mix,
                 parts: Vec::new(),
+                timeline: None,
                 seed: request.seed,
             })
             .collect())
@@ -332,16 +340,9 @@ impl Sampler {
             ),
         };
         self.data.norm.denormalise(&mut features);
-        let rescale = |rows: &mut [f32], dim: usize| {
-            for frame in rows.chunks_mut(dim) {
-                for k in crate::dataset::features::TRAVEL {
-                    frame[k] *= step as f32;
-                }
-            }
-        };
-        rescale(&mut features, self.model.pose_dim);
+        self.rescale_travel(&mut features, self.model.pose_dim, step);
         if let Some(r) = &mut rotations {
-            rescale(r, self.model.rotation_dim);
+            self.rescale_travel(r, self.model.rotation_dim, step);
         }
         Ok(SampleOutput {
             frames,
@@ -351,8 +352,19 @@ impl Sampler {
             rotations,
             mix: base.mix,
             parts: Vec::new(),
+            timeline: None,
             seed,
         })
+    }
+
+    /// Frames of `dim` values made at `step` model frames a frame: the root's travel
+    /// per frame scaled to match.
+    fn rescale_travel(&self, rows: &mut [f32], dim: usize, step: f64) {
+        for frame in rows.chunks_mut(dim) {
+            for k in crate::dataset::features::TRAVEL {
+                frame[k] *= step as f32;
+            }
+        }
     }
 
     /// A generated clip as world positions on the model's skeleton, with its
@@ -385,6 +397,14 @@ impl Sampler {
         clip.extra
             .insert("latent".into(), serde_json::json!(latent));
         clip.extra.insert("mix".into(), named(&out.mix));
+        if let Some(timeline) = &out.timeline {
+            let keys: Vec<serde_json::Value> = (timeline.keys.iter())
+                .map(|k| serde_json::json!({"at": k.seconds, "mix": named(&k.mix)}))
+                .collect();
+            clip.extra.insert("keys".into(), serde_json::json!(keys));
+            clip.extra
+                .insert("transition".into(), serde_json::json!(timeline.transition));
+        }
         if !out.parts.is_empty() {
             let parts: serde_json::Map<String, serde_json::Value> = (out.parts.iter())
                 .map(|(part, mix)| (part.name().to_string(), named(mix)))

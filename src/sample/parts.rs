@@ -7,25 +7,26 @@
 //! result is put together by forward kinematics on the rig, so bones stay rigid and
 //! the joints where parts meet (a shoulder on the chest) stay attached.
 
-use super::{SampleOutput, Sampler};
+use super::{SampleOutput, Sampler, Timeline};
 use crate::dataset::parts::BodyPart;
 use crate::dataset::rig::ROOT_VALUES;
 use crate::model::ModelError;
 
 impl Sampler {
     /// A clip of `frames` frames at `fps` in which the `parts` named follow their own
-    /// class mixtures and the rest of the body follows `mix`. Needs a model that
-    /// decodes joint rotations; with no parts this is [`sample_at`](Self::sample_at).
+    /// class mixtures and the rest of the body follows `body` (one mixture, or keys
+    /// over time). Needs a model that decodes joint rotations; with no parts this is
+    /// [`sample_timeline`](Self::sample_timeline).
     pub fn sample_parts(
         &self,
-        mix: &[f32],
+        body: &Timeline,
         parts: &[(BodyPart, Vec<f32>)],
         frames: usize,
         fps: f32,
         seed: u64,
     ) -> Result<SampleOutput, ModelError> {
         if parts.is_empty() {
-            return self.sample_at(mix, frames, fps, seed);
+            return self.sample_timeline(body, frames, fps, seed);
         }
         let Some(info) = self
             .data
@@ -47,7 +48,7 @@ impl Sampler {
             }
         }
         let rig = &info.rig;
-        let body = self.sample_at(mix, frames, fps, seed)?;
+        let body = self.sample_timeline(body, frames, fps, seed)?;
         let mut rotations = body.rotations.clone().expect("a rotation model's clip");
         let mut own = Vec::with_capacity(parts.len());
         let joint_parts = BodyPart::of_joints(&rig.names, &rig.parents);

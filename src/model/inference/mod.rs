@@ -168,9 +168,12 @@ impl InferenceGenerator {
     }
 
     /// One clip of `noise.len() / Z + 1` frames, as
-    /// [`Generator::forward_bounded`] computes it.
+    /// [`Generator::forward_bounded`] computes it. The label may change over the clip
+    /// (a timeline): LSTM step t, which makes h_{t+1}, reads frame t's row, and frame
+    /// t's decoder too.
     ///
-    /// y: [K], h0: [L], noise: [T-1, Z] frame-major -> poses [T, D], latents [T, L]
+    /// y: [K] or [T, K], h0: [L], noise: [T-1, Z] frame-major -> poses [T, D],
+    /// latents [T, L]
     pub fn generate(
         &self,
         y: &[f32],
@@ -178,7 +181,11 @@ impl InferenceGenerator {
         noise: &[f32],
         bound: Option<f32>,
     ) -> InferenceOutput {
-        assert_eq!(y.len(), self.classes, "one weight per class");
+        let frames = noise.len() / self.noise + 1;
+        assert!(
+            y.len() == self.classes || y.len() == frames * self.classes,
+            "one weight per class, for the clip or for each frame"
+        );
         assert_eq!(h0.len(), self.latent, "h0 has L values");
         assert_eq!(noise.len() % self.noise, 0, "noise is [T-1, Z]");
         #[cfg(target_arch = "x86_64")]
@@ -216,7 +223,13 @@ impl InferenceGenerator {
         let frames = steps + 1;
         // The LSTM's input is noise and label only, so its recurrence runs alone
         // first; the head, the latent path and the decoder then read its outputs.
-        let hidden = recurrence::run::<FMA>(&self.lstm, y, noise);
+        // Step t (making h_{t+1}) reads frame t's label; the last frame's only decodes.
+        let step_labels = if y.len() == self.classes {
+            y
+        } else {
+            &y[..steps * self.classes]
+        };
+        let hidden = recurrence::run::<FMA>(&self.lstm, step_labels, noise);
         let mut latents = Vec::with_capacity(frames * l);
         let clamp = |v: f32| match bound {
             Some(b) => v.clamp(-b, b),
@@ -258,13 +271,17 @@ impl InferenceGenerator {
     }
 
     /// The frame decoder alone, on any latent frames (points between the path's
-    /// frames, say) with label y [K].
+    /// frames, say) with label y, one for all frames or one a frame.
     ///
-    /// latents [T, L] -> poses [T, D], and a rotation decoder's rotation features
-    /// [T, 3 + 6R] (see [`InferenceOutput::rotations`])
+    /// y [K] or [T, K], latents [T, L] -> poses [T, D], and a rotation decoder's
+    /// rotation features [T, 3 + 6R] (see [`InferenceOutput::rotations`])
     pub fn decode_frames(&self, y: &[f32], latents: &[f32]) -> (Vec<f32>, Option<Vec<f32>>) {
-        assert_eq!(y.len(), self.classes, "one weight per class");
         assert_eq!(latents.len() % self.latent, 0, "latents are [T, L]");
+        let frames = latents.len() / self.latent;
+        assert!(
+            y.len() == self.classes || y.len() == frames * self.classes,
+            "one weight per class, for the clip or for each frame"
+        );
         #[cfg(target_arch = "x86_64")]
         if crate::model::fastmath::avx2_fma() {
             // SAFETY: the CPU has both features, checked just above.
@@ -295,10 +312,17 @@ impl InferenceGenerator {
     fn decode<const FMA: bool>(&self, y: &[f32], latents: &[f32]) -> Vec<f32> {
         let (l, width, d) = (self.latent, self.decoder_hidden, self.decoder_dim);
         let frames = latents.len() / l;
-        let mut label_bias = self.decoder_bias.clone();
-        matvec_acc::<FMA>(&mut label_bias, y, &self.decoder_label);
+        let label_bias = |y: &[f32]| {
+            let mut bias = self.decoder_bias.clone();
+            matvec_acc::<FMA>(&mut bias, y, &self.decoder_label);
+            bias
+        };
+        let mut act = if y.len() == self.classes {
+            label_bias(y).repeat(frames)
+        } else {
+            y.chunks_exact(self.classes).flat_map(label_bias).collect()
+        };
         // Batch-1 calls run one per rayon task already: no threads inside.
-        let mut act = label_bias.repeat(frames);
         matmul(
             Mat::rows(&mut act, width),
             Src::rows(latents, l),

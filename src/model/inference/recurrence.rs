@@ -25,7 +25,8 @@ pub struct GateWeights {
     noise_rows: Vec<f32>,
     /// [H, 4H] over hidden_{t-1}.
     recurrent: Panels,
-    /// [K, 4H] the label rows, and the [4H] gate biases.
+    /// K, [K, 4H] the label rows, and the [4H] gate biases.
+    classes: usize,
     label: Panels,
     bias: Vec<f32>,
 }
@@ -45,18 +46,25 @@ impl GateWeights {
             noise,
             noise_rows: noise_rows.to_vec(),
             recurrent: Panels::new(recurrent, hidden, 4 * hidden),
+            classes: label_rows,
             label: Panels::new(label, label_rows, 4 * hidden),
             bias: bias.to_vec(),
         }
     }
 
-    /// Every step's gates before the recurrent term: xi_t W_noise + y W_label + b,
-    /// noise [S, Z] -> [S, 4H].
+    /// Every step's gates before the recurrent term: xi_t W_noise + y_t W_label + b,
+    /// y [K] (every step) or [S, K] (one label a step), noise [S, Z] -> [S, 4H].
     fn input_gates<const FMA: bool>(&self, y: &[f32], noise: &[f32]) -> Vec<f32> {
         let g4 = 4 * self.hidden;
         let steps = noise.len() / self.noise;
-        let label_gates = self.label_gates::<FMA>(y);
-        let mut gates = label_gates.repeat(steps);
+        let mut gates = if y.len() == self.classes {
+            self.label_gates::<FMA>(y).repeat(steps)
+        } else {
+            debug_assert_eq!(y.len(), steps * self.classes);
+            (y.chunks_exact(self.classes))
+                .flat_map(|y| self.label_gates::<FMA>(y))
+                .collect()
+        };
         matmul(
             Mat::rows(&mut gates, g4),
             Src::rows(noise, self.noise),
@@ -126,7 +134,7 @@ impl CellState {
 }
 
 /// The hidden outputs o_1..o_S [S, H] of the recurrence over noise [S, Z] with label
-/// y [K], zero initial state.
+/// y [K] (or one a step, [S, K]), zero initial state.
 #[inline(always)]
 pub fn run<const FMA: bool>(lstm: &GateWeights, y: &[f32], noise: &[f32]) -> Vec<f32> {
     let hidden = lstm.hidden;

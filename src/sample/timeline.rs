@@ -1,0 +1,202 @@
+//! Sequencing actions: walk, then wave, then walk on.
+//!
+//! A timeline is keys of (time, mixture) and a transition time. The class vector the
+//! generator is fed moves from one key's mixture to the next over the transition,
+//! starting at the key, while the LSTM runs on: no cut, no reset of the latent path,
+//! which is what the paper's smooth latent transitions are for.
+
+use super::{LATENT_BOUND, SampleOutput, Sampler, interpolate};
+use crate::model::ModelError;
+use crate::rng::{seeded_rng, standard_normal, uniform};
+
+/// The default transition between two keys, seconds.
+pub const DEFAULT_TRANSITION: f32 = 0.5;
+
+/// One key: from `seconds` on, the clip moves to `mix`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Key {
+    pub seconds: f32,
+    /// Class weights summing to one.
+    pub mix: Vec<f32>,
+}
+
+/// Keys in time order, the first at 0, and the transition into each key.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Timeline {
+    pub keys: Vec<Key>,
+    /// Seconds the class vector takes to move from one key's mixture to the next.
+    pub transition: f32,
+}
+
+impl Timeline {
+    /// One mixture for the whole clip.
+    pub fn constant(mix: Vec<f32>) -> Self {
+        Timeline {
+            keys: vec![Key { seconds: 0.0, mix }],
+            transition: DEFAULT_TRANSITION,
+        }
+    }
+
+    /// Checks the keys make a timeline for a clip of `duration` seconds: the first at
+    /// 0, in order, each before the clip's end, each transition over before the next
+    /// key; the error says what is valid.
+    pub fn check(&self, duration: f32) -> Result<(), String> {
+        let Some(first) = self.keys.first() else {
+            return Err("a timeline needs at least one key".into());
+        };
+        if first.seconds != 0.0 {
+            return Err(format!(
+                "the first key is at {} s; the clip starts at 0 (give --mix or --at 0:MIX)",
+                first.seconds
+            ));
+        }
+        if !(self.transition.is_finite() && self.transition >= 0.0) {
+            return Err(format!(
+                "the transition must be 0 s or more, got {}",
+                self.transition
+            ));
+        }
+        for pair in self.keys.windows(2) {
+            let (a, b) = (pair[0].seconds, pair[1].seconds);
+            if !(b > a) {
+                return Err(format!(
+                    "keys must be in time order: {b} s comes after {a} s"
+                ));
+            }
+            if b - a < self.transition {
+                return Err(format!(
+                    "the {} s transition into the key at {a} s runs past the next key at {b} s; \
+                     keys must be at least the transition apart",
+                    self.transition
+                ));
+            }
+        }
+        let last = self.keys.last().expect("checked non-empty").seconds;
+        if last >= duration {
+            return Err(format!(
+                "a key at {last} s is past the clip's end ({duration} s); keys must be before it"
+            ));
+        }
+        Ok(())
+    }
+
+    /// The class vector at `seconds`: the last key's mixture, on its way from the key
+    /// before during the transition.
+    pub fn mix_at(&self, seconds: f64) -> Vec<f32> {
+        let k = self
+            .keys
+            .iter()
+            .rposition(|key| key.seconds as f64 <= seconds)
+            .unwrap_or(0);
+        let key = &self.keys[k];
+        if k == 0 || self.transition <= 0.0 {
+            return key.mix.clone();
+        }
+        let w = ((seconds - key.seconds as f64) / self.transition as f64).clamp(0.0, 1.0) as f32;
+        let from = &self.keys[k - 1].mix;
+        from.iter()
+            .zip(&key.mix)
+            .map(|(a, b)| a + w * (b - a))
+            .collect()
+    }
+}
+
+impl Sampler {
+    /// A clip of `frames` frames at `fps` that follows a timeline (see the module doc);
+    /// with one key this is [`sample_at`](Self::sample_at)'s clip. Needs a latent
+    /// model (the pose-space baseline has no timeline).
+    pub fn sample_timeline(
+        &self,
+        timeline: &Timeline,
+        frames: usize,
+        fps: f32,
+        seed: u64,
+    ) -> Result<SampleOutput, ModelError> {
+        if !(fps.is_finite() && fps > 0.0) {
+            return Err(ModelError::Sample(format!(
+                "the frame rate must be positive, got {fps}"
+            )));
+        }
+        let mut timeline = timeline.clone();
+        for key in &mut timeline.keys {
+            key.mix = self.normalise_mix(&key.mix)?;
+        }
+        timeline
+            .check(frames as f32 / fps)
+            .map_err(ModelError::Sample)?;
+        if timeline.keys.len() == 1 {
+            return self.sample_at(&timeline.keys[0].mix, frames, fps, seed);
+        }
+        let Some(fast) = &self.fast else {
+            return Err(ModelError::Sample(
+                "timelines need a latent model; the pose-space baseline has none".into(),
+            ));
+        };
+        // The model's own frames over the clip's span, each with its class vector.
+        let model_fps = self.data.fps as f64;
+        let span = self.span(frames, fps)?;
+        let labels = |times: &mut dyn Iterator<Item = f64>| -> Vec<f32> {
+            times.flat_map(|t| timeline.mix_at(t)).collect()
+        };
+        let model_labels = labels(&mut (0..span).map(|k| k as f64 / model_fps));
+        let mut rng = seeded_rng(seed);
+        let h0 = uniform(&mut rng, self.model.latent, -1.0, 1.0);
+        let noise = standard_normal(&mut rng, (span - 1) * self.model.noise);
+        let base = fast.generate(&model_labels, &h0, &noise, Some(LATENT_BOUND as f32));
+        // Each output frame decoded from the latent path at its time, with its label.
+        let step = model_fps / fps as f64;
+        let times: Vec<f64> = (0..frames).map(|i| i as f64 * step).collect();
+        let latent = interpolate(&base.latents, self.model.latent, &times);
+        let out_labels = labels(&mut (0..frames).map(|i| i as f64 / fps as f64));
+        let (mut features, mut rotations) = fast.decode_frames(&out_labels, &latent);
+        self.data.norm.denormalise(&mut features);
+        self.rescale_travel(&mut features, self.model.pose_dim, step);
+        if let Some(r) = &mut rotations {
+            self.rescale_travel(r, self.model.rotation_dim, step);
+        }
+        Ok(SampleOutput {
+            frames,
+            fps,
+            features,
+            latent,
+            rotations,
+            mix: timeline.keys[0].mix.clone(),
+            parts: Vec::new(),
+            timeline: Some(timeline),
+            seed,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_class_vector_moves_over_the_transition_from_each_key() {
+        let t = Timeline {
+            keys: vec![
+                Key {
+                    seconds: 0.0,
+                    mix: vec![1.0, 0.0],
+                },
+                Key {
+                    seconds: 2.0,
+                    mix: vec![0.0, 1.0],
+                },
+            ],
+            transition: 0.5,
+        };
+        assert_eq!(t.mix_at(0.0), vec![1.0, 0.0]);
+        assert_eq!(t.mix_at(1.99), vec![1.0, 0.0]);
+        assert_eq!(t.mix_at(2.0), vec![1.0, 0.0]);
+        assert_eq!(t.mix_at(2.25), vec![0.5, 0.5]);
+        assert_eq!(t.mix_at(2.5), vec![0.0, 1.0]);
+        assert_eq!(t.mix_at(9.0), vec![0.0, 1.0]);
+        let cut = Timeline {
+            transition: 0.0,
+            ..t
+        };
+        assert_eq!(cut.mix_at(2.0), vec![0.0, 1.0]);
+    }
+}
