@@ -29,7 +29,23 @@ fn tiny_model() -> PathBuf {
 }
 
 fn harness() -> Harness<'static, StudioApp> {
-    let model = tiny_model();
+    harness_on(tiny_model())
+}
+
+/// The tiny model with the rotation decoder, which can mix by body part.
+fn tiny_rotation_model() -> PathBuf {
+    static MODEL: OnceLock<PathBuf> = OnceLock::new();
+    MODEL
+        .get_or_init(|| {
+            let dir = std::env::temp_dir()
+                .join(format!("motion-studio-kittest-rot-{}", std::process::id()));
+            let _ = std::fs::remove_dir_all(&dir);
+            common::train_tiny_with(&dir, None, "tiny_rotation.toml")
+        })
+        .clone()
+}
+
+fn harness_on(model: PathBuf) -> Harness<'static, StudioApp> {
     let mut h = Harness::builder()
         .with_size([1280.0, 800.0])
         .wgpu()
@@ -445,4 +461,48 @@ fn a_remembered_mix_off_the_simplex_is_replaced_when_the_model_opens() {
             app.error
         );
     }
+}
+
+#[test]
+fn picking_a_body_part_makes_the_sliders_mix_that_part_alone() {
+    use motion_studio::dataset::parts::BodyPart;
+    let mut h = harness_on(tiny_rotation_model());
+    assert!(h.state().error.is_none(), "{:?}", h.state().error);
+    let joints = h.state().current.as_ref().unwrap().clip.joints.clone();
+    let at = |name: &str| joints.iter().position(|j| j == name).unwrap();
+    let (foot, wrist) = (at("lfoot"), at("rwrist"));
+    let track = |h: &Harness<'_, StudioApp>, j: usize| -> Vec<glam::Vec3> {
+        positions(h).chunks(joints.len()).map(|f| f[j]).collect()
+    };
+    let (feet, hands, body) = (
+        track(&h, foot),
+        track(&h, wrist),
+        h.state().state.mix.clone(),
+    );
+
+    h.get_by_label("Right arm").click();
+    h.run_steps(2);
+    assert_eq!(h.state().state.editing, Some(BodyPart::RightArm));
+    h.get_all_by_label("solo").nth(4).unwrap().click();
+    h.run_steps(2);
+    let state = &h.state().state;
+    assert_eq!(
+        state.parts[&BodyPart::RightArm][4],
+        1.0,
+        "the sliders mix the arm"
+    );
+    assert_eq!(state.mix, body, "the body's mixture stays");
+    assert_eq!(track(&h, foot), feet, "the legs still follow the body");
+    assert_ne!(
+        track(&h, wrist),
+        hands,
+        "the right arm follows its own mixture"
+    );
+    // The picker marks a part that has a mixture of its own.
+    h.get_by_label("Right arm *");
+
+    h.get_by_label("Follow body").click();
+    h.run_steps(2);
+    assert!(h.state().state.parts.is_empty() && h.state().state.editing.is_none());
+    assert_eq!(track(&h, wrist), hands, "back with the body");
 }

@@ -10,7 +10,10 @@ use std::str::FromStr;
 
 use crate::skeleton::{Side, side_of};
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
 pub enum BodyPart {
     Legs,
     Torso,
@@ -36,6 +39,17 @@ impl BodyPart {
             BodyPart::Head => "head",
             BodyPart::LeftArm => "left_arm",
             BodyPart::RightArm => "right_arm",
+        }
+    }
+
+    /// The name people read (the studio's part picker).
+    pub fn label(self) -> &'static str {
+        match self {
+            BodyPart::Legs => "Legs",
+            BodyPart::Torso => "Torso",
+            BodyPart::Head => "Head",
+            BodyPart::LeftArm => "Left arm",
+            BodyPart::RightArm => "Right arm",
         }
     }
 

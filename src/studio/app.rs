@@ -87,6 +87,11 @@ impl StudioApp {
                     self.state.mix = vec![0.0; n];
                     self.state.mix[0] = 1.0;
                 }
+                // Part mixtures of another model (or of a position model) do not apply.
+                if !model.mixes_by_part() || self.state.parts.values().any(|m| m.len() != n) {
+                    self.state.parts.clear();
+                    self.state.editing = None;
+                }
                 self.state.blend.a = self.state.blend.a.min(n - 1);
                 self.state.blend.b = self.state.blend.b.min(n - 1);
                 self.state.model_path = Some(path.to_path_buf());
@@ -175,7 +180,10 @@ impl StudioApp {
         }
         self.dirty = false;
         let Some(model) = &self.model else { return };
-        match model.generate(&self.state.mix, frames, self.state.seed) {
+        let parts: Vec<_> = (self.state.parts.iter())
+            .map(|(part, mix)| (*part, mix.clone()))
+            .collect();
+        match model.generate(&self.state.mix, &parts, frames, self.state.seed) {
             Ok(g) => {
                 self.others_stale = true;
                 if self.state.player.frame(&g.clip) + 1 >= g.clip.frames()
@@ -267,7 +275,20 @@ impl StudioApp {
         };
         let classes = model.classes().to_vec();
         let fps = model.fps();
-        if mixer::ui(ui, &classes, &mut self.state.mix, &mut self.state.blend) {
+        if model.mixes_by_part() {
+            let state = &mut self.state;
+            if mixer::part_picker(ui, &mut state.editing, &mut state.parts, &state.mix) {
+                self.dirty = true;
+            }
+        }
+        let state = &mut self.state;
+        let mix = match state.editing {
+            Some(part) => (state.parts)
+                .entry(part)
+                .or_insert_with(|| state.mix.clone()),
+            None => &mut state.mix,
+        };
+        if mixer::ui(ui, &classes, mix, &mut state.blend) {
             self.dirty = true;
         }
         ui.separator();

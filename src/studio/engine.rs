@@ -2,8 +2,9 @@
 //! with its latent path in 2-D. The panels see only this, never the networks.
 
 use crate::clip::Clip;
+use crate::dataset::parts::BodyPart;
 use crate::kinematics::Motion;
-use crate::sample::{SampleRequest, Sampler};
+use crate::sample::{SampleRequest, Sampler, Timeline};
 use crate::skeleton::Skeleton;
 use std::path::{Path, PathBuf};
 
@@ -57,10 +58,23 @@ impl Model {
         self.sampler.rest_offsets()
     }
 
-    pub fn generate(&self, mix: &[f32], frames: usize, seed: u64) -> Result<Generated, String> {
+    /// Whether its parts can follow mixtures of their own (a model of joint rotations).
+    pub fn mixes_by_part(&self) -> bool {
+        self.sampler.model.rotations
+    }
+
+    /// A clip of `mix`, the `parts` given following their own mixtures.
+    pub fn generate(
+        &self,
+        mix: &[f32],
+        parts: &[(BodyPart, Vec<f32>)],
+        frames: usize,
+        seed: u64,
+    ) -> Result<Generated, String> {
+        let body = Timeline::constant(mix.to_vec());
         let out = self
             .sampler
-            .sample_at(mix, frames, CLIP_FPS, seed)
+            .sample_parts(&body, parts, frames, CLIP_FPS, seed)
             .map_err(|e| e.to_string())?;
         let latent_2d = self.pca.project_path(&out.latent);
         Ok(Generated {

@@ -1,7 +1,57 @@
 //! The class mixer: one slider per class with the mixture kept on the simplex, a solo
 //! button per class, and a quick blend between two classes.
 
+use std::collections::BTreeMap;
+
+use crate::dataset::parts::BodyPart;
 use eframe::egui;
+
+/// The body-part picker: which mixture the sliders below edit, the whole body's or a
+/// part's. Picking a part gives it the body's mixture to start from; "Follow body"
+/// drops it. Returns true when the parts changed (the clip must be made again).
+pub fn part_picker(
+    ui: &mut egui::Ui,
+    editing: &mut Option<BodyPart>,
+    parts: &mut BTreeMap<BodyPart, Vec<f32>>,
+    body: &[f32],
+) -> bool {
+    let mut changed = false;
+    ui.horizontal_wrapped(|ui| {
+        ui.label("Mix for");
+        ui.selectable_value(editing, None, "Whole body");
+        for part in BodyPart::ALL {
+            let label = if parts.contains_key(&part) {
+                format!("{} *", part.label())
+            } else {
+                part.label().to_string()
+            };
+            let response = ui
+                .selectable_value(editing, Some(part), label)
+                .on_hover_text(format!(
+                    "Sliders mix the {} alone",
+                    part.label().to_lowercase()
+                ));
+            if response.clicked() && !parts.contains_key(&part) {
+                parts.insert(part, body.to_vec());
+                changed = true;
+            }
+        }
+    });
+    if let Some(part) = *editing
+        && ui
+            .small_button("Follow body")
+            .on_hover_text(format!(
+                "The {} move with the whole body again",
+                part.label().to_lowercase()
+            ))
+            .clicked()
+    {
+        parts.remove(&part);
+        *editing = None;
+        changed = true;
+    }
+    changed
+}
 
 /// Sets class `i`'s weight to `value` and rescales the others so the mixture still
 /// sums to one, keeping their proportions (spread evenly when they were all zero).

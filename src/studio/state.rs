@@ -2,7 +2,9 @@
 //! starts ([`StudioOptions`]), its tabs, and the models shipped beside it.
 
 use super::{mixer, player::Player};
+use crate::dataset::parts::BodyPart;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// What the studio remembers between runs.
@@ -11,6 +13,10 @@ use std::path::{Path, PathBuf};
 pub struct UiState {
     pub model_path: Option<PathBuf>,
     pub mix: Vec<f32>,
+    /// Body parts with a mixture of their own (the rest follows `mix`).
+    pub parts: BTreeMap<BodyPart, Vec<f32>>,
+    /// The part the sliders mix; `None`: the whole body.
+    pub editing: Option<BodyPart>,
     pub blend: mixer::BlendState,
     pub seed: u64,
     pub frames: usize,
@@ -24,6 +30,8 @@ impl Default for UiState {
         Self {
             model_path: None,
             mix: Vec::new(),
+            parts: BTreeMap::new(),
+            editing: None,
             blend: mixer::BlendState { a: 0, b: 1, t: 0.5 },
             seed: 7,
             frames: 180,

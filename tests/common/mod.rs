@@ -49,11 +49,16 @@ pub fn fixture(name: &str) -> PathBuf {
 /// Trains the tiny test model on HDM05 into `out` (a few seconds) and returns its
 /// checkpoint.
 pub fn train_tiny(out: &std::path::Path, steps: Option<usize>) -> PathBuf {
+    train_tiny_with(out, steps, "tiny_train.toml")
+}
+
+/// [`train_tiny`] with another config of `tests/fixtures`.
+pub fn train_tiny_with(out: &std::path::Path, steps: Option<usize>, config: &str) -> PathBuf {
     use motion_studio::train::session::{self, Control, TrainRequest};
     let request = TrainRequest {
         data: hdm05(),
         out: out.to_path_buf(),
-        config: Some(fixture("tiny_train.toml")),
+        config: Some(fixture(config)),
         steps,
         seed: Some(3),
         resume: false,
