@@ -153,21 +153,33 @@ impl JointSubset {
     }
 }
 
-/// Resamples `frames * joints` positions from `from` to `to` frames per second by
-/// linear interpolation. Rates within 0.1% of each other are taken as equal.
-pub fn resample(positions: &[Vec3], joints: usize, from: f32, to: f32) -> Vec<Vec3> {
-    let frames = positions.len() / joints;
+/// The time grid of resampling `frames` frames from `from` to `to` frames per second:
+/// for each output frame, the source frames either side and the weight of the later
+/// one. `None` when the rates are within 0.1% of each other (taken as equal).
+pub fn resample_grid(frames: usize, from: f32, to: f32) -> Option<Vec<(usize, usize, f32)>> {
     if frames == 0 || ((from - to) / to).abs() < 1e-3 {
-        return positions.to_vec();
+        return None;
     }
     let duration = (frames - 1) as f64 / from as f64;
     let out_frames = (duration * to as f64 + 1e-9).floor() as usize + 1;
-    let mut out = Vec::with_capacity(out_frames * joints);
-    for k in 0..out_frames {
-        let t = k as f64 / to as f64 * from as f64;
-        let i = (t.floor() as usize).min(frames - 1);
-        let next = (i + 1).min(frames - 1);
-        let w = (t - i as f64) as f32;
+    let grid = (0..out_frames)
+        .map(|k| {
+            let t = k as f64 / to as f64 * from as f64;
+            let i = (t.floor() as usize).min(frames - 1);
+            (i, (i + 1).min(frames - 1), (t - i as f64) as f32)
+        })
+        .collect();
+    Some(grid)
+}
+
+/// Resamples `frames * joints` positions from `from` to `to` frames per second by
+/// linear interpolation on [`resample_grid`].
+pub fn resample(positions: &[Vec3], joints: usize, from: f32, to: f32) -> Vec<Vec3> {
+    let Some(grid) = resample_grid(positions.len() / joints, from, to) else {
+        return positions.to_vec();
+    };
+    let mut out = Vec::with_capacity(grid.len() * joints);
+    for (i, next, w) in grid {
         for j in 0..joints {
             let a = positions[i * joints + j];
             let b = positions[next * joints + j];

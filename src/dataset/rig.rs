@@ -10,13 +10,13 @@
 //! `[root height, root dx, root dz, 6-D root rotation in the world, 6-D local
 //! rotation of every other rig joint]`, the first three as in the position features
 //! (`features::encode`), rotations in the continuous 6-D form
-//! ([`rotation::to_6d`]). [`Rig::positions`] is the forward kinematics back to the
-//! subset's positions; the model's differentiable copy is `model::fk`.
+//! ([`rotation::to_6d`]). [`Rig::position_features`] is the forward kinematics back to
+//! the subset's positions; the model's differentiable copy is `model::fk`.
 
 use glam::{Mat3, Quat, Vec3};
 use serde::{Deserialize, Serialize};
 
-use super::features::{JointSubset, TRAVEL};
+use super::features::{self, JointSubset, TRAVEL};
 use crate::kinematics::{Motion, forward_frame};
 use crate::rotation;
 use crate::skeleton::{Joint, Skeleton};
@@ -331,7 +331,7 @@ impl RigMap {
 }
 
 /// Root positions and `joints` rotations per frame, from `from` to `to` frames per
-/// second on the time grid of `features::resample`.
+/// second on [`features::resample_grid`]: positions linearly, rotations by slerp.
 fn resample(
     roots: &[Vec3],
     rots: &[Quat],
@@ -339,19 +339,12 @@ fn resample(
     from: f32,
     to: f32,
 ) -> (Vec<Vec3>, Vec<Quat>) {
-    let frames = roots.len();
-    if frames == 0 || ((from - to) / to).abs() < 1e-3 {
+    let Some(grid) = features::resample_grid(roots.len(), from, to) else {
         return (roots.to_vec(), rots.to_vec());
-    }
-    let duration = (frames - 1) as f64 / from as f64;
-    let out_frames = (duration * to as f64 + 1e-9).floor() as usize + 1;
-    let mut out_roots = Vec::with_capacity(out_frames);
-    let mut out_rots = Vec::with_capacity(out_frames * joints);
-    for k in 0..out_frames {
-        let t = k as f64 / to as f64 * from as f64;
-        let i = (t.floor() as usize).min(frames - 1);
-        let next = (i + 1).min(frames - 1);
-        let w = (t - i as f64) as f32;
+    };
+    let mut out_roots = Vec::with_capacity(grid.len());
+    let mut out_rots = Vec::with_capacity(grid.len() * joints);
+    for (i, next, w) in grid {
         out_roots.push(roots[i].lerp(roots[next], w));
         for j in 0..joints {
             let (a, b) = (rots[i * joints + j], rots[next * joints + j]);

@@ -58,7 +58,8 @@ impl Timeline {
         }
         for pair in self.keys.windows(2) {
             let (a, b) = (pair[0].seconds, pair[1].seconds);
-            if !(b > a) {
+            // (A NaN time is out of order too.)
+            if b.partial_cmp(&a) != Some(std::cmp::Ordering::Greater) {
                 return Err(format!(
                     "keys must be in time order: {b} s comes after {a} s"
                 ));
