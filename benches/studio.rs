@@ -43,12 +43,13 @@ fn bench(c: &mut Criterion) {
     mix[3] = 0.4;
     let seeds = [11u64, 12, 13, 14];
     let mut group = c.benchmark_group("studio");
+    let body = Timeline::constant(mix.clone());
     group.bench_function("slider_move/clip_180_frames", |b| {
-        b.iter(|| model.generate(&mix, &[], 180, 7).unwrap())
+        b.iter(|| model.generate(&body, &[], 180, 7).unwrap())
     });
     group.bench_function("slider_move/clip_and_4_other_paths", |b| {
         b.iter(|| {
-            let clip = model.generate(&mix, &[], 180, 7).unwrap();
+            let clip = model.generate(&body, &[], 180, 7).unwrap();
             let others = model.other_paths(&mix, 180, &seeds);
             (clip, others)
         })

@@ -506,3 +506,48 @@ fn picking_a_body_part_makes_the_sliders_mix_that_part_alone() {
     assert!(h.state().state.parts.is_empty() && h.state().state.editing.is_none());
     assert_eq!(track(&h, wrist), hands, "back with the body");
 }
+
+#[test]
+fn a_key_on_the_strip_changes_the_clip_from_its_time_on() {
+    let mut h = harness();
+    let clip = h.state().current.as_ref().unwrap().clip.clone();
+    let (joints, fps) = (clip.joints.len(), clip.fps);
+    let before = positions(&h);
+    let body = h.state().state.mix.clone();
+    // The playhead at 3 s, then a key there.
+    h.state_mut().state.player.time = 3.0;
+    h.run_steps(1);
+    h.get_by_label("Add key").click();
+    h.run_steps(2);
+    let strip = h.state().state.strip.clone();
+    assert_eq!(strip.keys.len(), 1);
+    assert!(
+        (strip.keys[0].seconds - 3.0).abs() < 1e-3,
+        "{:?}",
+        strip.keys
+    );
+    assert_eq!(strip.editing, Some(0));
+    h.get_by_label_contains("Mixing the key at 3.00 s");
+    // The sliders now mix the key: all of it on class 4.
+    h.get_all_by_label("solo").nth(4).unwrap().click();
+    h.run_steps(2);
+    assert_eq!(h.state().state.strip.keys[0].mix[4], 1.0);
+    assert_eq!(h.state().state.mix, body, "the mixture from 0 s stays");
+    let after = positions(&h);
+    let switch = (3.0 * fps) as usize * joints;
+    assert_eq!(
+        after[..switch],
+        before[..switch],
+        "before the key, the clip as it was"
+    );
+    assert_ne!(
+        after[switch..],
+        before[switch..],
+        "from the key on, its mixture"
+    );
+
+    h.get_by_label("Delete key").click();
+    h.run_steps(2);
+    assert!(h.state().state.strip.keys.is_empty());
+    assert_eq!(positions(&h), before);
+}

@@ -183,7 +183,9 @@ impl StudioApp {
         let parts: Vec<_> = (self.state.parts.iter())
             .map(|(part, mix)| (*part, mix.clone()))
             .collect();
-        match model.generate(&self.state.mix, &parts, frames, self.state.seed) {
+        self.state.strip.fit(frames as f32 / model.fps());
+        let body = self.state.strip.timeline(&self.state.mix);
+        match model.generate(&body, &parts, frames, self.state.seed) {
             Ok(g) => {
                 self.others_stale = true;
                 if self.state.player.frame(&g.clip) + 1 >= g.clip.frames()
@@ -277,16 +279,27 @@ impl StudioApp {
         let fps = model.fps();
         if model.mixes_by_part() {
             let state = &mut self.state;
+            let before = state.editing;
             if mixer::part_picker(ui, &mut state.editing, &mut state.parts, &state.mix) {
                 self.dirty = true;
             }
+            if state.editing.is_some() && state.editing != before {
+                state.strip.editing = None;
+            }
         }
         let state = &mut self.state;
-        let mix = match state.editing {
-            Some(part) => (state.parts)
+        if let Some(k) = state.strip.editing.filter(|_| state.editing.is_none()) {
+            ui.label(format!(
+                "Mixing the key at {:.2} s",
+                state.strip.keys[k].seconds
+            ));
+        }
+        let mix = match (state.editing, state.strip.editing) {
+            (Some(part), _) => (state.parts)
                 .entry(part)
                 .or_insert_with(|| state.mix.clone()),
-            None => &mut state.mix,
+            (None, Some(k)) => &mut state.strip.keys[k].mix,
+            (None, None) => &mut state.mix,
         };
         if mixer::ui(ui, &classes, mix, &mut state.blend) {
             self.dirty = true;
@@ -391,21 +404,34 @@ impl eframe::App for StudioApp {
                             .as_ref()
                             .map(|g| g.latent_2d.as_slice())
                             .unwrap_or(&[]);
-                        latent_plot::ui(ui, path, &self.others, frame);
+                        let fps = self.current.as_ref().map_or(1.0, |g| g.clip.fps);
+                        let keys: Vec<usize> = (self.state.strip.keys.iter())
+                            .map(|k| (k.seconds * fps).round() as usize)
+                            .collect();
+                        latent_plot::ui(ui, path, &self.others, frame, &keys);
                     });
                 // Disjoint borrows: the player changes while the clip is only read,
                 // so the clip is not copied on every frame.
-                let (current, real, player) = (&self.current, &self.real, &mut self.state.player);
+                let (current, real, state) = (&self.current, &self.real, &mut self.state);
+                let mut keys_changed = false;
                 egui::CentralPanel::default().show(ui, |ui| {
                     if let Some(g) = current {
                         egui::Panel::bottom("timeline").show(ui, |ui| {
-                            player.timeline_ui(ui, &g.clip, real.is_some());
+                            state.player.timeline_ui(ui, &g.clip, real.is_some());
+                            let duration = g.clip.frames() as f32 / g.clip.fps;
+                            let before = state.strip.editing;
+                            let (time, mix) = (state.player.time, &state.mix);
+                            keys_changed = state.strip.ui(ui, duration, time, mix);
+                            if state.strip.editing.is_some() && state.strip.editing != before {
+                                state.editing = None;
+                            }
                         });
-                        player.view_ui(ui, &g.clip, real.as_ref());
+                        state.player.view_ui(ui, &g.clip, real.as_ref());
                     } else {
                         ui.centered_and_justified(|ui| ui.label("No clip yet."));
                     }
                 });
+                self.dirty |= keys_changed;
             }
             Tab::Train => {
                 egui::CentralPanel::default().show(ui, |ui| {

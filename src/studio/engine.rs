@@ -63,18 +63,18 @@ impl Model {
         self.sampler.model.rotations
     }
 
-    /// A clip of `mix`, the `parts` given following their own mixtures.
+    /// A clip that follows `body` (one mixture, or keys over time), the `parts` given
+    /// following their own mixtures.
     pub fn generate(
         &self,
-        mix: &[f32],
+        body: &Timeline,
         parts: &[(BodyPart, Vec<f32>)],
         frames: usize,
         seed: u64,
     ) -> Result<Generated, String> {
-        let body = Timeline::constant(mix.to_vec());
         let out = self
             .sampler
-            .sample_parts(&body, parts, frames, CLIP_FPS, seed)
+            .sample_parts(body, parts, frames, CLIP_FPS, seed)
             .map_err(|e| e.to_string())?;
         let latent_2d = self.pca.project_path(&out.latent);
         Ok(Generated {

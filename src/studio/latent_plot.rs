@@ -1,10 +1,17 @@
 //! The latent trajectory plot: the current clip's path through the model's latent
-//! space in its fixed 2-D plane, a few other seeds faintly, the current frame marked.
+//! space in its fixed 2-D plane, a few other seeds faintly, the current frame and the
+//! timeline's keys marked.
 
 use eframe::egui;
 use egui_plot::{Line, Plot, PlotPoints, Points};
 
-pub fn ui(ui: &mut egui::Ui, path: &[[f64; 2]], others: &[Vec<[f64; 2]>], frame: usize) {
+pub fn ui(
+    ui: &mut egui::Ui,
+    path: &[[f64; 2]],
+    others: &[Vec<[f64; 2]>],
+    frame: usize,
+    keys: &[usize],
+) {
     ui.heading("Latent path");
     Plot::new("latent_path")
         .data_aspect(1.0)
@@ -29,6 +36,16 @@ pub fn ui(ui: &mut egui::Ui, path: &[[f64; 2]], others: &[Vec<[f64; 2]>], frame:
                     Points::new("start", vec![*p])
                         .radius(3.0)
                         .color(egui::Color32::from_gray(200)),
+                );
+            }
+            let at_keys: Vec<[f64; 2]> =
+                keys.iter().filter_map(|&k| path.get(k).copied()).collect();
+            if !at_keys.is_empty() {
+                plot.points(
+                    Points::new("keys", at_keys)
+                        .radius(4.0)
+                        .shape(egui_plot::MarkerShape::Diamond)
+                        .color(egui::Color32::from_rgb(56, 189, 248)),
                 );
             }
             if let Some(p) = path.get(frame) {

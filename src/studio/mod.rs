@@ -5,6 +5,7 @@
 pub mod app;
 pub mod engine;
 pub mod export_menu;
+pub mod key_strip;
 mod keys;
 pub mod latent_plot;
 pub mod mixer;

@@ -1,7 +1,7 @@
 //! What the studio remembers between runs ([`UiState`], saved by eframe), how it
 //! starts ([`StudioOptions`]), its tabs, and the models shipped beside it.
 
-use super::{mixer, player::Player};
+use super::{key_strip::KeyStrip, mixer, player::Player};
 use crate::dataset::parts::BodyPart;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -17,6 +17,8 @@ pub struct UiState {
     pub parts: BTreeMap<BodyPart, Vec<f32>>,
     /// The part the sliders mix; `None`: the whole body.
     pub editing: Option<BodyPart>,
+    /// The keys after 0 s and their transition (the key strip under the player).
+    pub strip: KeyStrip,
     pub blend: mixer::BlendState,
     pub seed: u64,
     pub frames: usize,
@@ -32,6 +34,7 @@ impl Default for UiState {
             mix: Vec::new(),
             parts: BTreeMap::new(),
             editing: None,
+            strip: KeyStrip::default(),
             blend: mixer::BlendState { a: 0, b: 1, t: 0.5 },
             seed: 7,
             frames: 180,
