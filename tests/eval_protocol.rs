@@ -59,9 +59,13 @@ fn eval_writes_report_json_md_and_plots_with_the_real_floor() {
     let model = common::train_tiny(&dir.path().join("run"), None);
     let baseline = dir.path().join("baseline.ckpt");
     std::fs::copy(&model, &baseline).unwrap();
+    // A model of joint rotations, which mixes by body part.
+    let rotations = dir.path().join("rotations.ckpt");
+    let trained = common::train_tiny_with(&dir.path().join("rot"), None, "tiny_rotation.toml");
+    std::fs::copy(trained, &rotations).unwrap();
     let out = dir.path().join("eval");
     let request = EvalRequest {
-        models: vec![model, baseline],
+        models: vec![model, baseline, rotations],
         data: common::hdm05(),
         out: out.clone(),
         samples: 12,
@@ -104,7 +108,21 @@ fn eval_writes_report_json_md_and_plots_with_the_real_floor() {
         55,
         "every pair of 11 classes"
     );
-    assert_eq!(report.model_order, ["checkpoint", "baseline"]);
+    assert_eq!(report.model_order, ["checkpoint", "baseline", "rotations"]);
+    // Composition: scored for the rotation model, absent for the position models.
+    assert!(a["composition"].is_null());
+    let composition = &json["models"]["rotations"]["composition"];
+    for key in [
+        "legs_pure",
+        "arms_pure",
+        "legs_composed",
+        "arms_composed",
+        "legs_soft_mix",
+        "arms_soft_mix",
+    ] {
+        let v = composition[key].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&v), "{key} = {v}");
+    }
     // Long clips: 10 seconds at the rate clips are played and exported at, every
     // second scored.
     let long = &a["long"];
@@ -130,6 +148,8 @@ fn eval_writes_report_json_md_and_plots_with_the_real_floor() {
         "squat",
         "## Long clips: 10 seconds",
         "Clips at 30 fps",
+        "## Composition: the legs of A, the arms of B",
+        "| rotations |",
     ] {
         assert!(md.contains(needle), "report.md lacks {needle:?}:\n{md}");
     }

@@ -6,6 +6,7 @@
 //! `frames * dim` floats per vector, frame-major).
 
 mod candidate;
+mod composition;
 pub mod fid;
 pub mod long;
 pub mod mmd;

@@ -13,6 +13,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use super::candidate::{self, Candidate};
+use super::composition::{self, PartRecognisers};
 use super::long::{self, LONG_CLIPS, LongReference};
 use super::plot::{self, Band};
 use super::real::{class_windows, subset};
@@ -61,6 +62,7 @@ struct Context<'a> {
     test: TestSet,
     class_names: &'a [String],
     long: LongReference,
+    parts: Option<PartRecognisers>,
 }
 
 impl Context<'_> {
@@ -141,6 +143,11 @@ pub fn run(request: &EvalRequest, progress: &mut dyn FnMut(&str)) -> Result<Repo
     };
     let clip_rate_ds = Dataset::load(&request.data, &at_clip_rate).map_err(|e| e.to_string())?;
     let (long, real_long) = LongReference::new(&clip_rate_ds);
+    // Recognisers of the legs and of the arms, for models that mix by body part.
+    let parts = (candidates.iter().any(|c| c.sampler.model.rotations)).then(|| {
+        progress("part recognisers (legs, arms)");
+        PartRecognisers::train(&set, &recogniser_config)
+    });
     let ctx = Context {
         request,
         real,
@@ -155,6 +162,7 @@ pub fn run(request: &EvalRequest, progress: &mut dyn FnMut(&str)) -> Result<Repo
         },
         class_names: &ds.classes,
         long,
+        parts,
     };
 
     let floor = score_floor(&ctx)?;
@@ -301,6 +309,10 @@ fn score_model(cand: &Candidate, ctx: &Context) -> Result<ModelScores, String> {
         LONG_CLIPS,
         seed,
     )?;
+    let composition = match &ctx.parts {
+        Some(parts) => composition::score(&cand.sampler, parts, frames, seed)?,
+        None => None,
+    };
     let mix_min = mean(&mixes.iter().map(|m| m.p_a.min(m.p_b)).collect::<Vec<_>>());
     let (mmd_avg, mmd_seq) = mmd.means();
     Ok(ModelScores {
@@ -321,6 +333,7 @@ fn score_model(cand: &Candidate, ctx: &Context) -> Result<ModelScores, String> {
         mixes,
         mix_min_probability: mix_min,
         long,
+        composition,
     })
 }
 

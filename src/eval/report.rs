@@ -115,6 +115,28 @@ pub struct ModelScores {
     pub mix_min_probability: f64,
     /// 10-second clips.
     pub long: LongScores,
+    /// Legs of one class with the arms of another (models of joint rotations only).
+    pub composition: Option<CompositionScores>,
+}
+
+/// Composed clips (see `eval::composition`): accuracies of the legs and the arms
+/// recognisers, each averaged over the ordered pairs of classes (A, B) whose clips have
+/// the legs of A and the arms of B.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CompositionScores {
+    pub clips_per_pair: usize,
+    /// The legs (arms) recogniser on pure generated clips, reading their class.
+    pub legs_pure: f64,
+    pub arms_pure: f64,
+    /// On composed clips: the legs recogniser reading A, the arms recogniser B.
+    pub legs_composed: f64,
+    pub arms_composed: f64,
+    /// The same on the paper's soft 50/50 mix of A and B.
+    pub legs_soft_mix: f64,
+    pub arms_soft_mix: f64,
+    /// Composed accuracy over the pure accuracy of the class, averaged over pairs.
+    pub legs_ratio: f64,
+    pub arms_ratio: f64,
 }
 
 /// `report.json`.
@@ -272,10 +294,11 @@ impl Report {
             );
         }
         self.long_table(&mut s);
+        self.composition_markdown(&mut s);
         s
     }
 
-    /// The long-clip table: what 16-frame windows cannot show.
+    /// The long-clip table: what training-length windows cannot show.
     fn long_table(&self, s: &mut String) {
         let real = &self.real_long;
         let seconds = |v: &[f64]| {
@@ -324,6 +347,44 @@ impl Report {
                 100.0 * l.bone_length_cv,
                 f(l.mmd_seq_late),
                 l.mmd_seq_late / self.real_floor.mmd_seq
+            );
+        }
+    }
+
+    /// The composition table, for the models that mix by body part.
+    fn composition_markdown(&self, s: &mut String) {
+        let rows: Vec<_> = (self.ordered())
+            .filter_map(|(name, m)| m.composition.as_ref().map(|c| (name, c)))
+            .collect();
+        if rows.is_empty() {
+            return;
+        }
+        let _ = writeln!(
+            s,
+            "\n## Composition: the legs of A, the arms of B\n\n\
+             For every ordered pair of classes, clips whose legs follow A and whose arms \
+             follow B (`sample --part`), read by a legs recogniser (for A) and an arms \
+             recogniser (for B), each trained on real train clips of its joints alone; \
+             beside them, the same recognisers on pure generated clips of the class and on \
+             the soft 50/50 mix of A and B. Ratio: composed over pure, mean over pairs.\n"
+        );
+        let _ = writeln!(
+            s,
+            "| | legs: pure / composed / 50-50 mix | ratio | arms: pure / composed / 50-50 mix | ratio |"
+        );
+        let _ = writeln!(s, "|---|---|---|---|---|");
+        for (name, c) in rows {
+            let _ = writeln!(
+                s,
+                "| {name} | {:.2} / {:.2} / {:.2} | {:.2} | {:.2} / {:.2} / {:.2} | {:.2} |",
+                c.legs_pure,
+                c.legs_composed,
+                c.legs_soft_mix,
+                c.legs_ratio,
+                c.arms_pure,
+                c.arms_composed,
+                c.arms_soft_mix,
+                c.arms_ratio
             );
         }
     }
