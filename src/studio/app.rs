@@ -92,6 +92,10 @@ impl StudioApp {
                     self.state.parts.clear();
                     self.state.editing = None;
                 }
+                // So do keys of another model's classes.
+                if self.state.strip.keys.iter().any(|k| k.mix.len() != n) {
+                    self.state.strip = Default::default();
+                }
                 self.state.blend.a = self.state.blend.a.min(n - 1);
                 self.state.blend.b = self.state.blend.b.min(n - 1);
                 self.state.model_path = Some(path.to_path_buf());
