@@ -24,7 +24,7 @@ struct PartRecogniser {
 
 impl PartRecogniser {
     /// Trained on `set`'s clips (normalised), cut to the `columns`.
-    fn train(set: &TrainingSet, columns: Vec<usize>, config: &RecogniserConfig) -> Self {
+    fn train(set: &TrainingSet, columns: Vec<usize>, config: &RecogniserConfig) -> Option<Self> {
         let clips = (set.clips.iter())
             .map(|c| TrainClip {
                 class: c.class,
@@ -41,12 +41,12 @@ impl PartRecogniser {
             info.joint_names.clone(),
             info.joint_parents.clone(),
         )
-        .expect("columns of a valid training set");
-        PartRecogniser {
+        .ok()?;
+        Some(PartRecogniser {
             columns,
             set_norm: sub.info.norm.clone(),
             net: Recogniser::train(&sub, config, &mut |_, _| {}),
-        }
+        })
     }
 
     /// The predicted class of each clip (`n * frames * dim`, the model's normalised
@@ -85,13 +85,17 @@ pub(super) struct PartRecognisers {
 }
 
 impl PartRecognisers {
-    pub fn train(set: &TrainingSet, config: &RecogniserConfig) -> Self {
+    /// `None` when the skeleton's joint names show no legs or no arms.
+    pub fn train(set: &TrainingSet, config: &RecogniserConfig) -> Option<Self> {
         let legs = columns_of(set, &[BodyPart::Legs]);
         let arms = columns_of(set, &[BodyPart::LeftArm, BodyPart::RightArm]);
-        PartRecognisers {
-            legs: PartRecogniser::train(set, legs, config),
-            arms: PartRecogniser::train(set, arms, config),
+        if arms.is_empty() || legs.len() <= 3 {
+            return None;
         }
+        Some(PartRecognisers {
+            legs: PartRecogniser::train(set, legs, config)?,
+            arms: PartRecogniser::train(set, arms, config)?,
+        })
     }
 }
 

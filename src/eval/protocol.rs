@@ -144,10 +144,12 @@ pub fn run(request: &EvalRequest, progress: &mut dyn FnMut(&str)) -> Result<Repo
     let clip_rate_ds = Dataset::load(&request.data, &at_clip_rate).map_err(|e| e.to_string())?;
     let (long, real_long) = LongReference::new(&clip_rate_ds);
     // Recognisers of the legs and of the arms, for models that mix by body part.
-    let parts = (candidates.iter().any(|c| c.sampler.model.rotations)).then(|| {
+    let parts = if candidates.iter().any(|c| c.sampler.model.rotations) {
         progress("part recognisers (legs, arms)");
         PartRecognisers::train(&set, &recogniser_config)
-    });
+    } else {
+        None
+    };
     let ctx = Context {
         request,
         real,
