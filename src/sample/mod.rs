@@ -6,6 +6,10 @@
 //! same seed and mix give the same clip bit for bit, whatever burn's own RNG does. As
 //! the generator is causal, a longer clip of the same seed and mix starts with the
 //! frames of a shorter one.
+//!
+//! A rotation model's clips carry their joint rotations too (for exports); body parts
+//! may follow mixtures of their own (`parts`) and the mixture may change over time
+//! (`timeline`).
 
 mod parts;
 mod timeline;
@@ -368,8 +372,8 @@ impl Sampler {
     }
 
     /// A generated clip as world positions on the model's skeleton, with its
-    /// `latent` path (frames x L), `mix` (class name -> weight) and `seed` as the
-    /// clip JSON's extra keys.
+    /// `latent` path (frames x L), `mix` (class name -> weight), `seed`, and the
+    /// `parts` and `keys` / `transition` it followed, as the clip JSON's extra keys.
     pub fn to_clip(&self, out: &SampleOutput) -> Clip {
         let joints = self.data.joint_names.len();
         let positions = crate::dataset::features::decode(&out.features, joints);
