@@ -109,6 +109,14 @@ fn eval_writes_report_json_md_and_plots_with_the_real_floor() {
         "every pair of 11 classes"
     );
     assert_eq!(report.model_order, ["checkpoint", "baseline", "rotations"]);
+    // Timelines A -> B -> A: every latent model.
+    let timelines = &a["timelines"];
+    for key in ["segment_accuracy", "pure_accuracy"] {
+        let v = timelines[key].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&v), "{key} = {v}");
+    }
+    assert!(timelines["switch_peak_over_p99"].as_f64().unwrap() > 0.0);
+    assert!(timelines["real_acceleration_p99"].as_f64().unwrap() > 0.0);
     // Composition: scored for the rotation model, absent for the position models.
     assert!(a["composition"].is_null());
     let composition = &json["models"]["rotations"]["composition"];
@@ -149,6 +157,7 @@ fn eval_writes_report_json_md_and_plots_with_the_real_floor() {
         "## Long clips: 10 seconds",
         "Clips at 30 fps",
         "## Composition: the legs of A, the arms of B",
+        "## Timelines: A, then B at 4 s, then A at 8 s",
         "| rotations |",
     ] {
         assert!(md.contains(needle), "report.md lacks {needle:?}:\n{md}");

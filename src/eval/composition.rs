@@ -6,10 +6,12 @@
 //! compared with the same recogniser's on pure generated clips of the class, and with
 //! the paper's soft 50/50 mix of A and B.
 
+use super::long::{LongReference, frame_accelerations};
 use super::recogniser::{Recogniser, RecogniserConfig};
-use super::report::CompositionScores;
+use super::report::{CompositionScores, TimelineScores};
+use crate::dataset::features;
 use crate::dataset::parts::BodyPart;
-use crate::sample::{Sampler, Timeline};
+use crate::sample::{Key, Sampler, Timeline};
 use crate::train::{TrainClip, TrainingSet};
 
 /// Generated clips per ordered pair of classes (and per class for the pure ones).
@@ -200,4 +202,102 @@ pub(super) fn score(
         legs_ratio: mean(&legs_ratio),
         arms_ratio: mean(&arms_ratio),
     }))
+}
+
+/// The timeline A -> B -> A of every ordered pair: keys at 0, 4 and 8 s of a 12-second
+/// clip, the default transition.
+const TIMELINE_KEYS: [f32; 3] = [0.0, 4.0, 8.0];
+const TIMELINE_SECONDS: f32 = 12.0;
+
+/// Timelines A -> B -> A, one clip a pair: the whole-body recogniser on a window in the
+/// middle of each segment (from 1 s after its key), against its accuracy on pure
+/// generated clips; and the peak acceleration in the second around each switch (at the
+/// reference's rate) over real test clips' 99th percentile.
+pub(super) fn timelines(
+    sampler: &Sampler,
+    recogniser: &Recogniser,
+    reference: &LongReference,
+    frames: usize,
+    seed: u64,
+) -> Result<TimelineScores, String> {
+    let (classes, dim, fps) = (sampler.model.classes, sampler.model.pose_dim, sampler.fps());
+    let (joints, clip_fps, p99) = reference.motion_reference();
+    let one_hot = |c: usize| {
+        let mut m = vec![0.0f32; classes];
+        m[c] = 1.0;
+        m
+    };
+    let normalised = |mut f: Vec<f32>| {
+        sampler.data.norm.normalise(&mut f);
+        f
+    };
+    let (mut windows, mut labels) = (Vec::new(), Vec::new());
+    let (mut pure, mut pure_labels) = (Vec::new(), Vec::new());
+    for c in 0..classes {
+        let out = sampler.sample_at(&one_hot(c), frames, fps, seed ^ 0x7e_0000 ^ c as u64);
+        pure.extend(normalised(out.map_err(|e| e.to_string())?.features));
+        pure_labels.push(c);
+    }
+    let mut peaks = Vec::new();
+    for a in 0..classes {
+        for b in (0..classes).filter(|&b| b != a) {
+            let timeline = Timeline {
+                keys: TIMELINE_KEYS
+                    .iter()
+                    .zip([a, b, a])
+                    .map(|(&seconds, c)| Key {
+                        seconds,
+                        mix: one_hot(c),
+                    })
+                    .collect(),
+                transition: crate::sample::DEFAULT_TRANSITION,
+            };
+            let s = seed ^ 0x7e_1000_0000 ^ (a * 64 + b) as u64;
+            let model_frames = (TIMELINE_SECONDS * fps).round() as usize;
+            let out = sampler
+                .sample_timeline(&timeline, model_frames, fps, s)
+                .map_err(|e| e.to_string())?;
+            let clip = normalised(out.features);
+            for (&key, c) in TIMELINE_KEYS.iter().zip([a, b, a]) {
+                let start = ((key + 1.0) * fps).round() as usize;
+                if (start + frames) * dim <= clip.len() {
+                    windows.extend_from_slice(&clip[start * dim..(start + frames) * dim]);
+                    labels.push(c);
+                }
+            }
+            let frames_at = (TIMELINE_SECONDS * clip_fps).round() as usize;
+            let out = sampler
+                .sample_timeline(&timeline, frames_at, clip_fps, s)
+                .map_err(|e| e.to_string())?;
+            let acc =
+                frame_accelerations(&features::decode(&out.features, joints), joints, clip_fps);
+            for &switch in &TIMELINE_KEYS[1..] {
+                // Frame t of `acc` is the clip's frame t + 1.
+                let lo = ((switch - 0.5) * clip_fps).round() as usize;
+                let hi = (((switch + 0.5) * clip_fps).round() as usize).min(acc.len());
+                let peak = acc[lo.saturating_sub(1)..hi.saturating_sub(1)]
+                    .iter()
+                    .fold(0.0f64, |m, v| m.max(*v));
+                peaks.push(peak);
+            }
+        }
+    }
+    let read = |clips: &[f32], labels: &[usize]| {
+        let predicted = recogniser
+            .recognise(clips, frames, dim)
+            .predictions(classes);
+        let right = predicted.iter().zip(labels).filter(|(p, l)| p == l).count();
+        right as f64 / labels.len().max(1) as f64
+    };
+    let segment_accuracy = read(&windows, &labels);
+    let pure_accuracy = read(&pure, &pure_labels);
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    let worst = peaks.iter().fold(0.0f64, |m, v| m.max(*v));
+    Ok(TimelineScores {
+        segment_accuracy,
+        pure_accuracy,
+        switch_peak_over_p99: if p99 > 0.0 { mean(&peaks) / p99 } else { 0.0 },
+        worst_switch_peak_over_p99: if p99 > 0.0 { worst / p99 } else { 0.0 },
+        real_acceleration_p99: p99,
+    })
 }

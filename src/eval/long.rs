@@ -95,6 +95,28 @@ pub fn add_motion(
     }
 }
 
+/// Each inner frame's root-relative joint acceleration (m/s^2), averaged over the
+/// non-root joints, as [`add_motion`] measures it: frames 1 .. T-1.
+pub fn frame_accelerations(positions: &[Vec3], joints: usize, fps: f32) -> Vec<f64> {
+    if joints < 2 {
+        return Vec::new();
+    }
+    let frames = positions.len() / joints;
+    let relative = |t: usize, j: usize| positions[t * joints + j] - positions[t * joints];
+    let fps2 = (fps as f64).powi(2);
+    (1..frames.saturating_sub(1))
+        .map(|t| {
+            let sum: f64 = (1..joints)
+                .map(|j| {
+                    let d2 = relative(t + 1, j) - 2.0 * relative(t, j) + relative(t - 1, j);
+                    d2.length() as f64
+                })
+                .sum();
+            sum / (joints - 1) as f64 * fps2
+        })
+        .collect()
+}
+
 /// The coefficient of variation (std / mean over frames) of each bone's length,
 /// averaged over the bones: 0 for a rigid skeleton.
 pub fn bone_length_cv(positions: &[Vec3], parents: &[i32]) -> f64 {
@@ -148,6 +170,8 @@ pub(super) struct LongReference {
     fps: f32,
     /// Per class: (speed, acceleration) of real test clips; `None` without any.
     per_class: Vec<Option<(f64, f64)>>,
+    /// The 99th percentile of real test clips' per-frame acceleration.
+    acceleration_p99: f64,
 }
 
 impl LongReference {
@@ -172,11 +196,21 @@ impl LongReference {
                 v.overall().zip(a.overall())
             })
             .collect();
+        let mut accelerations: Vec<f64> = ds
+            .split(Split::Test)
+            .flat_map(|s| frame_accelerations(&ds.decode(&s.features), joints, fps))
+            .collect();
+        accelerations.sort_by(f64::total_cmp);
+        let acceleration_p99 = accelerations
+            .get((accelerations.len() as f64 * 0.99) as usize)
+            .copied()
+            .unwrap_or(0.0);
         let reference = LongReference {
             joints,
             parents: ds.parents.clone(),
             fps,
             per_class,
+            acceleration_p99,
         };
         // Real train clips, second by second where they last that long.
         let (mut speed, mut acc) = (Vec::new(), Vec::new());
@@ -211,6 +245,12 @@ impl LongReference {
             longest_clip_seconds: longest as f64 / fps as f64,
         };
         (reference, real)
+    }
+
+    /// Joints of the clips, their rate, and the real clips' 99th percentile of per-frame
+    /// acceleration.
+    pub fn motion_reference(&self) -> (usize, f32, f64) {
+        (self.joints, self.fps, self.acceleration_p99)
     }
 
     /// Frames of a long clip at the reference's rate.

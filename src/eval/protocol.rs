@@ -315,6 +315,12 @@ fn score_model(cand: &Candidate, ctx: &Context) -> Result<ModelScores, String> {
         Some(parts) => composition::score(&cand.sampler, parts, frames, seed)?,
         None => None,
     };
+    let timelines = if cand.sampler.model.pose_space {
+        None
+    } else {
+        let t = composition::timelines(&cand.sampler, &ctx.recogniser, &ctx.long, frames, seed);
+        Some(t?)
+    };
     let mix_min = mean(&mixes.iter().map(|m| m.p_a.min(m.p_b)).collect::<Vec<_>>());
     let (mmd_avg, mmd_seq) = mmd.means();
     Ok(ModelScores {
@@ -336,6 +342,7 @@ fn score_model(cand: &Candidate, ctx: &Context) -> Result<ModelScores, String> {
         mix_min_probability: mix_min,
         long,
         composition,
+        timelines,
     })
 }
 

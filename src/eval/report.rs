@@ -117,6 +117,24 @@ pub struct ModelScores {
     pub long: LongScores,
     /// Legs of one class with the arms of another (models of joint rotations only).
     pub composition: Option<CompositionScores>,
+    /// Timelines A -> B -> A (latent models).
+    pub timelines: Option<TimelineScores>,
+}
+
+/// Timelines A -> B -> A of every ordered pair (see `eval::composition::timelines`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TimelineScores {
+    /// The whole-body recogniser reading each segment's class, away from the switches.
+    pub segment_accuracy: f64,
+    /// The same recogniser on pure generated clips.
+    pub pure_accuracy: f64,
+    /// The peak acceleration in the second around a switch, mean over switches, over
+    /// real test clips' 99th percentile of per-frame acceleration.
+    pub switch_peak_over_p99: f64,
+    /// The largest such peak over the same percentile.
+    pub worst_switch_peak_over_p99: f64,
+    /// That percentile, m/s^2.
+    pub real_acceleration_p99: f64,
 }
 
 /// Composed clips (see `eval::composition`): accuracies of the legs and the arms
@@ -295,6 +313,7 @@ impl Report {
         }
         self.long_table(&mut s);
         self.composition_markdown(&mut s);
+        self.timelines_markdown(&mut s);
         s
     }
 
@@ -347,6 +366,46 @@ impl Report {
                 100.0 * l.bone_length_cv,
                 f(l.mmd_seq_late),
                 l.mmd_seq_late / self.real_floor.mmd_seq
+            );
+        }
+    }
+
+    /// The timeline table, for the models that follow keys.
+    fn timelines_markdown(&self, s: &mut String) {
+        let rows: Vec<_> = (self.ordered())
+            .filter_map(|(name, m)| m.timelines.as_ref().map(|t| (name, t)))
+            .collect();
+        let Some((_, first)) = rows.first() else {
+            return;
+        };
+        let _ = writeln!(
+            s,
+            "\n## Timelines: A, then B at 4 s, then A at 8 s\n\n\
+             One 12-second clip for every ordered pair of classes (`sample --at`, 0.5 s \
+             transitions). The recogniser on a window from 1 s after each key, against its \
+             accuracy on pure generated clips; the peak acceleration in the second around \
+             each switch (at {} fps) over real test clips' 99th percentile ({:.1} m/s^2).\n",
+            crate::sample::CLIP_FPS,
+            first.real_acceleration_p99
+        );
+        let _ = writeln!(
+            s,
+            "| | segments read as their key | pure clips | ratio | switch peak / p99 (mean, worst) |"
+        );
+        let _ = writeln!(s, "|---|---|---|---|---|");
+        for (name, t) in rows {
+            let ratio = if t.pure_accuracy > 0.0 {
+                t.segment_accuracy / t.pure_accuracy
+            } else {
+                0.0
+            };
+            let _ = writeln!(
+                s,
+                "| {name} | {:.2} | {:.2} | {ratio:.2} | {:.2}, {:.2} |",
+                t.segment_accuracy,
+                t.pure_accuracy,
+                t.switch_peak_over_p99,
+                t.worst_switch_peak_over_p99
             );
         }
     }
