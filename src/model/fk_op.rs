@@ -13,6 +13,8 @@ use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
 use burn::backend::flex::FlexTensor;
 use burn::backend::{Autodiff, Flex};
 use burn::prelude::*;
+
+use super::flex_buffers::{contiguous, flex_tensor, flex_vec, values};
 use glam::{Mat3, Vec3};
 
 use super::fk::PoseFk;
@@ -199,31 +201,4 @@ fn backward(fk: &PoseFk, x: &[f32], d_out: &[f32]) -> Vec<f32> {
         }
     }
     d_x
-}
-
-/// The values of a CPU tensor, row-major. The caller has checked it holds f32.
-fn flex_vec(t: FlexTensor) -> Vec<f32> {
-    t.into_data()
-        .try_into_vec::<f32>()
-        .expect("checked f32 on entry")
-}
-
-/// `t` with its values in row-major order from offset 0 (a copy only when it is a
-/// strided view), so [`values`] can borrow them.
-fn contiguous(t: FlexTensor) -> FlexTensor {
-    if t.as_slice::<f32>().is_some() {
-        t
-    } else {
-        t.to_contiguous()
-    }
-}
-
-/// The values of a tensor made by [`contiguous`], borrowed.
-fn values(t: &FlexTensor) -> &[f32] {
-    t.as_slice::<f32>()
-        .expect("contiguous f32, checked on entry")
-}
-
-fn flex_tensor(values: Vec<f32>, dims: Vec<usize>) -> FlexTensor {
-    FlexTensor::from_data(TensorData::new(values, dims))
 }

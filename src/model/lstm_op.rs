@@ -17,6 +17,8 @@ use burn::backend::flex::FlexTensor;
 use burn::backend::{Autodiff, Flex};
 use burn::prelude::*;
 
+use super::flex_buffers::{contiguous, flex_tensor, flex_vec, values};
+
 use super::lstm_kernel::{self, LstmShape, LstmTape, LstmWeights, Wanted};
 
 /// A tensor of the CPU backend with autodiff.
@@ -189,33 +191,4 @@ impl Backward<Flex, 4> for FusedLstm {
             }
         }
     }
-}
-
-/// The values of a CPU tensor, row-major (a copy only when it is a strided view).
-/// The caller has checked it holds f32.
-fn flex_vec(t: FlexTensor) -> Vec<f32> {
-    t.into_data()
-        .try_into_vec::<f32>()
-        .expect("checked f32 on entry")
-}
-
-/// `t` with its values in row-major order from offset 0 (a copy only when it is a
-/// strided view), so [`values`] can borrow them.
-fn contiguous(t: FlexTensor) -> FlexTensor {
-    if t.as_slice::<f32>().is_some() {
-        t
-    } else {
-        t.to_contiguous()
-    }
-}
-
-/// The values of a tensor made by [`contiguous`], borrowed. The caller has checked
-/// it holds f32.
-fn values(t: &FlexTensor) -> &[f32] {
-    t.as_slice::<f32>()
-        .expect("contiguous f32, checked on entry")
-}
-
-fn flex_tensor(values: Vec<f32>, dims: Vec<usize>) -> FlexTensor {
-    FlexTensor::from_data(TensorData::new(values, dims))
 }

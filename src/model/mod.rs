@@ -9,6 +9,7 @@ mod error;
 mod fastmath;
 pub mod fk;
 mod fk_op;
+mod flex_buffers;
 pub mod generator;
 pub mod inference;
 pub mod lstm;
