@@ -208,9 +208,9 @@ impl Sampler {
             let mix = self.normalise_mix(&request.mix)?;
             y.extend_from_slice(&mix);
             mixes.push(mix);
-            let mut rng = seeded_rng(request.seed);
-            h0.extend(uniform(&mut rng, latent, -1.0, 1.0));
-            xi.extend(standard_normal(&mut rng, (frames - 1) * noise));
+            let (clip_h0, clip_noise) = self.draws(request.seed, frames);
+            h0.extend(clip_h0);
+            xi.extend(clip_noise);
         }
         if let Some(fast) = &self.fast {
             use rayon::prelude::*;
@@ -336,18 +336,14 @@ impl Sampler {
         let times: Vec<f64> = (0..frames).map(|i| i as f64 * step).collect();
         let latent_dim = base.latent.len() / span;
         let latent = interpolate(&base.latent, latent_dim, &times);
-        let (mut features, mut rotations) = match &self.fast {
+        let decoded = match &self.fast {
             Some(fast) => fast.decode_frames(&base.mix, &latent),
             None => (
                 interpolate(&base.features, self.model.pose_dim, &times),
                 None,
             ),
         };
-        self.data.norm.denormalise(&mut features);
-        self.rescale_travel(&mut features, self.model.pose_dim, step);
-        if let Some(r) = &mut rotations {
-            self.rescale_travel(r, self.model.rotation_dim, step);
-        }
+        let (features, rotations) = self.at_rate(decoded, step);
         Ok(SampleOutput {
             frames,
             fps,
@@ -361,14 +357,36 @@ impl Sampler {
         })
     }
 
-    /// Frames of `dim` values made at `step` model frames a frame: the root's travel
-    /// per frame scaled to match.
-    fn rescale_travel(&self, rows: &mut [f32], dim: usize, step: f64) {
-        for frame in rows.chunks_mut(dim) {
-            for k in crate::dataset::features::TRAVEL {
-                frame[k] *= step as f32;
+    /// A clip's h_0 and noise for `frames` frames, drawn from its seed in the one order
+    /// every path uses (h_0 first, then the noise frame by frame).
+    fn draws(&self, seed: u64, frames: usize) -> (Vec<f32>, Vec<f32>) {
+        let mut rng = seeded_rng(seed);
+        let h0 = uniform(&mut rng, self.model.latent, -1.0, 1.0);
+        let noise = standard_normal(&mut rng, (frames - 1) * self.model.noise);
+        (h0, noise)
+    }
+
+    /// Decoded frames (normalised poses, and a rotation decoder's rotation features)
+    /// made at `step` model frames a frame: the poses un-normalised, and the root's
+    /// travel per frame in both scaled to match.
+    fn at_rate(
+        &self,
+        (mut features, mut rotations): (Vec<f32>, Option<Vec<f32>>),
+        step: f64,
+    ) -> (Vec<f32>, Option<Vec<f32>>) {
+        self.data.norm.denormalise(&mut features);
+        let rescale = |rows: &mut [f32], dim: usize| {
+            for frame in rows.chunks_mut(dim) {
+                for k in crate::dataset::features::TRAVEL {
+                    frame[k] *= step as f32;
+                }
             }
+        };
+        rescale(&mut features, self.model.pose_dim);
+        if let Some(r) = &mut rotations {
+            rescale(r, self.model.rotation_dim);
         }
+        (features, rotations)
     }
 
     /// A generated clip as world positions on the model's skeleton, with its

@@ -7,7 +7,6 @@
 
 use super::{LATENT_BOUND, SampleOutput, Sampler, interpolate};
 use crate::model::ModelError;
-use crate::rng::{seeded_rng, standard_normal, uniform};
 
 /// The default transition between two keys, seconds.
 pub const DEFAULT_TRANSITION: f32 = 0.5;
@@ -140,21 +139,14 @@ impl Sampler {
             times.flat_map(|t| timeline.mix_at(t)).collect()
         };
         let model_labels = labels(&mut (0..span).map(|k| k as f64 / model_fps));
-        let mut rng = seeded_rng(seed);
-        let h0 = uniform(&mut rng, self.model.latent, -1.0, 1.0);
-        let noise = standard_normal(&mut rng, (span - 1) * self.model.noise);
+        let (h0, noise) = self.draws(seed, span);
         let base = fast.generate(&model_labels, &h0, &noise, Some(LATENT_BOUND as f32));
         // Each output frame decoded from the latent path at its time, with its label.
         let step = model_fps / fps as f64;
         let times: Vec<f64> = (0..frames).map(|i| i as f64 * step).collect();
         let latent = interpolate(&base.latents, self.model.latent, &times);
         let out_labels = labels(&mut (0..frames).map(|i| i as f64 / fps as f64));
-        let (mut features, mut rotations) = fast.decode_frames(&out_labels, &latent);
-        self.data.norm.denormalise(&mut features);
-        self.rescale_travel(&mut features, self.model.pose_dim, step);
-        if let Some(r) = &mut rotations {
-            self.rescale_travel(r, self.model.rotation_dim, step);
-        }
+        let (features, rotations) = self.at_rate(fast.decode_frames(&out_labels, &latent), step);
         Ok(SampleOutput {
             frames,
             fps,
