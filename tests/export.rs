@@ -316,59 +316,6 @@ fn generated_clips_round_trip_through_bvh() {
     assert!(worst.is_finite() && worst < 0.45, "max {worst} m");
 }
 
-/// World positions (frames x joints) of a .glb's animation, replayed at its keys by
-/// walking the node tree: each node's translation (animated or rest) and rotation in
-/// its parent's frame.
-fn replay_glb(bytes: &[u8]) -> Vec<glam::Vec3> {
-    let gltf = gltf::Gltf::from_slice(bytes).expect("a valid glTF");
-    let blob = gltf.blob.as_deref().expect("a BIN chunk");
-    let nodes: Vec<_> = gltf.nodes().collect();
-    let n = nodes.len();
-    let mut parent = vec![None; n];
-    for node in &nodes {
-        for child in node.children() {
-            parent[child.index()] = Some(node.index());
-        }
-    }
-    let rest: Vec<glam::Vec3> = nodes
-        .iter()
-        .map(|node| glam::Vec3::from(node.transform().decomposed().0))
-        .collect();
-    let (mut rotations, mut translations) = (vec![Vec::new(); n], vec![Vec::new(); n]);
-    let mut frames = 0;
-    for channel in gltf.animations().next().expect("an animation").channels() {
-        let j = channel.target().node().index();
-        let reader = channel.reader(|_| Some(blob));
-        match reader.read_outputs().expect("outputs") {
-            gltf::animation::util::ReadOutputs::Rotations(r) => {
-                rotations[j] = r.into_f32().map(glam::Quat::from_array).collect();
-                frames = rotations[j].len();
-            }
-            gltf::animation::util::ReadOutputs::Translations(t) => {
-                translations[j] = t.map(glam::Vec3::from).collect();
-            }
-            _ => panic!("only rotation and translation channels"),
-        }
-    }
-    let mut out = Vec::with_capacity(frames * n);
-    for f in 0..frames {
-        let (mut world_pos, mut world_rot) =
-            (vec![glam::Vec3::ZERO; n], vec![glam::Quat::IDENTITY; n]);
-        for (j, (node_rotations, node_translations)) in
-            rotations.iter().zip(&translations).enumerate()
-        {
-            let t = node_translations.get(f).copied().unwrap_or(rest[j]);
-            let r = node_rotations[f];
-            (world_pos[j], world_rot[j]) = match parent[j] {
-                Some(p) => (world_pos[p] + world_rot[p] * t, world_rot[p] * r),
-                None => (t, r),
-            };
-        }
-        out.extend(world_pos);
-    }
-    out
-}
-
 #[test]
 fn a_generated_clip_exports_the_same_motion_to_glb_as_to_bvh() {
     // Positions only (the fit path): the position decoder's clip.
@@ -386,7 +333,7 @@ fn a_generated_clip_exports_the_same_motion_to_glb_as_to_bvh() {
     let (glb, bvh_path) = (dir.path().join("clip.glb"), dir.path().join("clip.bvh"));
     export::write_clip(&glb, &clip, &options).unwrap();
     export::write_clip(&bvh_path, &clip, &options).unwrap();
-    let from_glb = replay_glb(&std::fs::read(&glb).unwrap());
+    let from_glb = common::replay_glb(&std::fs::read(&glb).unwrap());
     let back = bvh::read_file(&bvh_path, bvh::BvhUnits::Auto).unwrap();
     let from_bvh = kinematics::forward(&back.skeleton, &back.motion);
     assert_eq!(from_glb.len(), clip.positions.len());

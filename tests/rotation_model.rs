@@ -4,7 +4,7 @@
 
 mod common;
 
-use glam::{DQuat, DVec3, Vec3};
+use glam::Vec3;
 use motion_studio::export::{self, ExportOptions};
 use motion_studio::formats::bvh::{self, BvhUnits};
 use motion_studio::kinematics;
@@ -32,58 +32,6 @@ fn max_distance(a: &[Vec3], b: &[Vec3]) -> f32 {
         .zip(b)
         .map(|(p, q)| p.distance(*q))
         .fold(0.0, f32::max)
-}
-
-/// World positions of every node on every frame of a .glb, from the file alone:
-/// node rest translations, then per key world = parent world * T * R.
-fn replay_glb(bytes: &[u8]) -> (Vec<String>, Vec<Vec3>) {
-    let gltf = gltf::Gltf::from_slice(bytes).unwrap();
-    let blob = gltf.blob.as_deref().expect("a BIN chunk");
-    let nodes: Vec<_> = gltf.nodes().collect();
-    let n = nodes.len();
-    let mut parent = vec![None; n];
-    for node in &nodes {
-        for child in node.children() {
-            parent[child.index()] = Some(node.index());
-        }
-    }
-    let mut rotations: Vec<Vec<[f32; 4]>> = vec![Vec::new(); n];
-    let mut translations: Vec<Option<Vec<[f32; 3]>>> = vec![None; n];
-    for channel in gltf.animations().next().expect("an animation").channels() {
-        let node = channel.target().node().index();
-        let reader = channel.reader(|_| Some(blob));
-        match reader.read_outputs().unwrap() {
-            gltf::animation::util::ReadOutputs::Rotations(r) => {
-                rotations[node] = r.into_f32().collect()
-            }
-            gltf::animation::util::ReadOutputs::Translations(t) => {
-                translations[node] = Some(t.collect())
-            }
-            _ => panic!("unexpected channel"),
-        }
-    }
-    let frames = rotations[0].len();
-    let mut out = Vec::with_capacity(frames * n);
-    let mut world = vec![(DVec3::ZERO, DQuat::IDENTITY); n];
-    for f in 0..frames {
-        // Node order is the skeleton's: parents first.
-        for j in 0..n {
-            let rest = Vec3::from(nodes[j].transform().decomposed().0);
-            let t = translations[j].as_ref().map_or(rest, |t| Vec3::from(t[f]));
-            let r = rotations[j][f];
-            let r = DQuat::from_xyzw(r[0] as f64, r[1] as f64, r[2] as f64, r[3] as f64);
-            world[j] = match parent[j] {
-                Some(p) => (world[p].0 + world[p].1 * t.as_dvec3(), world[p].1 * r),
-                None => (t.as_dvec3(), r),
-            };
-            out.push(world[j].0.as_vec3());
-        }
-    }
-    let names = nodes
-        .iter()
-        .map(|n| n.name().unwrap_or("").to_string())
-        .collect();
-    (names, out)
 }
 
 /// The rows of the named joints out of `frames * names.len()` positions.
@@ -153,7 +101,8 @@ fn a_rotation_models_long_clips_stay_rigid_and_export_exactly() {
     // glTF, read back with the gltf crate.
     let path = dir.path().join("clip.glb");
     export::write_clip(&path, &clip, &options).unwrap();
-    let (node_names, replayed) = replay_glb(&std::fs::read(&path).unwrap());
+    let bytes = std::fs::read(&path).unwrap();
+    let (node_names, replayed) = (common::glb_node_names(&bytes), common::replay_glb(&bytes));
     let off = max_distance(&pick(&replayed, &node_names, &clip.joints), &clip.positions);
     assert!(off <= 1e-3, "the glTF is {off} m off the clip");
     eprintln!("bones stretch by at most {worst:e} m; the glTF is off by {off:e} m");
