@@ -36,6 +36,7 @@ fn hdm05_shaped_set() -> TrainingSet {
                 class,
                 frames,
                 features,
+                rotations: Vec::new(),
             }
         })
         .collect();

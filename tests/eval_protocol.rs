@@ -63,9 +63,13 @@ fn eval_writes_report_json_md_and_plots_with_the_real_floor() {
     let rotations = dir.path().join("rotations.ckpt");
     let trained = common::train_tiny_with(&dir.path().join("rot"), None, "tiny_rotation.toml");
     std::fs::copy(trained, &rotations).unwrap();
+    // The ACTOR baseline, scored on the same clips.
+    let actor = dir.path().join("actor.ckpt");
+    let trained = common::train_tiny_with(&dir.path().join("actor"), None, "tiny_actor.toml");
+    std::fs::copy(trained, &actor).unwrap();
     let out = dir.path().join("eval");
     let request = EvalRequest {
-        models: vec![model, baseline, rotations],
+        models: vec![model, baseline, rotations, actor],
         data: common::hdm05(),
         out: out.clone(),
         samples: 12,
@@ -108,7 +112,20 @@ fn eval_writes_report_json_md_and_plots_with_the_real_floor() {
         55,
         "every pair of 11 classes"
     );
-    assert_eq!(report.model_order, ["checkpoint", "baseline", "rotations"]);
+    assert_eq!(
+        report.model_order,
+        ["checkpoint", "baseline", "rotations", "actor"]
+    );
+    // ACTOR: every metric of the field's protocol, no classifier C of its own, no
+    // timelines (one class vector a clip), and the composition of a rotation model.
+    let actor = &json["models"]["actor"];
+    for key in ["mmd_avg", "mmd_seq", "fid", "accuracy", "diversity"] {
+        let v = actor[key].as_f64().unwrap_or(f64::NAN);
+        assert!(v.is_finite(), "ACTOR's {key} = {v}");
+    }
+    assert!(actor["classifier_accuracy_real"].is_null());
+    assert!(actor["timelines"].is_null());
+    assert!(actor["composition"]["legs_composed"].as_f64().is_some());
     // Timelines A -> B -> A: every latent model.
     let timelines = &a["timelines"];
     for key in ["segment_accuracy", "pure_accuracy"] {
@@ -159,6 +176,7 @@ fn eval_writes_report_json_md_and_plots_with_the_real_floor() {
         "## Composition: the legs of A, the arms of B",
         "## Timelines: A, then B at 4 s, then A at 8 s",
         "| rotations |",
+        "| actor | — | — |",
     ] {
         assert!(md.contains(needle), "report.md lacks {needle:?}:\n{md}");
     }

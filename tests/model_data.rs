@@ -11,6 +11,7 @@ fn set() -> TrainingSet {
         class: 0,
         frames: 3,
         features: vec![0.0, 10.0, 1.0, 11.0, 2.0, 12.0],
+        rotations: Vec::new(),
     };
     let long = TrainClip {
         class: 1,
@@ -18,6 +19,7 @@ fn set() -> TrainingSet {
         features: (0..100)
             .map(|i| (i / 2) as f32 * if i % 2 == 0 { 1.0 } else { -1.0 })
             .collect(),
+        rotations: Vec::new(),
     };
     TrainingSet::from_features(
         vec![short, long],
@@ -106,6 +108,7 @@ fn inconsistent_sets_are_rejected() {
         class: 0,
         frames: 2,
         features: vec![0.0; 3],
+        rotations: Vec::new(),
     };
     assert!(
         TrainingSet::from_features(vec![bad], 2, vec!["a".into()], 30.0, vec![], vec![]).is_err()

@@ -9,7 +9,8 @@
 //!                          data's normalisation, classes, skeleton and fps, and the
 //!                          name and length of each section that follows
 //! sections                 burnpack records of the four networks, then the five
-//!                          optimizer states
+//!                          optimizer states (the ACTOR baseline: its VAE, then its
+//!                          optimizer state)
 //! checksum                 32-byte BLAKE3 of everything above
 //! ```
 //!
@@ -36,13 +37,15 @@ use burn::store::ModuleRecord;
 use burn::tensor::Bytes;
 use serde::{Deserialize, Serialize};
 
-use crate::model::{Generator, ModelConfig, ModelError, Networks, TrainConfig};
+use crate::model::{Actor, Generator, ModelConfig, ModelError, Networks, TrainConfig};
 
 const MAGIC: &[u8; 8] = b"MSCKPT\r\n";
 /// The format this code writes and reads.
 pub const FORMAT_VERSION: u32 = 1;
 /// The network sections, in file order.
 pub const NETWORKS: [&str; 4] = ["generator", "classifier", "discriminator", "critic"];
+/// The ACTOR baseline's one network section (its optimizer's is `optim.actor`).
+pub const ACTOR: &str = "actor";
 
 /// Name and byte length of one section.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -123,7 +126,7 @@ pub fn write_checkpoint(
 
 /// Model and training keys added after format version 1 first shipped, with the value
 /// that means what their absence meant, so that older checkpoints still load.
-fn later_keys() -> [(&'static str, &'static str, serde_json::Value); 8] {
+fn later_keys() -> [(&'static str, &'static str, serde_json::Value); 15] {
     [
         ("model", "pose_space", false.into()),
         ("train", "latent_box_weight", 0.0.into()),
@@ -133,6 +136,13 @@ fn later_keys() -> [(&'static str, &'static str, serde_json::Value); 8] {
         ("train", "mix_weight", 0.1.into()),
         ("model", "rotations", false.into()),
         ("model", "rotation_dim", 0.into()),
+        ("model", "actor", false.into()),
+        ("model", "actor_width", 128.into()),
+        ("model", "actor_layers", 4.into()),
+        ("model", "actor_heads", 4.into()),
+        ("model", "actor_feed_forward", 512.into()),
+        ("train", "kl_weight", 1e-5.into()),
+        ("train", "validation_every", 0.into()),
     ]
 }
 
@@ -275,6 +285,7 @@ impl Checkpoint {
 
     /// The generator on `device` (what a sampler needs).
     pub fn generator(&self, device: &Device) -> Result<Generator, ModelError> {
+        self.expect_gan()?;
         let generator = self.load("generator", self.header.model.init_generator(device))?;
         Ok(generator.with_fk(self.pose_fk()?))
     }
@@ -284,8 +295,28 @@ impl Checkpoint {
         (self.header.data.pose_fk(&self.header.model)).map_err(|m| error(&self.path, m))
     }
 
+    /// The ACTOR baseline's VAE on `device`, from the section [`ACTOR`].
+    pub fn actor(&self, device: &Device) -> Result<Actor, ModelError> {
+        if !self.header.model.actor {
+            return Err(error(&self.path, "holds the paper's GAN, not ACTOR"));
+        }
+        let actor = self.load(ACTOR, self.header.model.init_actor(device))?;
+        Ok(actor.with_fk(self.pose_fk()?))
+    }
+
+    fn expect_gan(&self) -> Result<(), ModelError> {
+        match self.header.model.actor {
+            true => Err(error(
+                &self.path,
+                "holds the ACTOR baseline, which has no generator, classifier or discriminator",
+            )),
+            false => Ok(()),
+        }
+    }
+
     /// All four networks on `device`.
     pub fn networks(&self, device: &Device) -> Result<Networks, ModelError> {
+        self.expect_gan()?;
         let fresh = self.header.model.init(device);
         Ok(Networks {
             generator: self

@@ -21,7 +21,8 @@ pub(super) struct Candidate {
     pub name: String,
     pub path: PathBuf,
     pub sampler: Sampler,
-    pub classifier: Classifier,
+    /// The classifier C trained with the model (the ACTOR baseline has none).
+    pub classifier: Option<Classifier>,
 }
 
 /// Report names of the checkpoints: file stems, `-2`, `-3` ... where they repeat.
@@ -65,13 +66,20 @@ pub(super) fn load(paths: &[PathBuf]) -> Result<(Vec<Candidate>, DataInfo, usize
                 }
             }
         }
-        let nets = ckpt.networks(&device).map_err(|e| e.to_string())?;
-        let sampler = Sampler::from_generator(nets.generator, ckpt.header.model.clone(), info);
+        let model = ckpt.header.model.clone();
+        let (sampler, classifier) = if model.actor {
+            let actor = ckpt.actor(&device).map_err(|e| e.to_string())?;
+            (Sampler::from_actor(actor, model, info), None)
+        } else {
+            let nets = ckpt.networks(&device).map_err(|e| e.to_string())?;
+            let sampler = Sampler::from_generator(nets.generator, model, info);
+            (sampler, Some(nets.classifier))
+        };
         out.push(Candidate {
             name,
             path: path.clone(),
             sampler,
-            classifier: nets.classifier,
+            classifier,
         });
     }
     let (info, window, _) = first.ok_or("no model to evaluate")?;
@@ -79,8 +87,10 @@ pub(super) fn load(paths: &[PathBuf]) -> Result<(Vec<Candidate>, DataInfo, usize
 }
 
 impl Candidate {
-    /// The class its own classifier C picks for each normalised clip, in batches.
-    pub fn classify(&self, clips: &[f32], frames: usize) -> Vec<usize> {
+    /// The class its own classifier C picks for each normalised clip, in batches;
+    /// `None` for a model trained without one.
+    pub fn classify(&self, clips: &[f32], frames: usize) -> Option<Vec<usize>> {
+        let classifier = self.classifier.as_ref()?;
         let dim = self.sampler.model.pose_dim;
         let device = inference_device();
         let mut out = Vec::new();
@@ -88,10 +98,10 @@ impl Candidate {
             let n = chunk.len() / (frames * dim);
             let x =
                 Tensor::<3>::from_data(TensorData::new(chunk.to_vec(), [n, frames, dim]), &device);
-            let picks = self.classifier.forward(x).argmax(1).into_data();
+            let picks = classifier.forward(x).argmax(1).into_data();
             out.extend(picks.iter::<i64>().map(|k| k as usize));
         }
-        out
+        Some(out)
     }
 
     /// `counts[c]` one-hot clips of each class c, normalised (seeds derived from

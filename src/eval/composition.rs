@@ -32,6 +32,7 @@ impl PartRecogniser {
                 class: c.class,
                 frames: c.frames,
                 features: select(&c.features, set.dim(), &columns),
+                rotations: Vec::new(),
             })
             .collect();
         let info = &set.info;

@@ -256,7 +256,7 @@ fn score_model(cand: &Candidate, ctx: &Context) -> Result<ModelScores, String> {
     let (classes, frames) = (ctx.counts.len(), ctx.frames);
     let test = &ctx.test;
     let seed = ctx.request.seed;
-    let own_real = accuracy(&cand.classify(&test.clips, frames), &test.labels);
+    let own_real = (cand.classify(&test.clips, frames)).map(|own| accuracy(&own, &test.labels));
     let mut scores = FeatureScores::default();
     let mut accuracies = Vec::new();
     let mut first = None;
@@ -285,7 +285,7 @@ fn score_model(cand: &Candidate, ctx: &Context) -> Result<ModelScores, String> {
         ctx.class_names,
         &ctx.counts,
         |c| class_accuracy(&predicted, &labels, c),
-        |c| Some(class_accuracy(&own, &labels, c)),
+        |c| own.as_ref().map(|own| class_accuracy(own, &labels, c)),
     );
     let bands: Vec<Band> = (mmd.rows.iter())
         .map(|&(c, _, _)| Band {
@@ -315,7 +315,7 @@ fn score_model(cand: &Candidate, ctx: &Context) -> Result<ModelScores, String> {
         Some(parts) => composition::score(&cand.sampler, parts, frames, seed)?,
         None => None,
     };
-    let timelines = if cand.sampler.model.pose_space {
+    let timelines = if !cand.sampler.follows_timelines() {
         None
     } else {
         let t = composition::timelines(&cand.sampler, &ctx.recogniser, &ctx.long, frames, seed);
@@ -336,7 +336,7 @@ fn score_model(cand: &Candidate, ctx: &Context) -> Result<ModelScores, String> {
         multimodality: mean(&scores.multimodality),
         multimodality_interval: Interval::of(&scores.multimodality),
         classifier_accuracy_real: own_real,
-        classifier_accuracy_generated: accuracy(&own, &labels),
+        classifier_accuracy_generated: own.as_ref().map(|own| accuracy(own, &labels)),
         per_class,
         mixes,
         mix_min_probability: mix_min,

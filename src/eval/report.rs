@@ -106,9 +106,10 @@ pub struct ModelScores {
     pub diversity_interval: Interval,
     pub multimodality: f64,
     pub multimodality_interval: Interval,
-    /// Table 2: the model's own classifier C on real test clips and on generated clips.
-    pub classifier_accuracy_real: f64,
-    pub classifier_accuracy_generated: f64,
+    /// Table 2: the model's own classifier C on real test clips and on generated clips
+    /// (none for the ACTOR baseline, which trains no classifier).
+    pub classifier_accuracy_real: Option<f64>,
+    pub classifier_accuracy_generated: Option<f64>,
     pub per_class: BTreeMap<String, ClassScores>,
     pub mixes: Vec<MixScore>,
     /// Mean over the mixes of the smaller of the two probabilities.
@@ -237,8 +238,8 @@ impl Report {
             let _ = writeln!(
                 s,
                 "| {name} | {} | {} | {} | {} |",
-                f(m.classifier_accuracy_real),
-                f(m.classifier_accuracy_generated),
+                m.classifier_accuracy_real.map_or("—".into(), f),
+                m.classifier_accuracy_generated.map_or("—".into(), f),
                 f(floor.accuracy),
                 pm(&m.accuracy_interval)
             );

@@ -5,6 +5,7 @@
 
 use burn::prelude::*;
 
+use super::actor::{Actor, ActorConfig};
 use super::classifier::SequenceNetConfig;
 use super::critic::CriticConfig;
 use super::generator::GeneratorConfig;
@@ -81,6 +82,23 @@ pub struct ModelConfig {
     /// like `pose_dim`; 0 with `rotations` off.
     #[config(default = 0)]
     pub rotation_dim: usize,
+    /// true: the ACTOR baseline (`model::actor`), a transformer VAE, in place of the
+    /// paper's GAN: the `actor_*` sizes apply, the generator's and C's, D's and the
+    /// critic's do not.
+    #[config(default = false)]
+    pub actor: bool,
+    /// ACTOR's token width, also its latent size (the paper's 256).
+    #[config(default = 128)]
+    pub actor_width: usize,
+    /// ACTOR's layers in the encoder, and in the decoder (the paper's 8).
+    #[config(default = 4)]
+    pub actor_layers: usize,
+    /// ACTOR's attention heads (the paper's 4).
+    #[config(default = 4)]
+    pub actor_heads: usize,
+    /// ACTOR's feed-forward width (the paper's 1024).
+    #[config(default = 512)]
+    pub actor_feed_forward: usize,
 }
 
 /// The four networks of one model, saved and loaded together.
@@ -125,6 +143,21 @@ impl ModelConfig {
         if self.rotations && self.rotation_dim == 0 {
             return Err("the rotation decoder needs the data's rotation feature size".into());
         }
+        if self.actor {
+            if self.pose_space {
+                return Err("ACTOR and the pose-space baseline are two models; pick one".into());
+            }
+            let sizes = [self.actor_width, self.actor_layers, self.actor_heads];
+            if sizes.contains(&0) || self.actor_feed_forward == 0 {
+                return Err("ACTOR's sizes must be at least 1".into());
+            }
+            if !self.actor_width.is_multiple_of(self.actor_heads) {
+                return Err(format!(
+                    "actor_width ({}) must be a multiple of actor_heads ({})",
+                    self.actor_width, self.actor_heads
+                ));
+            }
+        }
         if self.rotations && self.pose_space {
             return Err("the pose-space baseline has no decoder to output rotations".into());
         }
@@ -136,11 +169,7 @@ impl ModelConfig {
         GeneratorConfig {
             classes: self.classes,
             pose_dim: self.pose_dim,
-            decoder_dim: if self.rotations {
-                self.rotation_dim
-            } else {
-                self.pose_dim
-            },
+            decoder_dim: self.decoder_dim(),
             latent: self.latent,
             noise: self.noise,
             hidden: self.generator_hidden,
@@ -150,6 +179,30 @@ impl ModelConfig {
             v_clip: self.v_clip,
         }
         .init(device)
+    }
+
+    /// The ACTOR baseline's VAE (with `actor` set).
+    pub fn init_actor(&self, device: &Device) -> Actor {
+        ActorConfig {
+            classes: self.classes,
+            pose_dim: self.pose_dim,
+            output_dim: self.decoder_dim(),
+            width: self.actor_width,
+            layers: self.actor_layers,
+            heads: self.actor_heads,
+            feed_forward: self.actor_feed_forward,
+            dropout: 0.1,
+        }
+        .init(device)
+    }
+
+    /// The decoder's output size: the rotation features, or D.
+    pub fn decoder_dim(&self) -> usize {
+        if self.rotations {
+            self.rotation_dim
+        } else {
+            self.pose_dim
+        }
     }
 
     /// All four networks.
@@ -264,6 +317,17 @@ pub struct TrainConfig {
     /// false: with their true label (the authors' code).
     #[config(default = true)]
     pub pair_real_with_classifier_label: bool,
+    /// Weight of the ACTOR baseline's KL term (the paper's 1e-5; its reconstruction
+    /// terms weigh 1). ACTOR runs as one stage in stage 2's place: `stage2_steps`,
+    /// `stage2_lr` and `stage2_batch` are its steps, learning rate and batch.
+    #[config(default = 1e-5)]
+    pub kl_weight: f64,
+    /// Every this many train clips (of each class, in order) one is held out, and the
+    /// ACTOR baseline's reconstruction is measured on them at each log line
+    /// (`val_reconstruction`): the evidence that it learnt, read from no test clip.
+    /// 0 holds none out.
+    #[config(default = 0)]
+    pub validation_every: usize,
     /// Log every this many steps.
     #[config(default = 50)]
     pub log_every: usize,

@@ -1,6 +1,7 @@
 //! The paper's networks: generator G (SLTC + GSDC), classifier C, discriminator D and
 //! the stage-1 critic, all `#[derive(Module)]` structs built from one [`ModelConfig`].
 
+pub mod actor;
 pub mod classifier;
 pub mod config;
 pub mod critic;
@@ -17,6 +18,7 @@ mod lstm_cell;
 pub mod lstm_kernel;
 pub mod lstm_op;
 
+pub use actor::Actor;
 pub use classifier::Classifier;
 pub use config::{ModelConfig, Networks, TrainConfig};
 pub use critic::Critic;

@@ -11,6 +11,7 @@
 //! may follow mixtures of their own (`parts`) and the mixture may change over time
 //! (`timeline`).
 
+mod actor;
 mod parts;
 mod timeline;
 
@@ -26,7 +27,7 @@ use crate::clip::Clip;
 use crate::dataset::parts::BodyPart;
 use crate::device::inference_device;
 use crate::kinematics::Motion;
-use crate::model::{Generator, InferenceGenerator, ModelConfig, ModelError};
+use crate::model::{Actor, Generator, InferenceGenerator, ModelConfig, ModelError};
 use crate::rng::{seeded_rng, standard_normal, uniform};
 use crate::skeleton::Skeleton;
 
@@ -81,10 +82,19 @@ pub struct SampleRequest {
     pub seed: u64,
 }
 
+/// The network that makes the clips.
+#[derive(Debug, Clone)]
+enum Source {
+    /// The paper's generator (or the pose-space baseline's).
+    Gan(Box<Generator>),
+    /// The ACTOR baseline's VAE.
+    Actor(Box<Actor>),
+}
+
 /// A generator ready to sample, on the inference device.
 #[derive(Debug, Clone)]
 pub struct Sampler {
-    generator: Generator,
+    source: Source,
     /// The same weights as plain arrays, for the dedicated CPU path (latent models).
     fast: Option<InferenceGenerator>,
     /// The model's sizes.
@@ -95,10 +105,17 @@ pub struct Sampler {
 }
 
 impl Sampler {
-    /// Loads only the generator of a checkpoint.
+    /// Loads only the generator of a checkpoint (the VAE of an ACTOR one).
     pub fn from_checkpoint(path: &Path) -> Result<Self, ModelError> {
         let checkpoint = Checkpoint::read(path)?;
         let device = inference_device();
+        if checkpoint.header.model.actor {
+            return Ok(Self::from_actor(
+                checkpoint.actor(&device)?,
+                checkpoint.header.model,
+                checkpoint.header.data,
+            ));
+        }
         let generator = checkpoint.generator(&device)?;
         Ok(Self::from_generator(
             generator,
@@ -114,11 +131,29 @@ impl Sampler {
         let generator = generator.valid().to_device(&device);
         Sampler {
             fast: InferenceGenerator::from_generator(&generator),
-            generator,
+            source: Source::Gan(Box::new(generator)),
             model,
             data,
             device,
         }
+    }
+
+    /// Wraps the ACTOR baseline's VAE (moved off autodiff: no dropout).
+    pub fn from_actor(actor: Actor, model: ModelConfig, data: DataInfo) -> Self {
+        let device = inference_device();
+        Sampler {
+            source: Source::Actor(Box::new(actor.valid().to_device(&device))),
+            fast: None,
+            model,
+            data,
+            device,
+        }
+    }
+
+    /// Whether clips can follow a timeline of mixtures: the latent models' can, the
+    /// baselines' (pose-space RNN, ACTOR: one class vector a clip) cannot.
+    pub fn follows_timelines(&self) -> bool {
+        self.fast.is_some()
     }
 
     /// The class names, in mix order.
@@ -196,6 +231,14 @@ impl Sampler {
         if requests.is_empty() {
             return Ok(vec![]);
         }
+        let generator = match &self.source {
+            Source::Gan(generator) => generator,
+            Source::Actor(actor) => {
+                return (requests.iter())
+                    .map(|r| self.actor_clip(actor, &r.mix, r.seed, frames, self.data.fps))
+                    .collect();
+            }
+        };
         let (batch, latent, noise, classes) = (
             requests.len(),
             self.model.latent,
@@ -244,7 +287,7 @@ impl Sampler {
             return Ok((0..batch).into_par_iter().map(clip).collect());
         }
         let device = &self.device;
-        let out = self.generator.forward_bounded(
+        let out = generator.forward_bounded(
             Tensor::from_data(TensorData::new(y, [batch, classes]), device),
             Tensor::from_data(TensorData::new(h0, [batch, latent]), device),
             Tensor::from_data(TensorData::new(xi, [batch, frames - 1, noise]), device),
@@ -332,8 +375,14 @@ impl Sampler {
             mix: mix.to_vec(),
             seed,
         };
-        let base = self.sample_batch_normalised(&[request], span)?.remove(0);
         let times: Vec<f64> = (0..frames).map(|i| i as f64 * step).collect();
+        if let Source::Actor(actor) = &self.source {
+            // ACTOR's decoder is queried by time: each frame is decoded at its own.
+            let mut out = self.actor_clip(actor, mix, seed, frames, fps)?;
+            (out.features, out.rotations) = self.at_rate((out.features, out.rotations), step);
+            return Ok(out);
+        }
+        let base = self.sample_batch_normalised(&[request], span)?.remove(0);
         let latent_dim = base.latent.len() / span;
         let latent = interpolate(&base.latent, latent_dim, &times);
         let decoded = match &self.fast {

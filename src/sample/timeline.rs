@@ -104,7 +104,7 @@ impl Timeline {
 impl Sampler {
     /// A clip of `frames` frames at `fps` that follows a timeline (see the module doc);
     /// with one key this is [`sample_at`](Self::sample_at)'s clip. Needs a latent
-    /// model (the pose-space baseline has no timeline).
+    /// model (the baselines, pose-space RNN and ACTOR, have no timeline).
     pub fn sample_timeline(
         &self,
         timeline: &Timeline,
@@ -129,7 +129,9 @@ impl Sampler {
         }
         let Some(fast) = &self.fast else {
             return Err(ModelError::Sample(
-                "timelines need a latent model; the pose-space baseline has none".into(),
+                "timelines need the paper's latent model; this baseline (pose-space RNN or ACTOR) \
+                 conditions a whole clip on one class vector"
+                    .into(),
             ));
         };
         // The model's own frames over the clip's span, each with its class vector.

@@ -18,6 +18,10 @@ pub struct TrainClip {
     pub frames: usize,
     /// frames * dim values, frame-major, already normalised.
     pub features: Vec<f32>,
+    /// frames * (3 + 6R) rotation features of the rig (`dataset::rig`), normalised
+    /// with `info.rotations`; empty where the data have no rig. Only the ACTOR
+    /// baseline trains on them: the paper's model sees positions.
+    pub rotations: Vec<f32>,
 }
 
 /// Everything training needs: normalised clips, and the [`DataInfo`] (classes,
@@ -64,6 +68,7 @@ impl TrainingSet {
                     class: s.class,
                     frames: features.len() / dim,
                     features,
+                    rotations: features::pad_by_holding(&s.rotations, ds.rig.dim(), window),
                 }
             })
             .collect();
@@ -84,6 +89,14 @@ impl TrainingSet {
             rig: ds.rig.clone(),
             norm,
         });
+        match &set.info.rotations {
+            Some(info) => {
+                for clip in &mut set.clips {
+                    info.norm.normalise(&mut clip.rotations);
+                }
+            }
+            None => set.clips.iter_mut().for_each(|c| c.rotations.clear()),
+        }
         Ok(set)
     }
 
@@ -210,8 +223,36 @@ impl TrainingSet {
         rng: &mut SeededRng,
         device: &Device,
     ) -> Batch {
+        self.windows(batch, window, rng, device, false).0
+    }
+
+    /// [`sample_windows`](Self::sample_windows) (the same draws), with the windows'
+    /// rotation features [B, T, 3 + 6R] where every clip has them.
+    pub fn sample_windows_with_rotations(
+        &self,
+        batch: usize,
+        window: usize,
+        rng: &mut SeededRng,
+        device: &Device,
+    ) -> (Batch, Option<Tensor<3>>) {
+        self.windows(batch, window, rng, device, true)
+    }
+
+    fn windows(
+        &self,
+        batch: usize,
+        window: usize,
+        rng: &mut SeededRng,
+        device: &Device,
+        with_rotations: bool,
+    ) -> (Batch, Option<Tensor<3>>) {
         let dim = self.dim();
+        let rotation_dim = (self.info.rotations.as_ref()).map_or(0, |r| r.rig.dim());
+        let with_rotations = with_rotations
+            && rotation_dim > 0
+            && (self.clips.iter()).all(|c| c.rotations.len() == c.frames * rotation_dim);
         let mut data = Vec::with_capacity(batch * window * dim);
+        let mut rotations = Vec::new();
         let mut labels = Vec::with_capacity(batch);
         for _ in 0..batch {
             let clip = &self.clips[rng.random_range(0..self.clips.len())];
@@ -223,13 +264,45 @@ impl TrainingSet {
             for t in 0..window {
                 let frame = (start + t).min(clip.frames - 1);
                 data.extend_from_slice(&clip.features[frame * dim..(frame + 1) * dim]);
+                if with_rotations {
+                    let block = frame * rotation_dim..(frame + 1) * rotation_dim;
+                    rotations.extend_from_slice(&clip.rotations[block]);
+                }
             }
             labels.push(clip.class);
         }
-        Batch {
+        let rotations = with_rotations.then(|| {
+            Tensor::from_data(
+                TensorData::new(rotations, [batch, window, rotation_dim]),
+                device,
+            )
+        });
+        let batch = Batch {
             poses: Tensor::from_data(TensorData::new(data, [batch, window, dim]), device),
             labels,
+        };
+        (batch, rotations)
+    }
+
+    /// Holds out every `every`-th clip of each class (in order): (the rest, the held
+    /// out), both with this set's statistics. A class with fewer than `every` clips
+    /// keeps them all.
+    pub fn split_validation(&self, every: usize) -> (TrainingSet, TrainingSet) {
+        let (mut kept, mut held) = (Vec::new(), Vec::new());
+        let mut seen = vec![0usize; self.classes()];
+        for clip in &self.clips {
+            seen[clip.class] += 1;
+            if every > 0 && seen[clip.class].is_multiple_of(every) {
+                held.push(clip.clone());
+            } else {
+                kept.push(clip.clone());
+            }
         }
+        let set = |clips| TrainingSet {
+            clips,
+            info: self.info.clone(),
+        };
+        (set(kept), set(held))
     }
 
     /// `n` single frames, each from a random clip at a random time (stage 1).

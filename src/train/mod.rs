@@ -5,6 +5,7 @@
 //! bidirectional GAN game of eq. 5 with the decoder frozen. Each step returns its losses
 //! as plain numbers, or an error if one of them is NaN or infinite.
 
+pub mod actor;
 pub mod data;
 pub mod run_config;
 pub mod save;
@@ -19,6 +20,7 @@ use burn::prelude::*;
 use crate::checkpoint::DataInfo;
 use crate::model::{DIVERGED, ModelConfig, ModelError, Networks, TrainConfig};
 use crate::rng::{SeededRng, seeded_rng};
+pub use actor::ActorTrainer;
 pub use data::{Batch, FrameBatch, TrainClip, TrainingSet};
 
 /// Named losses (and metrics) of one step, in a fixed order.
@@ -97,15 +99,11 @@ impl Trainer {
                 "training needs an autodiff device".into(),
             ));
         }
-        // burn's seed is global to the backend, and parameters draw from it when they
-        // initialise: hold a lock from seeding to the last draw so that trainers made
-        // on several threads at once still get the weights of their own seed.
-        static INIT: std::sync::Mutex<()> = std::sync::Mutex::new(());
-        let guard = INIT.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
-        device.seed(config.seed);
-        let nets = model.init(device);
-        initialise_params(&nets);
-        drop(guard);
+        let nets = with_burn_seed(device, config.seed, || {
+            let nets = model.init(device);
+            initialise_params(&nets);
+            nets
+        });
         Ok(Self::from_networks(model, config, nets, 0, device))
     }
 
@@ -171,11 +169,7 @@ impl Trainer {
     /// The RNG of step `step`: seeded from the run's seed and the step alone, so a run
     /// resumed from a checkpoint draws exactly what the uninterrupted run would have.
     pub fn step_rng(&self, step: u64) -> SeededRng {
-        // SplitMix64 of (seed, step): neighbouring steps get unrelated streams.
-        let mut z = self.config.seed ^ step.wrapping_mul(0x9E37_79B9_7F4A_7C15);
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        seeded_rng(z ^ (z >> 31))
+        step_rng(self.config.seed, step)
     }
 
     /// Runs the next step of the schedule (stage 1 for the first `stage1_steps`, then
@@ -191,7 +185,7 @@ impl Trainer {
         let mut rng = self.step_rng(self.step);
         let losses = match stage {
             Stage::One => self.stage1_iteration(data, &mut rng)?,
-            Stage::Two => self.stage2_iteration(data, &mut rng)?,
+            Stage::Two | Stage::Vae => self.stage2_iteration(data, &mut rng)?,
         };
         Ok(StepReport {
             stage,
@@ -201,13 +195,46 @@ impl Trainer {
     }
 }
 
-/// The two training stages.
+/// The RNG of a run's step: seeded from the run's seed and the step alone.
+fn step_rng(seed: u64, step: u64) -> SeededRng {
+    // SplitMix64 of (seed, step): neighbouring steps get unrelated streams.
+    let mut z = seed ^ step.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    seeded_rng(z ^ (z >> 31))
+}
+
+/// Runs `run` with burn's RNG seeded with `seed`. burn's seed is global to the
+/// backend, and parameters draw from it when they initialise (as dropout does when it
+/// runs): a lock is held from seeding to the last draw so that trainers on several
+/// threads at once still draw from their own seed.
+fn with_burn_seed<T>(device: &Device, seed: u64, run: impl FnOnce() -> T) -> T {
+    static INIT: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _guard = INIT.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    device.seed(seed);
+    run()
+}
+
+/// The training stages.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Stage {
     /// Decoder pretraining (WGAN-GP on frames).
     One,
     /// The bidirectional GAN on sequences.
     Two,
+    /// The ACTOR baseline's one stage (a VAE's reconstruction and KL).
+    Vae,
+}
+
+impl Stage {
+    /// The stage's name in the training log and the studio's charts.
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::One => "stage1",
+            Stage::Two => "stage2",
+            Stage::Vae => "actor",
+        }
+    }
 }
 
 /// What [`Trainer::next_step`] did.

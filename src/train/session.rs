@@ -7,14 +7,19 @@
 //! step) (`Trainer::next_step`), so a resumed run continues exactly as if it had
 //! never stopped, and the same seed on the same data gives the same run.
 //!
+//! The ACTOR baseline (`[model] actor = true`) runs through the same loop with its
+//! own trainer ([`ActorTrainer`]), as one stage.
+//!
 //! `TrainingSession` runs `run` on its own thread, streams `TrainEvent`s through a
 //! channel, can be paused and cancelled, and turns a panic into a `Failed` event.
 
-use super::Trainer;
 use super::data::TrainingSet;
 use super::run_config::RunConfig;
+use super::{ActorTrainer, StepReport, Trainer};
 use crate::checkpoint::Checkpoint;
+use crate::checkpoint::DataInfo;
 use crate::dataset::{Dataset, Split};
+use crate::model::ModelError;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -151,6 +156,17 @@ pub fn run(
     let ds = Dataset::load(&request.data, &config.data).map_err(|e| e.to_string())?;
     let set = TrainingSet::from_dataset(&ds, config.train.window).map_err(|e| e.to_string())?;
     let mut model = config.model_config(set.classes(), set.dim())?;
+    if model.actor && config.train.stage1_steps > 0 {
+        return Err("ACTOR trains in one stage: set [train] stage1_steps = 0".into());
+    }
+    // ACTOR's reconstruction is measured on held-out train clips (never on test ones).
+    let (set, validation) = match config.train.validation_every {
+        every if model.actor && every > 0 => {
+            let (kept, held) = set.split_validation(every);
+            (kept, Some(held).filter(|h| !h.clips.is_empty()))
+        }
+        _ => (set, None),
+    };
     if model.rotations {
         let rig = (set.info.rotations.as_ref()).map(|r| &r.rig);
         model.rotation_dim = rig.map_or(0, |r| r.dim());
@@ -181,13 +197,12 @@ pub fn run(
                 request.data.display()
             ));
         }
-        let mut t = Trainer::resume(c, &device).map_err(|e| e.to_string())?;
+        let mut t = RunTrainer::resume(c, &device).map_err(|e| e.to_string())?;
         // The schedule of this request (more steps, say) applies from here on.
-        t.config = config.train.clone();
+        t.set_config(config.train.clone());
         t
     } else {
-        Trainer::new(model, config.train.clone(), &device)
-            .and_then(|t| t.on_data(&set.info))
+        RunTrainer::new(model, config.train.clone(), &set.info, &device)
             .map_err(|e| e.to_string())?
     };
     crate::fs::write_atomic(&request.out.join(CONFIG_FILE), config.to_toml().as_bytes())
@@ -205,21 +220,21 @@ pub fn run(
             .collect(),
     });
     let log_path = request.out.join(LOG_FILE);
-    let mut log = open_log(&log_path, request.resume.then_some(trainer.step))?;
+    let mut log = open_log(&log_path, request.resume.then_some(trainer.step()))?;
     let started = Instant::now();
-    let save = |trainer: &Trainer, emit: &mut dyn FnMut(TrainEvent)| -> Result<(), String> {
+    let save = |trainer: &RunTrainer, emit: &mut dyn FnMut(TrainEvent)| -> Result<(), String> {
         trainer
             .save_checkpoint(&checkpoint, &set.info)
             .map_err(|e| e.to_string())?;
         emit(TrainEvent::Checkpoint {
             path: checkpoint.clone(),
-            step: trainer.step as usize,
+            step: trainer.step() as usize,
         });
         Ok(())
     };
     let log_every = config.train.log_every.max(1);
     let checkpoint_every = config.train.checkpoint_every.max(1);
-    while (trainer.step as usize) < total {
+    while (trainer.step() as usize) < total {
         if control.cancelled() {
             save(&trainer, emit)?;
             emit(TrainEvent::Cancelled);
@@ -242,13 +257,13 @@ pub fn run(
                 ));
             }
         };
-        let (done, losses) = (report.step as usize, report.losses);
+        let (done, mut losses) = (report.step as usize, report.losses);
         if done % log_every == 0 || done == total || done == 1 {
-            let stage = if report.stage == super::Stage::One {
-                "stage1"
-            } else {
-                "stage2"
-            };
+            let stage = report.stage.name();
+            if let (RunTrainer::Actor(actor), Some(held)) = (&trainer, &validation) {
+                let value = actor.validation_reconstruction(held);
+                losses.values.push(("val_reconstruction", value));
+            }
             let elapsed = started.elapsed().as_secs_f64();
             let mut line = serde_json::Map::new();
             line.insert("step".into(), done.into());
@@ -280,6 +295,65 @@ pub fn run(
         checkpoint: checkpoint.clone(),
     });
     Ok(checkpoint)
+}
+
+/// The trainer of the paper's GAN or of the ACTOR baseline.
+enum RunTrainer {
+    Gan(Box<Trainer>),
+    Actor(Box<ActorTrainer>),
+}
+
+impl RunTrainer {
+    fn new(
+        model: crate::model::ModelConfig,
+        config: crate::model::TrainConfig,
+        info: &DataInfo,
+        device: &burn::prelude::Device,
+    ) -> Result<Self, ModelError> {
+        Ok(if model.actor {
+            Self::Actor(Box::new(ActorTrainer::new(model, config, info, device)?))
+        } else {
+            Self::Gan(Box::new(
+                Trainer::new(model, config, device)?.on_data(info)?,
+            ))
+        })
+    }
+
+    fn resume(checkpoint: Checkpoint, device: &burn::prelude::Device) -> Result<Self, ModelError> {
+        Ok(if checkpoint.header.model.actor {
+            Self::Actor(Box::new(ActorTrainer::resume(checkpoint, device)?))
+        } else {
+            Self::Gan(Box::new(Trainer::resume(checkpoint, device)?))
+        })
+    }
+
+    fn set_config(&mut self, config: crate::model::TrainConfig) {
+        match self {
+            Self::Gan(t) => t.config = config,
+            Self::Actor(t) => t.config = config,
+        }
+    }
+
+    fn step(&self) -> u64 {
+        match self {
+            Self::Gan(t) => t.step,
+            Self::Actor(t) => t.step,
+        }
+    }
+
+    fn next_step(&mut self, set: &TrainingSet) -> Result<StepReport, ModelError> {
+        match self {
+            Self::Gan(t) => t.next_step(set),
+            Self::Actor(t) => t.next_step(set),
+        }
+    }
+
+    fn save_checkpoint(&self, path: &Path, info: &DataInfo) -> Result<(), ModelError> {
+        match self {
+            Self::Gan(t) => t.save_checkpoint(path, info),
+            Self::Actor(t) => t.save_checkpoint(path, info),
+        }
+    }
 }
 
 /// A run on its own thread.

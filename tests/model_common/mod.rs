@@ -27,6 +27,7 @@ pub fn synthetic_set(clips_per_class: usize) -> TrainingSet {
                 class,
                 frames,
                 features,
+                rotations: Vec::new(),
             });
         }
     }
