@@ -551,3 +551,102 @@ fn a_key_on_the_strip_changes_the_clip_from_its_time_on() {
     assert!(h.state().state.strip.keys.is_empty());
     assert_eq!(positions(&h), before);
 }
+
+/// Types `text` into the path field named `label` and presses Enter.
+fn type_path(h: &mut Harness<'_, StudioApp>, label: &str, text: &str) {
+    h.get_by_label(label).focus();
+    h.run_steps(1);
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
+    h.get_by_label(label).type_text(text);
+    h.run_steps(1);
+    h.key_press(egui::Key::Enter);
+    h.run_steps(2);
+}
+
+#[test]
+fn paths_typed_in_the_fields_open_a_model_and_pick_a_folder_and_bad_ones_are_errors() {
+    let mut h = harness();
+    let dir = tempfile::tempdir().unwrap();
+    let copy = dir.path().join("copy.ckpt");
+    std::fs::copy(tiny_model(), &copy).unwrap();
+    // The top bar's Open field takes a checkpoint's path.
+    type_path(&mut h, "Open", &copy.display().to_string());
+    assert_eq!(
+        h.state().model.as_ref().map(|m| m.path.clone()),
+        Some(copy.clone())
+    );
+    let before = snapshot(&h);
+    // A missing file, and a file that is not a checkpoint, are errors; nothing changes.
+    type_path(
+        &mut h,
+        "Open",
+        &dir.path().join("gone.ckpt").display().to_string(),
+    );
+    shows_error(&mut h, "gone.ckpt: no such file");
+    let bvh = common::fixture("tiny.bvh").display().to_string();
+    type_path(&mut h, "Open", &bvh);
+    shows_error(&mut h, "expected a .ckpt file");
+    assert_eq!(snapshot(&h), before);
+
+    // The Train tab's folder field picks the data set folder...
+    h.get_by_label("Train").click();
+    h.run_steps(2);
+    type_path(
+        &mut h,
+        "Data set folder",
+        &common::hdm05().display().to_string(),
+    );
+    assert_eq!(h.state().state.data_folder, Some(common::hdm05()));
+    // ... and a path that is no folder is an error that keeps the folder.
+    type_path(&mut h, "Data set folder", &bvh);
+    shows_error(&mut h, "is not a folder");
+    assert_eq!(h.state().state.data_folder, Some(common::hdm05()));
+    // The config field takes a TOML file.
+    let config = common::fixture("tiny_train.toml");
+    type_path(&mut h, "Config (TOML)", &config.display().to_string());
+    assert_eq!(h.state().training.config, Some(config));
+}
+
+/// A file dropped on the window, as the windowing layer hands it to egui.
+#[derive(Debug)]
+struct Dropped(PathBuf);
+
+impl egui::DroppedFile for Dropped {
+    fn path(&self) -> &Path {
+        &self.0
+    }
+    fn bytes(&self) -> Result<Vec<u8>, String> {
+        std::fs::read(&self.0).map_err(|e| e.to_string())
+    }
+}
+
+fn drop_on(h: &mut Harness<'_, StudioApp>, path: PathBuf) {
+    h.input_mut()
+        .dropped_files
+        .push(std::sync::Arc::new(Dropped(path)));
+    h.run_steps(2);
+}
+
+#[test]
+fn a_checkpoint_dropped_on_the_window_opens_and_a_folder_becomes_the_data_folder() {
+    let mut h = harness();
+    let dir = tempfile::tempdir().unwrap();
+    let copy = dir.path().join("dropped.ckpt");
+    std::fs::copy(tiny_model(), &copy).unwrap();
+    drop_on(&mut h, copy.clone());
+    assert_eq!(h.state().model.as_ref().map(|m| m.path.clone()), Some(copy));
+    assert!(h.state().error.is_none());
+    h.get_by_label("Train").click();
+    h.run_steps(2);
+    drop_on(&mut h, common::hdm05());
+    assert_eq!(h.state().state.data_folder, Some(common::hdm05()));
+    // The Train tab's field shows it.
+    assert_eq!(
+        h.get_by_label("Data set folder").value(),
+        Some(common::hdm05().display().to_string())
+    );
+    let before = snapshot(&h);
+    drop_on(&mut h, common::fixture("tiny.bvh"));
+    shows_error(&mut h, "drop a .ckpt checkpoint to open it");
+    assert_eq!(snapshot(&h), before);
+}

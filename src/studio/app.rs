@@ -3,10 +3,17 @@
 //! in `screenshot`.
 
 use super::engine::{Generated, Model};
+use super::path_field::{NO_DIALOG_MESSAGE, PathEvent, PathKind, path_field};
 use super::real_clips::RealClipPicker;
 use super::screenshot::Screenshot;
 use super::state::{StudioOptions, Tab, UiState, shipped_models};
 use super::{export_menu, latent_plot, mixer, training::TrainingPanel};
+
+/// What the top bar's Open field takes.
+const CHECKPOINT: PathKind = PathKind::File {
+    label: "checkpoint",
+    extensions: &["ckpt"],
+};
 use crate::clip::Clip;
 use eframe::egui;
 use std::path::{Path, PathBuf};
@@ -23,6 +30,8 @@ pub struct StudioApp {
     pub error: Option<String>,
     pub notice: Option<String>,
     pub training: TrainingPanel,
+    /// The top bar's Open field.
+    pub model_text: String,
     dirty: bool,
     /// The other-seed paths no longer match the clip.
     others_stale: bool,
@@ -66,6 +75,7 @@ impl StudioApp {
             error: None,
             notice: None,
             training: TrainingPanel::default(),
+            model_text: String::new(),
             dirty: true,
             others_stale: true,
             screenshot: screenshot.map(Screenshot::new),
@@ -99,6 +109,7 @@ impl StudioApp {
                 self.state.blend.a = self.state.blend.a.min(n - 1);
                 self.state.blend.b = self.state.blend.b.min(n - 1);
                 self.state.model_path = Some(path.to_path_buf());
+                self.model_text = path.display().to_string();
                 self.model = Some(model);
                 self.error = None;
                 self.dirty = true;
@@ -140,6 +151,22 @@ impl StudioApp {
                 self.refresh_real_clip();
             }
             Err(e) => self.error = Some(format!("Data set folder: {e}")),
+        }
+    }
+
+    /// What a file or folder dropped on the window does: a checkpoint opens, a folder
+    /// becomes the data set folder (the Train tab's, and the real clips'); anything
+    /// else is a visible error.
+    pub fn open_dropped(&mut self, path: &Path) {
+        if path.is_dir() {
+            self.choose_data_folder(path);
+        } else if path.extension().is_some_and(|e| e == "ckpt") {
+            self.open_model(path);
+        } else {
+            self.error = Some(format!(
+                "Dropped {}: drop a .ckpt checkpoint to open it, or a data set folder",
+                path.display()
+            ));
         }
     }
 
@@ -255,12 +282,12 @@ impl StudioApp {
                         ui.label("no models in assets/");
                     }
                 });
-            if ui.button("Open checkpoint...").clicked()
-                && let Some(p) = rfd::FileDialog::new()
-                    .add_filter("checkpoint", &["ckpt"])
-                    .pick_file()
-            {
-                pick = Some(p);
+            let label = ui.label("Open");
+            match path_field(ui, &label, &mut self.model_text, CHECKPOINT, 220.0) {
+                Some(PathEvent::Chosen(p)) => pick = Some(p),
+                Some(PathEvent::Invalid(e)) => self.error = Some(format!("Open: {e}")),
+                Some(PathEvent::NoDialog) => self.error = Some(NO_DIALOG_MESSAGE.into()),
+                None => {}
             }
             if let Some(p) = pick {
                 self.open_model(&p);
@@ -358,6 +385,16 @@ impl eframe::App for StudioApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         let ctx = &ui.ctx().clone();
         self.keyboard(ctx);
+        let dropped: Vec<PathBuf> = ctx.input(|i| {
+            i.raw
+                .dropped_files
+                .iter()
+                .map(|f| f.path().to_path_buf())
+                .collect()
+        });
+        for path in dropped {
+            self.open_dropped(&path);
+        }
         if let Some(path) = self.training.poll(ctx) {
             self.open_model(&path);
         }
@@ -439,8 +476,12 @@ impl eframe::App for StudioApp {
             }
             Tab::Train => {
                 egui::CentralPanel::default().show(ui, |ui| {
-                    if let Some(folder) = self.training.ui(ui, self.state.data_folder.as_deref()) {
+                    let events = self.training.ui(ui, self.state.data_folder.as_deref());
+                    if let Some(folder) = events.folder {
                         self.choose_data_folder(&folder);
+                    }
+                    if let Some(e) = events.error {
+                        self.error = Some(e);
                     }
                 });
             }
@@ -453,6 +494,21 @@ impl eframe::App for StudioApp {
             || self.training.is_running()
         {
             ctx.request_repaint();
+        }
+        if ctx.input(|i| !i.raw.hovered_files.is_empty()) {
+            let screen = ctx.content_rect();
+            let painter = ctx.layer_painter(egui::LayerId::new(
+                egui::Order::Foreground,
+                egui::Id::unique("drop"),
+            ));
+            painter.rect_filled(screen, 0.0, egui::Color32::from_black_alpha(160));
+            painter.text(
+                screen.center(),
+                egui::Align2::CENTER_CENTER,
+                "Drop a .ckpt to open it, or a data set folder to train on",
+                egui::FontId::proportional(22.0),
+                egui::Color32::WHITE,
+            );
         }
         if let Some(shot) = &mut self.screenshot {
             shot.step(ctx);

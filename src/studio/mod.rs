@@ -9,6 +9,7 @@ pub mod key_strip;
 mod keys;
 pub mod latent_plot;
 pub mod mixer;
+pub mod path_field;
 pub mod player;
 pub mod real_clips;
 mod screenshot;

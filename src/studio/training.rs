@@ -3,6 +3,7 @@
 //! checkpoint while training goes on. Training runs on the training API's own
 //! thread; a failure shows here and the studio carries on.
 
+use super::path_field::{NO_DIALOG_MESSAGE, PathEvent, PathKind, path_field};
 use crate::train::session::{TrainEvent, TrainRequest, TrainingSession};
 use eframe::egui;
 use egui_plot::{Legend, Line, Plot, PlotPoints};
@@ -22,7 +23,27 @@ pub struct TrainingPanel {
     pub latest_checkpoint: Option<PathBuf>,
     pub status: Option<Result<String, String>>,
     use_latest: bool,
+    /// The path fields' text, and the folder the first shows (to follow a folder
+    /// chosen elsewhere: dropped on the window, or the open model's).
+    pub folder_text: String,
+    shown_folder: Option<PathBuf>,
+    pub config_text: String,
 }
+
+/// What the Train tab's form did this frame.
+#[derive(Debug, Default)]
+pub struct FormEvents {
+    /// A data set folder typed or picked.
+    pub folder: Option<PathBuf>,
+    /// A path that is not what its field wants, or no dialog: for the status line.
+    pub error: Option<String>,
+}
+
+/// A config is a TOML file.
+const CONFIG: PathKind = PathKind::File {
+    label: "toml",
+    extensions: &["toml"],
+};
 
 impl TrainingPanel {
     pub fn is_running(&self) -> bool {
@@ -114,37 +135,37 @@ impl TrainingPanel {
         None
     }
 
-    /// Draws the tab. Returns a newly picked data set folder.
-    pub fn ui(&mut self, ui: &mut egui::Ui, folder: Option<&Path>) -> Option<PathBuf> {
-        let mut picked = None;
+    /// Draws the tab: the data set folder and config fields, the run's buttons, its
+    /// progress and loss charts.
+    pub fn ui(&mut self, ui: &mut egui::Ui, folder: Option<&Path>) -> FormEvents {
+        let mut events = FormEvents::default();
+        if folder != self.shown_folder.as_deref() {
+            self.shown_folder = folder.map(Path::to_path_buf);
+            self.folder_text = folder.map_or(String::new(), |f| f.display().to_string());
+        }
         ui.heading("Train a model");
         egui::Grid::new("train_form").num_columns(2).show(ui, |ui| {
-            ui.label("Data set folder");
-            ui.horizontal(|ui| {
-                ui.label(folder.map_or("none".into(), |f| f.display().to_string()));
-                if ui.button("Choose...").clicked()
-                    && let Some(f) = rfd::FileDialog::new().pick_folder()
-                {
-                    picked = Some(f);
-                }
-            });
+            let label = ui.label("Data set folder");
+            match path_field(ui, &label, &mut self.folder_text, PathKind::Folder, 360.0) {
+                Some(PathEvent::Chosen(f)) => events.folder = Some(f),
+                Some(PathEvent::Invalid(e)) => events.error = Some(format!("Data set folder: {e}")),
+                Some(PathEvent::NoDialog) => events.error = Some(NO_DIALOG_MESSAGE.into()),
+                None => {}
+            }
             ui.end_row();
-            ui.label("Config (TOML)");
+            let label = ui.label("Config (TOML)");
             ui.horizontal(|ui| {
-                ui.label(
-                    self.config
-                        .as_ref()
-                        .map_or("defaults".into(), |f| f.display().to_string()),
-                );
-                if ui.button("Choose...").clicked()
-                    && let Some(f) = rfd::FileDialog::new()
-                        .add_filter("toml", &["toml"])
-                        .pick_file()
-                {
-                    self.config = Some(f);
+                match path_field(ui, &label, &mut self.config_text, CONFIG, 360.0) {
+                    Some(PathEvent::Chosen(f)) => self.config = Some(f),
+                    Some(PathEvent::Invalid(e)) => events.error = Some(format!("Config: {e}")),
+                    Some(PathEvent::NoDialog) => events.error = Some(NO_DIALOG_MESSAGE.into()),
+                    None => {}
                 }
-                if self.config.is_some() && ui.small_button("clear").clicked() {
+                if self.config.is_none() {
+                    ui.weak("defaults");
+                } else if ui.small_button("clear").clicked() {
                     self.config = None;
+                    self.config_text.clear();
                 }
             });
             ui.end_row();
@@ -154,7 +175,7 @@ impl TrainingPanel {
         });
         ui.horizontal(|ui| {
             let running = self.is_running();
-            let data = picked.as_deref().or(folder);
+            let data = events.folder.as_deref().or(folder);
             if ui
                 .add_enabled(!running && data.is_some(), egui::Button::new("Start"))
                 .clicked()
@@ -216,7 +237,7 @@ impl TrainingPanel {
                     plot.line(Line::new(name.clone(), PlotPoints::from(points.clone())));
                 }
             });
-        picked
+        events
     }
 }
 
