@@ -218,6 +218,8 @@ fn the_window_matches_its_snapshot_on_a_fixed_seed() {
     h.run_steps(2);
     let clip = h.state().current.as_ref().unwrap().clip.clone();
     h.state_mut().state.player.set_frame(&clip, 20);
+    // The Open field shows the model's path, which is a temporary folder's.
+    h.state_mut().model_text = "checkpoint.ckpt".into();
     h.run_steps(2);
     // Lavapipe renders the same pixels run after run; the tolerance absorbs
     // anti-aliasing differences between Mesa versions.
@@ -649,4 +651,34 @@ fn a_checkpoint_dropped_on_the_window_opens_and_a_folder_becomes_the_data_folder
     drop_on(&mut h, common::fixture("tiny.bvh"));
     shows_error(&mut h, "drop a .ckpt checkpoint to open it");
     assert_eq!(snapshot(&h), before);
+}
+
+#[test]
+fn trails_and_ghosts_show_in_the_view_of_the_shipped_model() {
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/hdm05.ckpt");
+    let mut h = harness_on(shipped);
+    let jog = h
+        .state()
+        .model
+        .as_ref()
+        .unwrap()
+        .classes()
+        .iter()
+        .position(|c| c == "jogLeftCircle");
+    let mut mix = vec![0.0; h.state().state.mix.len()];
+    mix[jog.expect("HDM05 has jogLeftCircle")] = 1.0;
+    h.state_mut().state.mix = mix;
+    h.state_mut().state.seed = 3;
+    h.state_mut().state.player.ghosts = true;
+    h.state_mut().state.player.ghost_every = 8;
+    h.state_mut().mark_dirty();
+    h.run_steps(2);
+    let clip = h.state().current.as_ref().unwrap().clip.clone();
+    h.state_mut().state.player.set_frame(&clip, 60);
+    h.state_mut().model_text = "assets/hdm05.ckpt".into();
+    h.run_steps(2);
+    let options = egui_kittest::SnapshotOptions::new()
+        .threshold(2.0)
+        .max_failed_pixels(400);
+    h.snapshot_options("studio_trails_and_ghosts", &options);
 }

@@ -6,6 +6,7 @@
 //! own pass may have no depth buffer) rendered in `prepare` and blitted in `paint`.
 
 pub mod camera;
+pub mod overlays;
 pub mod palette;
 pub mod scene;
 pub mod skeleton_pass;

@@ -41,8 +41,22 @@ pub fn side_colour(name: &str) -> [f32; 4] {
     palette::rgba(palette::side_rgb(side_of(name), CENTRE))
 }
 
+/// Bone radius by the depth of its child joint below the root: the torso and thighs
+/// thickest, the limbs' ends thinnest, as a body is.
+fn bone_radius(depth: usize) -> f32 {
+    match depth {
+        0..=2 => 0.032,
+        3 => 0.024,
+        _ => 0.018,
+    }
+}
+
+/// The head's sphere, larger than the other joints'.
+const HEAD_RADIUS: f32 = 0.09;
+const JOINT_RADIUS: f32 = 0.034;
+
 /// Bones and joints of one pose. `tint` scales the colours (a dimmer figure for the
-/// real clip shown for comparison).
+/// real clip shown for comparison, or for a ghost).
 pub fn skeleton_instances(
     joints: &[String],
     parents: &[i32],
@@ -53,19 +67,26 @@ pub fn skeleton_instances(
     joints_out: &mut Vec<Instance>,
 ) {
     let dim = |c: [f32; 4]| [c[0] * tint, c[1] * tint, c[2] * tint, c[3]];
+    // Parents come before their children, so one pass finds every joint's depth.
+    let mut depth = vec![0usize; parents.len()];
     for (j, &p) in parents.iter().enumerate() {
         let colour = dim(side_colour(&joints[j]));
         let at = pose[j] + offset;
         if p >= 0 {
+            depth[j] = depth[p as usize] + 1;
             let from = pose[p as usize] + offset;
             bones.push(Instance {
-                a: [from.x, from.y, from.z, 0.022],
+                a: [from.x, from.y, from.z, bone_radius(depth[j])],
                 b: [at.x, at.y, at.z, 0.0],
                 colour,
             });
         }
+        let radius = match joints[j].to_ascii_lowercase().contains("head") {
+            true => HEAD_RADIUS,
+            false => JOINT_RADIUS,
+        };
         joints_out.push(Instance {
-            a: [at.x, at.y, at.z, 0.034],
+            a: [at.x, at.y, at.z, radius],
             b: [at.x, at.y, at.z, 0.0],
             colour,
         });

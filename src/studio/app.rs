@@ -449,7 +449,11 @@ impl eframe::App for StudioApp {
                         let keys: Vec<usize> = (self.state.strip.keys.iter())
                             .map(|k| (k.seconds * fps).round() as usize)
                             .collect();
-                        latent_plot::ui(ui, path, &self.others, frame, &keys);
+                        let picked = latent_plot::ui(ui, path, &self.others, frame, &keys);
+                        if let (Some(f), Some(g)) = (picked, &self.current) {
+                            self.state.player.set_frame(&g.clip, f);
+                            self.state.player.playing = false;
+                        }
                     });
                 // Disjoint borrows: the player changes while the clip is only read,
                 // so the clip is not copied on every frame.

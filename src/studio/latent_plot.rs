@@ -1,19 +1,21 @@
 //! The latent trajectory plot: the current clip's path through the model's latent
 //! space in its fixed 2-D plane, a few other seeds faintly, the current frame and the
-//! timeline's keys marked.
+//! timeline's keys marked. Equal axes; hovering the path names the frame under the
+//! pointer, and a click there sends the player to it.
 
 use eframe::egui;
 use egui_plot::{Line, Plot, PlotPoints, Points};
 
+/// Draws the plot; returns the frame clicked on the path, if any.
 pub fn ui(
     ui: &mut egui::Ui,
     path: &[[f64; 2]],
     others: &[Vec<[f64; 2]>],
     frame: usize,
     keys: &[usize],
-) {
+) -> Option<usize> {
     ui.heading("Latent path");
-    Plot::new("latent_path")
+    let shown = Plot::new("latent_path")
         .data_aspect(1.0)
         .allow_scroll(false)
         .show_axes([false, false])
@@ -56,4 +58,31 @@ pub fn ui(
                 );
             }
         });
+    let pointer = shown.response.hover_pos()?;
+    let on_screen = |p: &[f64; 2]| {
+        shown
+            .transform
+            .position_from_point(&egui_plot::PlotPoint::new(p[0], p[1]))
+    };
+    let hovered = nearest(path.iter().map(on_screen), pointer, PICK_RADIUS)?;
+    let response = shown
+        .response
+        .on_hover_text(format!("frame {} (click to go there)", hovered + 1));
+    response.clicked().then_some(hovered)
+}
+
+/// How near the pointer a frame of the path must be to be picked, in points.
+const PICK_RADIUS: f32 = 10.0;
+
+/// The index of the point nearest `pointer`, if it lies within `radius`.
+pub fn nearest(
+    points: impl Iterator<Item = egui::Pos2>,
+    pointer: egui::Pos2,
+    radius: f32,
+) -> Option<usize> {
+    let (index, distance) = points
+        .map(|p| p.distance(pointer))
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(&b.1))?;
+    (distance <= radius).then_some(index)
 }

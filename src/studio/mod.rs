@@ -11,6 +11,7 @@ pub mod latent_plot;
 pub mod mixer;
 pub mod path_field;
 pub mod player;
+pub mod player_scene;
 pub mod real_clips;
 mod screenshot;
 pub mod state;

@@ -2,9 +2,8 @@
 //! the root, orbit / pan / zoom with the mouse.
 
 use crate::clip::Clip;
-use crate::render::scene::{ground_grid, skeleton_instances};
+use crate::render::OrbitCamera;
 use crate::render::skeleton_pass::SkeletonCallback;
-use crate::render::{OrbitCamera, Scene};
 use eframe::egui;
 use eframe::egui_wgpu;
 use glam::Vec3;
@@ -24,6 +23,15 @@ pub struct Player {
     pub camera: OrbitCamera,
     /// Show a real clip of the main class beside the generated one.
     pub show_real: bool,
+    /// Motion trails of the hands and feet, a second before and after the frame.
+    pub trails: bool,
+    /// Onion-skin ghosts every `ghost_every` frames, three on each side.
+    pub ghosts: bool,
+    pub ghost_every: usize,
+    /// Draw the figure with its root's travel taken away.
+    pub in_place: bool,
+    /// Mark the feet on the ground.
+    pub contacts: bool,
 }
 
 impl Default for Player {
@@ -36,6 +44,11 @@ impl Default for Player {
             follow: true,
             camera: OrbitCamera::default(),
             show_real: false,
+            trails: true,
+            ghosts: false,
+            ghost_every: 10,
+            in_place: false,
+            contacts: true,
         }
     }
 }
@@ -76,8 +89,9 @@ impl Player {
         }
     }
 
-    /// The timeline row: play/pause, the scrub slider, frame counter, speed, loop,
-    /// follow, comparison.
+    /// The timeline rows: play/pause, the scrub slider, frame counter, speed, loop;
+    /// then what the view shows (camera, in place, trails, ghosts, contacts, the real
+    /// clip).
     pub fn timeline_ui(&mut self, ui: &mut egui::Ui, clip: &Clip, has_real: bool) {
         ui.horizontal(|ui| {
             let label = if self.playing { "Pause" } else { "Play" };
@@ -87,7 +101,7 @@ impl Player {
             let last = clip.frames().saturating_sub(1);
             let mut frame = self.frame(clip);
             let slider = egui::Slider::new(&mut frame, 0..=last).show_value(false);
-            let width = (ui.available_width() - 330.0).max(120.0);
+            let width = (ui.available_width() - 200.0).max(120.0);
             ui.spacing_mut().slider_width = width;
             if ui
                 .add(slider)
@@ -107,7 +121,25 @@ impl Player {
                     }
                 });
             ui.checkbox(&mut self.looping, "Loop");
-            ui.checkbox(&mut self.follow, "Follow");
+        });
+        ui.horizontal_wrapped(|ui| {
+            ui.checkbox(&mut self.follow, "Follow")
+                .on_hover_text("The camera tracks the root; off, it stays put");
+            ui.checkbox(&mut self.in_place, "In place")
+                .on_hover_text("Take the root's travel away");
+            ui.checkbox(&mut self.trails, "Trails")
+                .on_hover_text("Paths of the hands and feet, a second each way");
+            ui.checkbox(&mut self.ghosts, "Ghosts")
+                .on_hover_text("Onion skin: the pose every few frames around this one");
+            if self.ghosts {
+                ui.add(
+                    egui::DragValue::new(&mut self.ghost_every)
+                        .range(1..=60)
+                        .suffix(" fr"),
+                );
+            }
+            ui.checkbox(&mut self.contacts, "Contacts")
+                .on_hover_text("Mark the feet on the ground");
             ui.add_enabled(
                 has_real,
                 egui::Checkbox::new(&mut self.show_real, "Real clip"),
@@ -140,50 +172,11 @@ impl Player {
             }
         }
         let frame = self.frame(clip);
-        let pose = clip.frame(frame);
-        if self.follow && !pose.is_empty() {
-            self.camera.target = Vec3::new(pose[0].x, 0.9, pose[0].z);
+        if self.follow && clip.frames() > 0 {
+            let root = clip.frame(frame)[0] + self.shift(clip, frame);
+            self.camera.target = Vec3::new(root.x, 0.9, root.z);
         }
-        let eye = self.camera.eye();
-        let right = (self.camera.target - eye)
-            .cross(Vec3::Y)
-            .normalize_or_zero();
-        let mut scene = Scene {
-            view_proj: self.camera.view_proj(rect.width() / rect.height()),
-            eye,
-            bones: Vec::new(),
-            joints: Vec::new(),
-            lines: ground_grid(self.camera.target, 12),
-            background: [0.09, 0.10, 0.12, 1.0],
-        };
-        skeleton_instances(
-            &clip.joints,
-            &clip.parents,
-            pose,
-            Vec3::ZERO,
-            1.0,
-            &mut scene.bones,
-            &mut scene.joints,
-        );
-        if let (true, Some(real)) = (self.show_real, real)
-            && real.frames() > 0
-        {
-            // Side by side: the real clip stands 1.2 m to the right, dimmer, on the
-            // same clock (looping over its own length).
-            let f = ((self.time * real.fps) as usize) % real.frames();
-            let real_pose = real.frame(f);
-            let shift = pose.first().copied().unwrap_or_default() - real_pose[0] + right * 1.2;
-            let shift = Vec3::new(shift.x, 0.0, shift.z);
-            skeleton_instances(
-                &real.joints,
-                &real.parents,
-                real_pose,
-                shift,
-                0.6,
-                &mut scene.bones,
-                &mut scene.joints,
-            );
-        }
+        let scene = self.scene(clip, real, rect.width() / rect.height());
         let ppp = ui.ctx().pixels_per_point();
         let px = [
             (rect.width() * ppp).round() as u32,
