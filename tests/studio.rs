@@ -682,3 +682,39 @@ fn trails_and_ghosts_show_in_the_view_of_the_shipped_model() {
         .max_failed_pixels(400);
     h.snapshot_options("studio_trails_and_ghosts", &options);
 }
+
+#[test]
+fn the_train_tab_previews_each_checkpoint_beside_the_charts() {
+    let mut h = harness();
+    h.get_by_label("Train").click();
+    h.run_steps(2);
+    h.state_mut().state.data_folder = Some(common::hdm05());
+    // 12 steps, a checkpoint every 4.
+    h.state_mut().training.config = Some(common::fixture("tiny_train.toml"));
+    h.state_mut().training.out_dir = Some(tempfile::tempdir().unwrap().keep());
+    h.run_steps(2);
+    h.get_by_label("Start").click();
+    let mut seen = Vec::new();
+    for _ in 0..1200 {
+        h.run_steps(1);
+        if let Some(p) = &h.state().training.preview
+            && seen.last() != Some(&p.step)
+        {
+            seen.push(p.step);
+        }
+        if seen.last() == Some(&12) {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    assert_eq!(seen.last(), Some(&12), "previews seen: {seen:?}");
+    assert!(seen.len() >= 2, "the preview refreshed: {seen:?}");
+    let preview = h.state().training.preview.as_ref().unwrap();
+    assert_eq!(preview.clip.frames(), 90);
+    assert!(preview.clip.positions.iter().all(|p| p.is_finite()));
+    h.get_by_label_contains("Preview of step 12");
+    // The charts' options.
+    h.get_by_label("Log scale (log10 |value|)").click();
+    h.run_steps(2);
+    assert!(h.state().training.log_scale);
+}

@@ -480,6 +480,7 @@ impl eframe::App for StudioApp {
             }
             Tab::Train => {
                 egui::CentralPanel::default().show(ui, |ui| {
+                    self.training.mix = self.state.mix.clone();
                     let events = self.training.ui(ui, self.state.data_folder.as_deref());
                     if let Some(folder) = events.folder {
                         self.choose_data_folder(&folder);
@@ -496,6 +497,7 @@ impl eframe::App for StudioApp {
             || self.others_stale
             || self.state.player.playing
             || self.training.is_running()
+            || self.training.preview_pending()
         {
             ctx.request_repaint();
         }

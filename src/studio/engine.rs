@@ -28,6 +28,21 @@ pub struct Model {
     pca: Pca,
 }
 
+/// A clip of a checkpoint being trained, for the Train tab's preview: `mix` where it
+/// fits the model's classes, else its first class alone; no latent plane to fit.
+pub fn preview(path: &Path, mix: &[f32], frames: usize, seed: u64) -> Result<Clip, String> {
+    let sampler = Sampler::from_checkpoint(path).map_err(|e| e.to_string())?;
+    let classes = sampler.classes().len();
+    let mix = match mix.len() == classes && mix.iter().sum::<f32>() > 0.0 {
+        true => mix.to_vec(),
+        false => (0..classes)
+            .map(|k| if k == 0 { 1.0 } else { 0.0 })
+            .collect(),
+    };
+    let out = (sampler.sample_at(&mix, frames, CLIP_FPS, seed)).map_err(|e| e.to_string())?;
+    Ok(sampler.to_clip(&out))
+}
+
 impl Model {
     pub fn open(path: &Path) -> Result<Self, String> {
         let sampler = Sampler::from_checkpoint(path).map_err(|e| e.to_string())?;

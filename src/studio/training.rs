@@ -1,14 +1,32 @@
 //! The Train tab: pick a data set folder and a config, start, pause, stop; live
-//! charts of every loss; progress and ETA; swap the player's model for the latest
-//! checkpoint while training goes on. Training runs on the training API's own
-//! thread; a failure shows here and the studio carries on.
+//! charts of every loss (smoothed or not, on a log scale or not, stage 1's end
+//! marked); a preview clip of each checkpoint (a fixed seed, the current mix) playing
+//! beside them; progress and ETA; swap the player's model for the latest checkpoint
+//! while training goes on. Training runs on the training API's own thread, each
+//! preview on a short thread of its own; a failure shows here and the studio carries
+//! on.
 
+use super::engine;
 use super::path_field::{NO_DIALOG_MESSAGE, PathEvent, PathKind, path_field};
+use super::player::Player;
+use crate::clip::Clip;
 use crate::train::session::{TrainEvent, TrainRequest, TrainingSession};
 use eframe::egui;
-use egui_plot::{Legend, Line, Plot, PlotPoints};
+use egui_plot::{Legend, Line, Plot, PlotPoints, VLine};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+
+/// The preview's seed and length (3 s at the studio's rate).
+pub const PREVIEW_SEED: u64 = 1;
+const PREVIEW_FRAMES: usize = 90;
+
+/// The clip of one checkpoint, for the preview.
+pub struct Preview {
+    /// The step of the checkpoint it came from.
+    pub step: usize,
+    pub clip: Clip,
+}
 
 #[derive(Default)]
 pub struct TrainingPanel {
@@ -28,6 +46,17 @@ pub struct TrainingPanel {
     pub folder_text: String,
     shown_folder: Option<PathBuf>,
     pub config_text: String,
+    /// The latest checkpoint's preview clip and its player; the one being made, and
+    /// the checkpoint that came in meanwhile (made next).
+    pub preview: Option<Preview>,
+    pub preview_player: Player,
+    making: Option<mpsc::Receiver<Result<Preview, String>>>,
+    queued: Option<(PathBuf, usize)>,
+    /// The mixture previews use (the Generate tab's).
+    pub mix: Vec<f32>,
+    /// Chart options: exponential smoothing (0: none) and a log10 scale.
+    pub smoothing: f32,
+    pub log_scale: bool,
 }
 
 /// What the Train tab's form did this frame.
@@ -71,6 +100,8 @@ impl TrainingPanel {
         self.history.clear();
         self.progress = None;
         self.latest_checkpoint = None;
+        self.preview = None;
+        self.queued = None;
         self.status = Some(Ok(status));
         self.session = Some(session);
     }
@@ -114,6 +145,7 @@ impl TrainingPanel {
                 TrainEvent::Checkpoint { path, step } => {
                     self.status =
                         Some(Ok(format!("Checkpoint at step {step}: {}", path.display())));
+                    self.queued = Some((path.clone(), step));
                     self.latest_checkpoint = Some(path);
                 }
                 TrainEvent::Finished { checkpoint } => {
@@ -125,6 +157,7 @@ impl TrainingPanel {
                 TrainEvent::Started { .. } => {}
             }
         }
+        any |= self.refresh_preview();
         if any {
             ctx.request_repaint();
         }
@@ -133,6 +166,49 @@ impl TrainingPanel {
             return self.latest_checkpoint.clone();
         }
         None
+    }
+
+    /// Takes a finished preview, and starts the queued one when none is being made
+    /// (previews of checkpoints that came in meanwhile are skipped for the latest).
+    /// Whether anything changed.
+    fn refresh_preview(&mut self) -> bool {
+        let mut changed = false;
+        if let Some(rx) = &self.making {
+            match rx.try_recv() {
+                Ok(Ok(preview)) => {
+                    if self.preview.is_none() {
+                        self.preview_player.playing = true;
+                    }
+                    self.preview = Some(preview);
+                    self.making = None;
+                    changed = true;
+                }
+                Ok(Err(e)) => {
+                    self.status = Some(Err(format!("Preview: {e}")));
+                    self.making = None;
+                    changed = true;
+                }
+                Err(mpsc::TryRecvError::Empty) => {}
+                Err(mpsc::TryRecvError::Disconnected) => self.making = None,
+            }
+        }
+        if self.making.is_none()
+            && let Some((path, step)) = self.queued.take()
+        {
+            let (tx, rx) = mpsc::channel();
+            let mix = self.mix.clone();
+            std::thread::spawn(move || {
+                let clip = engine::preview(&path, &mix, PREVIEW_FRAMES, PREVIEW_SEED);
+                let _ = tx.send(clip.map(|clip| Preview { step, clip }));
+            });
+            self.making = Some(rx);
+        }
+        changed
+    }
+
+    /// Whether a preview is on its way (the studio keeps repainting to collect it).
+    pub fn preview_pending(&self) -> bool {
+        self.making.is_some() || self.queued.is_some()
     }
 
     /// Draws the tab: the data set folder and config fields, the run's buttons, its
@@ -229,16 +305,77 @@ impl TrainingPanel {
             None => {}
         }
         ui.separator();
-        Plot::new("losses")
-            .legend(Legend::default())
-            .height(ui.available_height().max(150.0))
-            .show(ui, |plot| {
-                for (name, points) in &self.history {
-                    plot.line(Line::new(name.clone(), PlotPoints::from(points.clone())));
-                }
-            });
+        ui.horizontal(|ui| {
+            ui.label("Smoothing");
+            ui.add(egui::Slider::new(&mut self.smoothing, 0.0..=0.99).fixed_decimals(2));
+            ui.checkbox(&mut self.log_scale, "Log scale (log10 |value|)");
+        });
+        let height = ui.available_height().max(150.0);
+        ui.horizontal_top(|ui| {
+            let charts = match &self.preview {
+                Some(_) => (ui.available_width() * 0.6).max(200.0),
+                None => ui.available_width(),
+            };
+            ui.allocate_ui(egui::vec2(charts, height), |ui| self.charts(ui, height));
+            if let Some(preview) = &self.preview {
+                ui.vertical(|ui| {
+                    ui.label(format!(
+                        "Preview of step {} (seed {PREVIEW_SEED}, the Generate tab's mix)",
+                        preview.step
+                    ));
+                    let dt = ui.input(|i| i.stable_dt).min(0.1);
+                    self.preview_player.advance(&preview.clip, dt);
+                    self.preview_player.view_ui(ui, &preview.clip, None);
+                    ui.ctx().request_repaint();
+                });
+            }
+        });
         events
     }
+
+    /// The loss charts, as the options say, with a line where stage 1 ended.
+    fn charts(&self, ui: &mut egui::Ui, height: f32) {
+        let stage1_end = (self.history.iter())
+            .filter(|(name, _)| name.starts_with("stage1/"))
+            .filter_map(|(_, points)| points.last().map(|p| p[0]))
+            .fold(None, |end: Option<f64>, s| {
+                Some(end.map_or(s, |e| e.max(s)))
+            });
+        let stage2 = self.history.keys().any(|n| n.starts_with("stage2/"));
+        Plot::new("losses")
+            .legend(Legend::default())
+            .height(height)
+            .show(ui, |plot| {
+                for (name, points) in &self.history {
+                    let shown = chart_points(points, self.smoothing, self.log_scale);
+                    plot.line(Line::new(name.clone(), PlotPoints::from(shown)));
+                }
+                if let (Some(end), true) = (stage1_end, stage2) {
+                    plot.vline(VLine::new("stage 1 ends", end).color(egui::Color32::GRAY));
+                }
+            });
+    }
+}
+
+/// A loss curve as charted: exponentially smoothed with weight `smoothing` on the past
+/// (0: as logged), then log10 of its magnitude if asked (losses may be negative, as
+/// the critic's are).
+pub fn chart_points(points: &[[f64; 2]], smoothing: f32, log: bool) -> Vec<[f64; 2]> {
+    let a = smoothing.clamp(0.0, 0.999) as f64;
+    let mut state: Option<f64> = None;
+    points
+        .iter()
+        .map(|&[step, value]| {
+            let smooth = state.map_or(value, |s| a * s + (1.0 - a) * value);
+            state = Some(smooth);
+            let shown = if log {
+                smooth.abs().max(1e-12).log10()
+            } else {
+                smooth
+            };
+            [step, shown]
+        })
+        .collect()
 }
 
 /// A run folder no run has used: a run refuses a folder that holds a checkpoint, and
@@ -256,4 +393,19 @@ fn fresh_run_dir() -> PathBuf {
         })
         .find(|p| !p.exists())
         .expect("some name is free")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::chart_points;
+    #[test]
+    fn loss_charts_smooth_and_take_logs_as_asked() {
+        let points = [[1.0, 10.0], [2.0, -100.0], [3.0, 10.0]];
+        assert_eq!(chart_points(&points, 0.0, false), points.to_vec());
+        let smooth = chart_points(&points, 0.5, false);
+        assert_eq!(smooth[1], [2.0, -45.0]);
+        assert_eq!(smooth[2], [3.0, -17.5]);
+        let log = chart_points(&points, 0.0, true);
+        assert_eq!(log[1], [2.0, 2.0], "log10 of the magnitude");
+    }
 }
