@@ -1,18 +1,24 @@
 //! What one slider move costs the studio: regenerating the clip (180 frames, the
 //! studio's default 6 s at 30 fps) and the four faint other-seed paths of the latent
 //! plot, with the default model sizes and the rotation decoder; and a 10-second clip
-//! composed of two parts' mixtures over a timeline of three keys.
+//! composed of two parts' mixtures over a timeline of three keys. Then what one frame
+//! of the Generate tab costs on the CPU while a clip plays: the player's scene alone
+//! (trails, ghosts and contacts off, then on), and the whole window's frame driven by
+//! egui_kittest without a GPU (the studio's code and egui's, not the drawing).
 //! (Weights do not change the cost, so an untrained model of the default sizes is
 //! used; drawing is on the GPU and not measured here.)
 //!
 //! Run: `cargo bench --bench studio`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use egui_kittest::Harness;
 use motion_studio::dataset::parts::BodyPart;
 use motion_studio::dataset::{DataConfig, Dataset};
 use motion_studio::model::{ModelConfig, TrainConfig};
 use motion_studio::sample::{Key, Sampler, Timeline};
 use motion_studio::studio::engine::Model;
+use motion_studio::studio::player::Player;
+use motion_studio::studio::{StudioApp, StudioOptions};
 use motion_studio::train::{Trainer, TrainingSet};
 use std::path::PathBuf;
 
@@ -76,6 +82,51 @@ fn bench(c: &mut Criterion) {
                 .sample_parts(&timeline, &parts, 300, 30.0, 7)
                 .unwrap()
         })
+    });
+    // One frame of the view while the clip plays.
+    let clip = model.generate(&body, &[], 180, 7).unwrap().clip;
+    let mut player = Player {
+        trails: false,
+        ghosts: false,
+        contacts: false,
+        ..Player::default()
+    };
+    player.set_frame(&clip, 90);
+    group.bench_function("frame/player_scene_plain", |b| {
+        b.iter(|| player.scene(&clip, None, 1.5))
+    });
+    player.trails = true;
+    player.ghosts = true;
+    player.contacts = true;
+    group.bench_function("frame/player_scene_trails_ghosts_contacts", |b| {
+        b.iter(|| player.scene(&clip, None, 1.5))
+    });
+    let window = |trails: bool| {
+        let path = path.clone();
+        let mut h = Harness::builder()
+            .with_size([1280.0, 800.0])
+            .build_eframe(move |cc| {
+                StudioApp::new(
+                    cc,
+                    StudioOptions {
+                        model: Some(path),
+                        screenshot: None,
+                        fresh: true,
+                    },
+                )
+            });
+        let player = &mut h.state_mut().state.player;
+        (player.trails, player.ghosts, player.contacts) = (trails, trails, trails);
+        h.run_steps(3);
+        h
+    };
+    let mut plain = window(false);
+    group.bench_function("frame/window_playing_plain", |b| {
+        b.iter(|| plain.run_steps(1))
+    });
+    let mut busy = window(true);
+    group.bench_function("frame/window_playing_trails_ghosts_contacts", |b| {
+        b.iter(|| busy.run_steps(1))
     });
     group.finish();
 }

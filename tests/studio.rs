@@ -718,3 +718,21 @@ fn the_train_tab_previews_each_checkpoint_beside_the_charts() {
     h.run_steps(2);
     assert!(h.state().training.log_scale);
 }
+
+#[test]
+fn the_train_tab_starts_on_the_folder_the_open_model_learnt_from() {
+    let mut h = harness();
+    assert!(h.state().state.data_folder.is_none());
+    h.get_by_label("Train").click();
+    h.run_steps(2);
+    assert_eq!(
+        h.get_by_label("Data set folder").value(),
+        Some(common::hdm05().display().to_string())
+    );
+    use egui_kittest::kittest::NodeT;
+    let start = h.get_by_label("Start");
+    assert!(
+        !start.accesskit_node().is_disabled(),
+        "ready to train on it"
+    );
+}

@@ -42,6 +42,10 @@ pub struct DataInfo {
     /// The rig and rotation statistics; absent in checkpoints that predate them.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rotations: Option<RotationInfo>,
+    /// The data set folder the model was trained on, as the run was given it (the
+    /// studio's Train tab starts there when it exists); absent in older checkpoints.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source: Option<String>,
 }
 
 impl DataInfo {

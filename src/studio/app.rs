@@ -481,7 +481,10 @@ impl eframe::App for StudioApp {
             Tab::Train => {
                 egui::CentralPanel::default().show(ui, |ui| {
                     self.training.mix = self.state.mix.clone();
-                    let events = self.training.ui(ui, self.state.data_folder.as_deref());
+                    // Until a folder is chosen, the one the open model learnt from.
+                    let folder = (self.state.data_folder.clone())
+                        .or_else(|| self.model.as_ref().and_then(|m| m.trained_on()));
+                    let events = self.training.ui(ui, folder.as_deref());
                     if let Some(folder) = events.folder {
                         self.choose_data_folder(&folder);
                     }

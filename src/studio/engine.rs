@@ -73,6 +73,12 @@ impl Model {
         self.sampler.rest_offsets()
     }
 
+    /// The data set folder it was trained on, where that folder exists here.
+    pub fn trained_on(&self) -> Option<PathBuf> {
+        let source = PathBuf::from(self.sampler.data.source.as_ref()?);
+        source.is_dir().then_some(source)
+    }
+
     /// Whether its parts can follow mixtures of their own (a model of joint rotations).
     pub fn mixes_by_part(&self) -> bool {
         self.sampler.model.rotations

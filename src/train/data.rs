@@ -141,6 +141,7 @@ impl TrainingSet {
                 joint_parents,
                 rest_offsets: Vec::new(),
                 rotations: None,
+                source: None,
             },
         };
         set.validate()?;

@@ -154,7 +154,8 @@ pub fn run(
         config.train.stage2_steps = s2;
     }
     let ds = Dataset::load(&request.data, &config.data).map_err(|e| e.to_string())?;
-    let set = TrainingSet::from_dataset(&ds, config.train.window).map_err(|e| e.to_string())?;
+    let mut set = TrainingSet::from_dataset(&ds, config.train.window).map_err(|e| e.to_string())?;
+    set.info.source = Some(request.data.display().to_string());
     let mut model = config.model_config(set.classes(), set.dim())?;
     if model.actor && config.train.stage1_steps > 0 {
         return Err("ACTOR trains in one stage: set [train] stage1_steps = 0".into());
