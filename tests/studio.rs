@@ -736,3 +736,48 @@ fn the_train_tab_starts_on_the_folder_the_open_model_learnt_from() {
         "ready to train on it"
     );
 }
+
+#[test]
+fn the_export_dialog_writes_the_chosen_range_at_the_chosen_rate() {
+    let mut h = harness();
+    h.get_by_label("Export...").click();
+    h.run_steps(2);
+    assert!(h.state().export_dialog.open);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("cut.json");
+    {
+        let dialog = &mut h.state_mut().export_dialog;
+        dialog.format = motion_studio::export::Format::of(&path).unwrap();
+        (dialog.fps, dialog.from, dialog.to) = (15.0, 1.0, 2.0);
+    }
+    h.run_steps(1);
+    type_path(&mut h, "File", &path.display().to_string());
+    // The window's title is "Export" too: the button is the one to press.
+    use egui_kittest::kittest::NodeT;
+    (h.get_all_by_label("Export"))
+        .find(|n| n.accesskit_node().role() == egui::accesskit::Role::Button)
+        .expect("an Export button")
+        .click();
+    h.run_steps(2);
+    assert!(h.state().error.is_none(), "{:?}", h.state().error);
+    assert!(
+        !h.state().export_dialog.open,
+        "the dialog closes once written"
+    );
+    let clip = motion_studio::clip::Clip::read(&path).unwrap();
+    assert_eq!(clip.fps, 15.0);
+    assert_eq!(clip.frames(), 16, "1 s to 2 s at 15 fps, both ends");
+    // The same motion as the clip on screen at 30 fps, a frame in two.
+    let shown = h.state().current.as_ref().unwrap().clip.clone();
+    let j = shown.joints.len();
+    let (a, b) = (&clip.positions[..j], &shown.positions[30 * j..31 * j]);
+    let off = a
+        .iter()
+        .zip(b)
+        .map(|(p, q)| p.distance(*q))
+        .fold(0.0f32, f32::max);
+    assert!(
+        off < 0.02,
+        "the exported frame is {off} m off the shown one"
+    );
+}

@@ -3,6 +3,7 @@
 //! in `screenshot`.
 
 use super::engine::{Generated, Model};
+use super::export_dialog::{self, ExportDialog, ExportRequest};
 use super::path_field::{NO_DIALOG_MESSAGE, PathEvent, PathKind, path_field};
 use super::real_clips::RealClipPicker;
 use super::screenshot::Screenshot;
@@ -32,6 +33,7 @@ pub struct StudioApp {
     pub training: TrainingPanel,
     /// The top bar's Open field.
     pub model_text: String,
+    pub export_dialog: ExportDialog,
     dirty: bool,
     /// The other-seed paths no longer match the clip.
     others_stale: bool,
@@ -76,6 +78,7 @@ impl StudioApp {
             notice: None,
             training: TrainingPanel::default(),
             model_text: String::new(),
+            export_dialog: ExportDialog::default(),
             dirty: true,
             others_stale: true,
             screenshot: screenshot.map(Screenshot::new),
@@ -119,18 +122,54 @@ impl StudioApp {
         }
     }
 
-    /// Writes the current clip to `path` (what Export does with the file its dialog
-    /// picked): a notice when written, else a visible error; nothing else changes.
+    /// Writes the whole current clip to `path` as it plays: a notice when written,
+    /// else a visible error; nothing else changes.
     pub fn export_current(&mut self, path: &Path) {
+        let Some(g) = &self.current else { return };
+        let request = ExportRequest {
+            path: path.to_path_buf(),
+            fps: g.clip.fps,
+            from: 0.0,
+            to: g.clip.frames() as f32 / g.clip.fps,
+        };
+        self.export(&request);
+    }
+
+    /// What the Export dialog asks: the current clip (made anew at another frame rate,
+    /// with the same seed, mixtures and keys), cut to the time range, written in the
+    /// format of the path's extension.
+    pub fn export(&mut self, request: &ExportRequest) {
         let (Some(g), Some(model)) = (&self.current, &self.model) else {
             return;
         };
+        let remade;
+        let g = if (request.fps - g.clip.fps).abs() < 1e-3 {
+            g
+        } else {
+            let duration = g.clip.frames() as f32 / g.clip.fps;
+            let frames = (duration * request.fps).round() as usize;
+            let parts: Vec<_> = (self.state.parts.iter())
+                .map(|(part, mix)| (*part, mix.clone()))
+                .collect();
+            let body = self.state.strip.timeline(&self.state.mix);
+            match model.generate_at(&body, &parts, frames, request.fps, self.state.seed) {
+                Ok(made) => {
+                    remade = made;
+                    &remade
+                }
+                Err(e) => {
+                    self.error = Some(format!("Export failed: {e}"));
+                    return;
+                }
+            }
+        };
+        let (clip, rig) = export_dialog::cut(&g.clip, g.rig.as_ref(), request.from, request.to);
         let options = crate::export::ExportOptions {
             rest: model.rest_offsets(),
-            rig: g.rig.clone(),
+            rig,
             ..Default::default()
         };
-        match export_menu::write(path, &g.clip, &options) {
+        match export_menu::write(&request.path, &clip, &options) {
             Ok(m) => {
                 self.error = None;
                 self.notice = Some(m);
@@ -294,8 +333,11 @@ impl StudioApp {
             }
             if self.current.is_some() && self.model.is_some() {
                 ui.separator();
-                if let Some(path) = export_menu::ui(ui) {
-                    self.export_current(&path);
+                if ui.button("Export...").clicked()
+                    && let Some(g) = &self.current
+                {
+                    self.export_dialog
+                        .show_for(g.clip.frames() as f32 / g.clip.fps);
                 }
             }
         });
@@ -503,6 +545,14 @@ impl eframe::App for StudioApp {
             || self.training.preview_pending()
         {
             ctx.request_repaint();
+        }
+        if let Some(g) = &self.current {
+            let duration = g.clip.frames() as f32 / g.clip.fps;
+            match self.export_dialog.ui(ctx, duration) {
+                Some(Ok(request)) => self.export(&request),
+                Some(Err(e)) => self.error = Some(e),
+                None => {}
+            }
         }
         if ctx.input(|i| !i.raw.hovered_files.is_empty()) {
             let screen = ctx.content_rect();

@@ -93,9 +93,21 @@ impl Model {
         frames: usize,
         seed: u64,
     ) -> Result<Generated, String> {
+        self.generate_at(body, parts, frames, CLIP_FPS, seed)
+    }
+
+    /// [`generate`](Self::generate) at another frame rate (an export's).
+    pub fn generate_at(
+        &self,
+        body: &Timeline,
+        parts: &[(BodyPart, Vec<f32>)],
+        frames: usize,
+        fps: f32,
+        seed: u64,
+    ) -> Result<Generated, String> {
         let out = self
             .sampler
-            .sample_parts(body, parts, frames, CLIP_FPS, seed)
+            .sample_parts(body, parts, frames, fps, seed)
             .map_err(|e| e.to_string())?;
         let latent_2d = self.pca.project_path(&out.latent);
         Ok(Generated {

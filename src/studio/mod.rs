@@ -4,6 +4,7 @@
 
 pub mod app;
 pub mod engine;
+pub mod export_dialog;
 pub mod export_menu;
 pub mod key_strip;
 mod keys;

@@ -17,6 +17,8 @@ pub enum PathKind {
         label: &'static str,
         extensions: &'static [&'static str],
     },
+    /// A file to write, of this extension (the save dialog's filter).
+    Save { extension: &'static str },
 }
 
 /// What happened in the field this frame.
@@ -51,7 +53,7 @@ pub fn path_field(
     ui.horizontal(|ui| {
         let hint = match kind {
             PathKind::Folder => "type a folder's path",
-            PathKind::File { .. } => "type a file's path",
+            PathKind::File { .. } | PathKind::Save { .. } => "type a file's path",
         };
         let field = ui
             .add(
@@ -70,6 +72,10 @@ pub fn path_field(
                 PathKind::File { label, extensions } => rfd::FileDialog::new()
                     .add_filter(label, extensions)
                     .pick_file(),
+                PathKind::Save { extension } => rfd::FileDialog::new()
+                    .set_file_name(format!("clip.{extension}"))
+                    .add_filter(extension, &[extension])
+                    .save_file(),
             };
             event = match picked {
                 Some(path) => {
@@ -96,6 +102,8 @@ pub fn check(text: &str, kind: PathKind) -> PathEvent {
     };
     let problem = match kind {
         PathKind::Folder => (!path.is_dir()).then(|| missing("folder")),
+        // Writing it says what is wrong with it, if anything.
+        PathKind::Save { .. } => None,
         PathKind::File { .. } if !path.is_file() => Some(missing("file")),
         PathKind::File { extensions, .. } => {
             let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");

@@ -1,0 +1,162 @@
+//! The Export dialog: format, frame rate, time range and file in one small window.
+//! What happens with its request (regenerating at another rate, cutting the range,
+//! writing) is the app's `export`; writing itself is `export_menu::write`'s.
+
+use super::path_field::{NO_DIALOG_MESSAGE, PathEvent, PathKind, path_field};
+use crate::clip::Clip;
+use crate::export::Format;
+use crate::kinematics::Motion;
+use crate::skeleton::Skeleton;
+use eframe::egui;
+use std::path::PathBuf;
+
+/// What the user asked to export.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExportRequest {
+    pub path: PathBuf,
+    pub fps: f32,
+    /// Seconds into the clip, from and to (inclusive of the frame at `to`).
+    pub from: f32,
+    pub to: f32,
+}
+
+/// The dialog's state, kept while it is open.
+#[derive(Debug, Clone)]
+pub struct ExportDialog {
+    pub open: bool,
+    pub format: Format,
+    pub fps: f32,
+    pub from: f32,
+    pub to: f32,
+    pub path_text: String,
+}
+
+impl Default for ExportDialog {
+    fn default() -> Self {
+        Self {
+            open: false,
+            format: Format::ALL[0],
+            fps: crate::sample::CLIP_FPS,
+            from: 0.0,
+            to: 0.0,
+            path_text: format!("clip.{}", Format::ALL[0].extension()),
+        }
+    }
+}
+
+impl ExportDialog {
+    /// Opens the dialog on the whole clip of `duration` seconds.
+    pub fn show_for(&mut self, duration: f32) {
+        self.open = true;
+        self.from = 0.0;
+        self.to = duration;
+    }
+
+    /// Draws the dialog when open; returns the request when Export is pressed (the
+    /// path given its format's extension where it has none), or an error for the
+    /// status line.
+    pub fn ui(
+        &mut self,
+        ctx: &egui::Context,
+        duration: f32,
+    ) -> Option<Result<ExportRequest, String>> {
+        let mut request = None;
+        let mut open = self.open;
+        egui::Window::new("Export")
+            .open(&mut open)
+            .collapsible(false)
+            .resizable(false)
+            .show(ctx, |ui| {
+                egui::Grid::new("export_form")
+                    .num_columns(2)
+                    .show(ui, |ui| {
+                        ui.label("Format");
+                        let before = self.format;
+                        egui::ComboBox::from_id_salt("export_format")
+                            .selected_text(self.format.label())
+                            .show_ui(ui, |ui| {
+                                for f in Format::ALL {
+                                    ui.selectable_value(&mut self.format, f, f.label());
+                                }
+                            });
+                        if self.format != before {
+                            let path = PathBuf::from(&self.path_text);
+                            self.path_text = path
+                                .with_extension(self.format.extension())
+                                .display()
+                                .to_string();
+                        }
+                        ui.end_row();
+                        ui.label("Frames per second");
+                        ui.add(egui::DragValue::new(&mut self.fps).range(1.0..=120.0));
+                        ui.end_row();
+                        ui.label("From (s)");
+                        ui.add(
+                            egui::DragValue::new(&mut self.from)
+                                .range(0.0..=duration)
+                                .speed(0.05),
+                        );
+                        ui.end_row();
+                        ui.label("To (s)");
+                        ui.add(
+                            egui::DragValue::new(&mut self.to)
+                                .range(0.0..=duration)
+                                .speed(0.05),
+                        );
+                        ui.end_row();
+                        let label = ui.label("File");
+                        let kind = PathKind::Save {
+                            extension: self.format.extension(),
+                        };
+                        match path_field(ui, &label, &mut self.path_text, kind, 260.0) {
+                            Some(PathEvent::Chosen(p)) => self.path_text = p.display().to_string(),
+                            Some(PathEvent::NoDialog) => {
+                                request = Some(Err(NO_DIALOG_MESSAGE.into()))
+                            }
+                            Some(PathEvent::Invalid(e)) => request = Some(Err(e)),
+                            None => {}
+                        }
+                        ui.end_row();
+                    });
+                let valid = self.from < self.to && !self.path_text.trim().is_empty();
+                if ui.add_enabled(valid, egui::Button::new("Export")).clicked() {
+                    let mut path = PathBuf::from(self.path_text.trim());
+                    if path.extension().is_none() {
+                        path.set_extension(self.format.extension());
+                    }
+                    request = Some(Ok(ExportRequest {
+                        path,
+                        fps: self.fps,
+                        from: self.from,
+                        to: self.to,
+                    }));
+                }
+            });
+        self.open = open && !matches!(request, Some(Ok(_)));
+        request
+    }
+}
+
+/// The frames of `clip` (and of its rig's motion) from `from` to `to` seconds, both
+/// ends' frames included.
+pub fn cut(
+    clip: &Clip,
+    rig: Option<&(Skeleton, Motion)>,
+    from: f32,
+    to: f32,
+) -> (Clip, Option<(Skeleton, Motion)>) {
+    let frames = clip.frames();
+    let first = ((from * clip.fps).round() as usize).min(frames.saturating_sub(1));
+    let last = ((to * clip.fps).round() as usize).clamp(first, frames.saturating_sub(1));
+    let joints = clip.joints.len();
+    let mut out = clip.clone();
+    out.positions = clip.positions[first * joints..(last + 1) * joints].to_vec();
+    let rig = rig.map(|(skeleton, motion)| {
+        let n = motion.joints;
+        let mut cut = motion.clone();
+        cut.rotations = motion.rotations[first * n..(last + 1) * n].to_vec();
+        cut.translations = motion.translations[first * n..(last + 1) * n].to_vec();
+        (skeleton.clone(), cut)
+    });
+    (out, rig)
+}
