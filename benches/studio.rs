@@ -3,8 +3,10 @@
 //! plot, with the default model sizes and the rotation decoder; and a 10-second clip
 //! composed of two parts' mixtures over a timeline of three keys. Then what one frame
 //! of the Generate tab costs on the CPU while a clip plays: the player's scene alone
-//! (trails, ghosts and contacts off, then on), and the whole window's frame driven by
-//! egui_kittest without a GPU (the studio's code and egui's, not the drawing).
+//! (trails, ghosts and contacts off, then on, then with three more clips beside it),
+//! and the whole window's frame driven by egui_kittest without a GPU (the studio's
+//! code and egui's, not the drawing): one clip plain, then four clips (three other
+//! seeds beside it) with trails, ghosts and contacts.
 //! (Weights do not change the cost, so an untrained model of the default sizes is
 //! used; drawing is on the GPU and not measured here.)
 //!
@@ -17,7 +19,7 @@ use motion_studio::dataset::{DataConfig, Dataset};
 use motion_studio::model::{ModelConfig, TrainConfig};
 use motion_studio::sample::{Key, Sampler, Timeline};
 use motion_studio::studio::engine::Model;
-use motion_studio::studio::player::Player;
+use motion_studio::studio::player::{Beside, Player};
 use motion_studio::studio::{StudioApp, StudioOptions};
 use motion_studio::train::{Trainer, TrainingSet};
 use std::path::PathBuf;
@@ -93,13 +95,17 @@ fn bench(c: &mut Criterion) {
     };
     player.set_frame(&clip, 90);
     group.bench_function("frame/player_scene_plain", |b| {
-        b.iter(|| player.scene(&clip, None, 1.5))
+        b.iter(|| player.scene(&clip, None, &[], 1.5))
     });
     player.trails = true;
     player.ghosts = true;
     player.contacts = true;
     group.bench_function("frame/player_scene_trails_ghosts_contacts", |b| {
-        b.iter(|| player.scene(&clip, None, 1.5))
+        b.iter(|| player.scene(&clip, None, &[], 1.5))
+    });
+    let beside = [&clip, &clip, &clip];
+    group.bench_function("frame/player_scene_4_clips_trails_ghosts_contacts", |b| {
+        b.iter(|| player.scene(&clip, None, &beside, 1.5))
     });
     let window = |trails: bool| {
         let path = path.clone();
@@ -117,6 +123,9 @@ fn bench(c: &mut Criterion) {
             });
         let player = &mut h.state_mut().state.player;
         (player.trails, player.ghosts, player.contacts) = (trails, trails, trails);
+        if trails {
+            player.beside = Beside::Seeds;
+        }
         h.run_steps(3);
         h
     };
@@ -125,7 +134,7 @@ fn bench(c: &mut Criterion) {
         b.iter(|| plain.run_steps(1))
     });
     let mut busy = window(true);
-    group.bench_function("frame/window_playing_trails_ghosts_contacts", |b| {
+    group.bench_function("frame/window_playing_4_clips_trails_ghosts_contacts", |b| {
         b.iter(|| busy.run_steps(1))
     });
     group.finish();

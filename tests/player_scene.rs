@@ -32,10 +32,10 @@ fn bare(clip: &Clip, frame: usize) -> Player {
 fn trails_run_through_the_hands_and_feet_a_second_each_way() {
     let clip = walk();
     let frame = clip.frames() / 2;
-    let off = bare(&clip, frame).scene(&clip, None, 1.5);
+    let off = bare(&clip, frame).scene(&clip, None, &[], 1.5);
     let mut player = bare(&clip, frame);
     player.trails = true;
-    let on = player.scene(&clip, None, 1.5);
+    let on = player.scene(&clip, None, &[], 1.5);
     let (ends, _) = limb_ends(&clip);
     assert_eq!(ends.len(), 4, "two hands and two feet: {ends:?}");
     let points = 2 * clip.fps.round() as usize + 1;
@@ -59,13 +59,13 @@ fn trails_run_through_the_hands_and_feet_a_second_each_way() {
 fn ghosts_draw_the_poses_every_n_frames_around_this_one() {
     let clip = walk();
     let frame = clip.frames() / 2;
-    let one = bare(&clip, frame).scene(&clip, None, 1.5).bones.len();
+    let one = bare(&clip, frame).scene(&clip, None, &[], 1.5).bones.len();
     let mut player = bare(&clip, frame);
     player.ghosts = true;
     player.ghost_every = 5;
     assert!(frame >= 15 && frame + 15 < clip.frames());
     assert_eq!(
-        player.scene(&clip, None, 1.5).bones.len(),
+        player.scene(&clip, None, &[], 1.5).bones.len(),
         7 * one,
         "three each side"
     );
@@ -88,19 +88,19 @@ fn in_place_takes_the_roots_travel_away() {
     assert!((shifted.z - clip.frame(0)[0].z).abs() < 1e-5);
     assert_eq!(shifted.y, clip.frame(last)[0].y, "height is kept");
     // The figure is drawn there: its root joint's sphere is the first joint.
-    let scene = player.scene(&clip, None, 1.5);
+    let scene = player.scene(&clip, None, &[], 1.5);
     assert!(Vec3::from_slice(&scene.joints[0].a[..3]).distance(shifted) < 1e-5);
 }
 
 #[test]
 fn feet_are_marked_on_the_ground_on_some_frames_of_a_walk_not_all() {
     let clip = walk();
-    let figure = bare(&clip, 0).scene(&clip, None, 1.5).joints.len();
+    let figure = bare(&clip, 0).scene(&clip, None, &[], 1.5).joints.len();
     let mut marked = 0;
     for f in 0..clip.frames() {
         let mut player = bare(&clip, f);
         player.contacts = true;
-        marked += player.scene(&clip, None, 1.5).joints.len() - figure;
+        marked += player.scene(&clip, None, &[], 1.5).joints.len() - figure;
     }
     // Two feet: at most 2 markers a frame.
     let share = marked as f32 / (2 * clip.frames()) as f32;
@@ -114,7 +114,7 @@ fn feet_are_marked_on_the_ground_on_some_frames_of_a_walk_not_all() {
 #[test]
 fn the_figure_has_a_head_and_thicker_bones_near_the_torso() {
     let clip = walk();
-    let scene = bare(&clip, 0).scene(&clip, None, 1.5);
+    let scene = bare(&clip, 0).scene(&clip, None, &[], 1.5);
     let head = clip
         .joints
         .iter()
@@ -129,4 +129,30 @@ fn the_figure_has_a_head_and_thicker_bones_near_the_torso() {
     // at a limb's end.
     let (first, last) = (scene.bones[0].a[3], scene.bones.last().unwrap().a[3]);
     assert!(first > last, "torso {first} vs limb end {last}");
+}
+
+#[test]
+fn four_clips_stand_in_a_row_in_step_on_one_timeline() {
+    let clip = walk();
+    let frame = clip.frames() / 3;
+    let player = bare(&clip, frame);
+    let alone = player.scene(&clip, None, &[], 1.5);
+    let row = player.scene(&clip, None, &[&clip, &clip, &clip], 1.5);
+    let n = alone.joints.len();
+    assert_eq!(row.joints.len(), 4 * n);
+    assert_eq!(row.bones.len(), 4 * alone.bones.len());
+    // Each stands 1.2 m further along one line, at the same frame: the same pose
+    // shifted, and each in its own colour.
+    let at = |k: usize, j: usize| Vec3::from_slice(&row.joints[k * n + j].a[..3]);
+    let step = at(1, 0) - at(0, 0);
+    assert!((step.length() - 1.2).abs() < 1e-4, "{step}");
+    for k in 1..4 {
+        for j in 0..n {
+            let off = at(k, j) - at(0, j) - step * k as f32;
+            assert!(off.length() < 1e-4, "clip {k} joint {j} is {off} off");
+        }
+        assert_ne!(row.joints[k * n].colour, row.joints[0].colour);
+    }
+    let colours: Vec<_> = (1..4).map(|k| row.joints[k * n].colour).collect();
+    assert!(colours[0] != colours[1] && colours[1] != colours[2]);
 }

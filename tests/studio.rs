@@ -781,3 +781,47 @@ fn the_export_dialog_writes_the_chosen_range_at_the_chosen_rate() {
         "the exported frame is {off} m off the shown one"
     );
 }
+
+#[test]
+fn other_seeds_stand_beside_the_clip_and_export_one_file_each() {
+    use motion_studio::studio::player::Beside;
+    let mut h = harness();
+    h.state_mut().state.player.beside = Beside::Seeds;
+    h.run_steps(2);
+    let main = h.state().current.as_ref().unwrap().clip.clone();
+    let beside: Vec<(String, Vec<glam::Vec3>)> = (h.state().beside.iter())
+        .map(|(name, g)| (name.clone(), g.clip.positions.clone()))
+        .collect();
+    assert_eq!(beside.len(), 3);
+    for (name, positions) in &beside {
+        assert_eq!(
+            positions.len(),
+            main.positions.len(),
+            "{name}: the clip's length"
+        );
+        assert_ne!(positions, &main.positions, "{name} is another clip");
+    }
+    // Exporting the set writes one file per clip.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("set.json");
+    h.state_mut().export_current(&path);
+    h.run_steps(1);
+    assert!(h.state().error.is_none(), "{:?}", h.state().error);
+    let mut files: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    files.sort();
+    assert_eq!(files.len(), 4, "{files:?}");
+    for (name, positions) in &beside {
+        let file = dir
+            .path()
+            .join(format!("set-{}.json", name.replace(' ', "-")));
+        let read = motion_studio::clip::Clip::read(&file).unwrap();
+        assert_eq!(&read.positions, positions, "{}", file.display());
+    }
+    // Back to the clip alone.
+    h.state_mut().state.player.beside = Beside::Nothing;
+    h.run_steps(2);
+    assert!(h.state().beside.is_empty());
+}

@@ -1,5 +1,6 @@
 //! The paper's networks: generator G (SLTC + GSDC), classifier C, discriminator D and
-//! the stage-1 critic, all `#[derive(Module)]` structs built from one [`ModelConfig`].
+//! the stage-1 critic, and the ACTOR baseline's VAE, all `#[derive(Module)]` structs
+//! built from one [`ModelConfig`].
 
 pub mod actor;
 pub mod classifier;

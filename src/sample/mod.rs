@@ -7,6 +7,9 @@
 //! the generator is causal, a longer clip of the same seed and mix starts with the
 //! frames of a shorter one.
 //!
+//! The ACTOR baseline's clips draw their latent from the seed instead and decode each
+//! frame at its own time (`actor`).
+//!
 //! A rotation model's clips carry their joint rotations too (for exports); body parts
 //! may follow mixtures of their own (`parts`) and the mixture may change over time
 //! (`timeline`).

@@ -5,6 +5,7 @@
 use super::engine::{Generated, Model};
 use super::export_dialog::{self, ExportDialog, ExportRequest};
 use super::path_field::{NO_DIALOG_MESSAGE, PathEvent, PathKind, path_field};
+use super::player::Beside;
 use super::real_clips::RealClipPicker;
 use super::screenshot::Screenshot;
 use super::state::{StudioOptions, Tab, UiState, shipped_models};
@@ -27,6 +28,10 @@ pub struct StudioApp {
     pub current: Option<Generated>,
     pub others: Vec<Vec<[f64; 2]>>,
     pub real: Option<Clip>,
+    /// The clips beside the generated one (`Player::beside`), named, and the mode
+    /// they were made for.
+    pub beside: Vec<(String, Generated)>,
+    beside_for: Beside,
     real_clips: RealClipPicker,
     pub error: Option<String>,
     pub notice: Option<String>,
@@ -73,6 +78,8 @@ impl StudioApp {
             current: None,
             others: Vec::new(),
             real: None,
+            beside: Vec::new(),
+            beside_for: Beside::Nothing,
             real_clips: RealClipPicker::default(),
             error: None,
             notice: None,
@@ -137,45 +144,56 @@ impl StudioApp {
 
     /// What the Export dialog asks: the current clip (made anew at another frame rate,
     /// with the same seed, mixtures and keys), cut to the time range, written in the
-    /// format of the path's extension.
+    /// format of the path's extension; with clips beside it, one more file for each,
+    /// named after it (`clip-seed-8.bvh`, `clip-walk.bvh`).
     pub fn export(&mut self, request: &ExportRequest) {
         let (Some(g), Some(model)) = (&self.current, &self.model) else {
             return;
         };
-        let remade;
-        let g = if (request.fps - g.clip.fps).abs() < 1e-3 {
-            g
+        let same_rate = (request.fps - g.clip.fps).abs() < 1e-3;
+        let frames = (g.clip.frames() as f32 / g.clip.fps * request.fps).round() as usize;
+        let made = if same_rate {
+            Ok((g.clone(), self.beside.clone()))
         } else {
-            let duration = g.clip.frames() as f32 / g.clip.fps;
-            let frames = (duration * request.fps).round() as usize;
             let parts: Vec<_> = (self.state.parts.iter())
                 .map(|(part, mix)| (*part, mix.clone()))
                 .collect();
             let body = self.state.strip.timeline(&self.state.mix);
-            match model.generate_at(&body, &parts, frames, request.fps, self.state.seed) {
-                Ok(made) => {
-                    remade = made;
-                    &remade
-                }
+            (model.generate_at(&body, &parts, frames, request.fps, self.state.seed))
+                .and_then(|g| Ok((g, self.beside_clips(request.fps, frames)?)))
+        };
+        let (main, beside) = match made {
+            Ok(made) => made,
+            Err(e) => {
+                self.error = Some(format!("Export failed: {e}"));
+                return;
+            }
+        };
+        let mut files = vec![(request.path.clone(), main)];
+        for (name, g) in beside {
+            files.push((export_dialog::named_beside(&request.path, &name), g));
+        }
+        let mut written = Vec::new();
+        for (path, g) in &files {
+            let (clip, rig) = export_dialog::cut(&g.clip, g.rig.as_ref(), request.from, request.to);
+            let options = crate::export::ExportOptions {
+                rest: model.rest_offsets(),
+                rig,
+                ..Default::default()
+            };
+            match export_menu::write(path, &clip, &options) {
+                Ok(m) => written.push(m),
                 Err(e) => {
-                    self.error = Some(format!("Export failed: {e}"));
+                    self.error = Some(e);
                     return;
                 }
             }
-        };
-        let (clip, rig) = export_dialog::cut(&g.clip, g.rig.as_ref(), request.from, request.to);
-        let options = crate::export::ExportOptions {
-            rest: model.rest_offsets(),
-            rig,
-            ..Default::default()
-        };
-        match export_menu::write(&request.path, &clip, &options) {
-            Ok(m) => {
-                self.error = None;
-                self.notice = Some(m);
-            }
-            Err(e) => self.error = Some(e),
         }
+        self.error = None;
+        self.notice = Some(match written.len() {
+            1 => written.remove(0),
+            n => format!("{} (and {} clips beside it)", written[0], n - 1),
+        });
     }
 
     /// Takes `folder` as the data set folder (what the Train tab's Choose... does with
@@ -265,8 +283,74 @@ impl StudioApp {
                 }
                 self.current = Some(g);
                 self.refresh_real_clip();
+                self.beside_for = Beside::Nothing;
+                self.beside.clear();
             }
             Err(e) => self.error = Some(e),
+        }
+    }
+
+    /// Makes the clips beside the generated one anew when their mode or the clip
+    /// changed.
+    fn refresh_beside(&mut self) {
+        let wanted = self.state.player.beside;
+        if wanted == self.beside_for {
+            return;
+        }
+        self.beside_for = wanted;
+        let frames = self.state.frames;
+        self.beside = match self.beside_clips(crate::sample::CLIP_FPS, frames) {
+            Ok(clips) => clips,
+            Err(e) => {
+                self.error = Some(e);
+                Vec::new()
+            }
+        };
+    }
+
+    /// The clips `Player::beside` asks for, at `fps` over `frames` frames: three other
+    /// seeds of the same mixtures and keys, or each class of the body's mixture alone
+    /// (up to three, the heaviest first; none for a pure class).
+    pub fn beside_clips(
+        &self,
+        fps: f32,
+        frames: usize,
+    ) -> Result<Vec<(String, Generated)>, String> {
+        let Some(model) = &self.model else {
+            return Ok(Vec::new());
+        };
+        let parts: Vec<_> = (self.state.parts.iter())
+            .map(|(part, mix)| (*part, mix.clone()))
+            .collect();
+        let seed = self.state.seed;
+        match self.state.player.beside {
+            Beside::Nothing => Ok(Vec::new()),
+            Beside::Seeds => (1..=3u64)
+                .map(|k| {
+                    let body = self.state.strip.timeline(&self.state.mix);
+                    let other = seed.wrapping_add(k);
+                    let g = model.generate_at(&body, &parts, frames, fps, other)?;
+                    Ok((format!("seed {other}"), g))
+                })
+                .collect(),
+            Beside::Classes => {
+                let mut classes: Vec<usize> = (0..self.state.mix.len())
+                    .filter(|&c| self.state.mix[c] > 0.0)
+                    .collect();
+                if classes.len() < 2 {
+                    return Ok(Vec::new());
+                }
+                classes.sort_by(|&a, &b| self.state.mix[b].total_cmp(&self.state.mix[a]));
+                (classes.into_iter().take(3))
+                    .map(|c| {
+                        let mut pure = vec![0.0; self.state.mix.len()];
+                        pure[c] = 1.0;
+                        let body = crate::sample::Timeline::constant(pure);
+                        let g = model.generate_at(&body, &[], frames, fps, seed)?;
+                        Ok((model.classes()[c].clone(), g))
+                    })
+                    .collect()
+            }
         }
     }
 
@@ -442,6 +526,7 @@ impl eframe::App for StudioApp {
         }
         let pointer_down = ctx.input(|i| i.pointer.any_down());
         self.regenerate_if_needed(pointer_down);
+        self.refresh_beside();
         if let Some(g) = &self.current {
             let dt = ctx.input(|i| i.stable_dt).min(0.1);
             self.state.player.advance(&g.clip, dt);
@@ -500,6 +585,9 @@ impl eframe::App for StudioApp {
                 // Disjoint borrows: the player changes while the clip is only read,
                 // so the clip is not copied on every frame.
                 let (current, real, state) = (&self.current, &self.real, &mut self.state);
+                let beside: Vec<(&str, &Clip)> = (self.beside.iter())
+                    .map(|(n, g)| (n.as_str(), &g.clip))
+                    .collect();
                 let mut keys_changed = false;
                 egui::CentralPanel::default().show(ui, |ui| {
                     if let Some(g) = current {
@@ -513,7 +601,7 @@ impl eframe::App for StudioApp {
                                 state.editing = None;
                             }
                         });
-                        state.player.view_ui(ui, &g.clip, real.as_ref());
+                        state.player.view_ui(ui, &g.clip, real.as_ref(), &beside);
                     } else {
                         ui.centered_and_justified(|ui| ui.label("No clip yet."));
                     }

@@ -160,3 +160,25 @@ pub fn cut(
     });
     (out, rig)
 }
+
+/// The file of the clip named `name` beside the one exported to `path`: the name,
+/// made safe for a file name, after the stem.
+pub fn named_beside(path: &std::path::Path, name: &str) -> PathBuf {
+    let safe: String = (name.chars())
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' {
+                c
+            } else {
+                '-'
+            }
+        })
+        .collect();
+    let stem = path
+        .file_stem()
+        .map_or("clip".into(), |s| s.to_string_lossy());
+    let file = match path.extension() {
+        Some(ext) => format!("{stem}-{safe}.{}", ext.to_string_lossy()),
+        None => format!("{stem}-{safe}"),
+    };
+    path.with_file_name(file)
+}

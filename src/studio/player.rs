@@ -11,6 +11,30 @@ use serde::{Deserialize, Serialize};
 
 pub const SPEEDS: [f32; 7] = [0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 4.0];
 
+/// Which clips stand beside the generated one, on its timeline.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum Beside {
+    /// The clip alone.
+    #[default]
+    Nothing,
+    /// Three other seeds of the same mixtures and keys.
+    Seeds,
+    /// The mixture's classes, each alone (up to three), beside their blend.
+    Classes,
+}
+
+impl Beside {
+    pub const ALL: [Beside; 3] = [Beside::Nothing, Beside::Seeds, Beside::Classes];
+
+    pub fn label(self) -> &'static str {
+        match self {
+            Beside::Nothing => "nothing",
+            Beside::Seeds => "3 other seeds",
+            Beside::Classes => "its pure classes",
+        }
+    }
+}
+
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(default)]
 pub struct Player {
@@ -32,6 +56,8 @@ pub struct Player {
     pub in_place: bool,
     /// Mark the feet on the ground.
     pub contacts: bool,
+    /// The clips drawn beside the generated one.
+    pub beside: Beside,
 }
 
 impl Default for Player {
@@ -49,6 +75,7 @@ impl Default for Player {
             ghost_every: 10,
             in_place: false,
             contacts: true,
+            beside: Beside::Nothing,
         }
     }
 }
@@ -140,6 +167,14 @@ impl Player {
             }
             ui.checkbox(&mut self.contacts, "Contacts")
                 .on_hover_text("Mark the feet on the ground");
+            ui.label("Beside:");
+            egui::ComboBox::from_id_salt("beside")
+                .selected_text(self.beside.label())
+                .show_ui(ui, |ui| {
+                    for b in Beside::ALL {
+                        ui.selectable_value(&mut self.beside, b, b.label());
+                    }
+                });
             ui.add_enabled(
                 has_real,
                 egui::Checkbox::new(&mut self.show_real, "Real clip"),
@@ -150,8 +185,15 @@ impl Player {
         });
     }
 
-    /// The 3-D view of the current frame (and of `real` beside it).
-    pub fn view_ui(&mut self, ui: &mut egui::Ui, clip: &Clip, real: Option<&Clip>) {
+    /// The 3-D view of the current frame (and of `real` and the `beside` clips, each
+    /// with its name, beside it).
+    pub fn view_ui(
+        &mut self,
+        ui: &mut egui::Ui,
+        clip: &Clip,
+        real: Option<&Clip>,
+        beside: &[(&str, &Clip)],
+    ) {
         let size = ui.available_size().max(egui::vec2(64.0, 64.0));
         let (rect, response) = ui.allocate_exact_size(size, egui::Sense::click_and_drag());
         if response.dragged_by(egui::PointerButton::Primary) {
@@ -176,7 +218,8 @@ impl Player {
             let root = clip.frame(frame)[0] + self.shift(clip, frame);
             self.camera.target = Vec3::new(root.x, 0.9, root.z);
         }
-        let scene = self.scene(clip, real, rect.width() / rect.height());
+        let others: Vec<&Clip> = beside.iter().map(|(_, c)| *c).collect();
+        let scene = self.scene(clip, real, &others, rect.width() / rect.height());
         let ppp = ui.ctx().pixels_per_point();
         let px = [
             (rect.width() * ppp).round() as u32,
@@ -198,14 +241,29 @@ impl Player {
             egui::FontId::monospace(12.0),
             egui::Color32::from_gray(200),
         );
+        // Who is who, left to right.
+        let mut legend = vec![("generated".to_string(), egui::Color32::from_gray(220))];
         if self.show_real && real.is_some() {
-            ui.painter().text(
-                rect.right_top() + egui::vec2(-8.0, 6.0),
-                egui::Align2::RIGHT_TOP,
-                "generated (bright), real (dim)",
-                egui::FontId::proportional(12.0),
-                egui::Color32::from_gray(170),
-            );
+            legend.push(("real (dim)".into(), egui::Color32::from_gray(150)));
+        }
+        for (k, (name, _)) in beside.iter().enumerate() {
+            let [r, g, b, _] = super::player_scene::beside_colour(k);
+            let colour =
+                egui::Color32::from_rgb((r * 255.0) as u8, (g * 255.0) as u8, (b * 255.0) as u8);
+            legend.push((name.to_string(), colour));
+        }
+        if legend.len() > 1 {
+            let mut at = rect.right_top() + egui::vec2(-8.0, 6.0);
+            for (text, colour) in legend.iter().rev() {
+                let r = ui.painter().text(
+                    at,
+                    egui::Align2::RIGHT_TOP,
+                    text,
+                    egui::FontId::proportional(12.0),
+                    *colour,
+                );
+                at.x = r.left() - 12.0;
+            }
         }
     }
 }

@@ -22,6 +22,16 @@ const GHOSTS: usize = 3;
 const CONTACT_HEIGHT: f32 = 0.05;
 const CONTACT_SPEED: f32 = 0.6;
 
+/// The colour of the k-th clip beside the generated one.
+pub fn beside_colour(k: usize) -> [f32; 4] {
+    const COLOURS: [[f32; 4]; 3] = [
+        [0.45, 0.80, 0.45, 1.0],
+        [0.72, 0.55, 0.90, 1.0],
+        [0.35, 0.78, 0.82, 1.0],
+    ];
+    COLOURS[k % COLOURS.len()]
+}
+
 /// The joints a trail follows and the feet: the ends of the arms and of the legs.
 pub fn limb_ends(clip: &Clip) -> (Vec<usize>, Vec<usize>) {
     let parts = BodyPart::of_joints(&clip.joints, &clip.parents);
@@ -61,8 +71,10 @@ impl Player {
         clip.frame(f).iter().map(|p| *p + shift).collect()
     }
 
-    /// The scene of the current frame at `aspect` (width / height).
-    pub fn scene(&self, clip: &Clip, real: Option<&Clip>, aspect: f32) -> Scene {
+    /// The scene of the current frame at `aspect` (width / height): the clip, then
+    /// `real` (dimmer) and the `beside` clips (each in its own colour) in a row to its
+    /// right, all on the clip's clock.
+    pub fn scene(&self, clip: &Clip, real: Option<&Clip>, beside: &[&Clip], aspect: f32) -> Scene {
         let frame = self.frame(clip);
         let pose = self.drawn(clip, frame);
         let eye = self.camera.eye();
@@ -133,27 +145,37 @@ impl Player {
                 }
             }
         }
-        if let (true, Some(real)) = (self.show_real, real)
-            && real.frames() > 0
-        {
-            // Side by side: the real clip stands 1.2 m to the right, dimmer, on the
-            // same clock (looping over its own length).
-            let right = (self.camera.target - eye)
-                .cross(Vec3::Y)
-                .normalize_or_zero();
-            let f = ((self.time * real.fps) as usize) % real.frames();
-            let real_pose = real.frame(f);
-            let shift = pose.first().copied().unwrap_or_default() - real_pose[0] + right * 1.2;
+        // Side by side: each further clip stands another 1.2 m to the right, its root
+        // level with this clip's, on the same clock (looping over its own length).
+        let right = (self.camera.target - eye)
+            .cross(Vec3::Y)
+            .normalize_or_zero();
+        let root = pose.first().copied().unwrap_or_default();
+        let mut slot = 0;
+        let mut stand = |other: &Clip, colour: Option<[f32; 4]>, scene: &mut Scene| {
+            if other.frames() == 0 {
+                return;
+            }
+            slot += 1;
+            let f = ((self.time * other.fps) as usize) % other.frames();
+            let other_pose = self.drawn(other, f);
+            let shift = root - other_pose[0] + right * (1.2 * slot as f32);
             let shift = Vec3::new(shift.x, 0.0, shift.z);
-            skeleton_instances(
-                &real.joints,
-                &real.parents,
-                real_pose,
-                shift,
-                0.6,
-                &mut scene.bones,
-                &mut scene.joints,
-            );
+            let (bones, joints) = (&mut scene.bones, &mut scene.joints);
+            let (names, parents) = (&other.joints, &other.parents);
+            let start = (bones.len(), joints.len());
+            skeleton_instances(names, parents, &other_pose, shift, 0.6, bones, joints);
+            if let Some(colour) = colour {
+                for i in bones[start.0..].iter_mut().chain(&mut joints[start.1..]) {
+                    i.colour = colour;
+                }
+            }
+        };
+        if let (true, Some(real)) = (self.show_real, real) {
+            stand(real, None, &mut scene);
+        }
+        for (k, other) in beside.iter().enumerate() {
+            stand(other, Some(beside_colour(k)), &mut scene);
         }
         scene
     }

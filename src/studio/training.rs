@@ -325,7 +325,7 @@ impl TrainingPanel {
                     ));
                     let dt = ui.input(|i| i.stable_dt).min(0.1);
                     self.preview_player.advance(&preview.clip, dt);
-                    self.preview_player.view_ui(ui, &preview.clip, None);
+                    self.preview_player.view_ui(ui, &preview.clip, None, &[]);
                     ui.ctx().request_repaint();
                 });
             }

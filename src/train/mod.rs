@@ -185,6 +185,7 @@ impl Trainer {
         let mut rng = self.step_rng(self.step);
         let losses = match stage {
             Stage::One => self.stage1_iteration(data, &mut rng)?,
+            // (`stage` never names the VAE's stage: that is `ActorTrainer`'s.)
             Stage::Two | Stage::Vae => self.stage2_iteration(data, &mut rng)?,
         };
         Ok(StepReport {
