@@ -825,3 +825,24 @@ fn other_seeds_stand_beside_the_clip_and_export_one_file_each() {
     h.run_steps(2);
     assert!(h.state().beside.is_empty());
 }
+
+#[test]
+fn choose_on_a_machine_without_a_dialog_says_so_and_the_field_still_works() {
+    // This machine (and CI's) has no desktop portal and no zenity: no dialog opens.
+    let mut h = harness();
+    h.get_by_label("Train").click();
+    h.run_steps(2);
+    let buttons: Vec<_> = h.get_all_by_label("Choose...").collect();
+    assert_eq!(buttons.len(), 3, "Open, the data set folder and the config");
+    buttons[1].click();
+    h.run_steps(2);
+    let error = h.state().error.clone().unwrap_or_default();
+    assert!(error.contains("No file dialog could open"), "{error:?}");
+    assert!(error.contains("type the path"), "{error:?}");
+    type_path(
+        &mut h,
+        "Data set folder",
+        &common::hdm05().display().to_string(),
+    );
+    assert_eq!(h.state().state.data_folder, Some(common::hdm05()));
+}
