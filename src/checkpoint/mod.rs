@@ -283,6 +283,17 @@ impl Checkpoint {
         }
     }
 
+    /// An optimizer's state from the section `name`, into `optim` (an optimizer made
+    /// the same way as the one saved), or an error naming the file.
+    pub fn optimizer(
+        &self,
+        name: &str,
+        optim: burn::optim::ModuleOptimizer,
+    ) -> Result<burn::optim::ModuleOptimizer, ModelError> {
+        let bytes = Bytes::from_bytes_vec(self.section(name)?.to_vec());
+        (optim.from_bytes(bytes)).map_err(|e| error(&self.path, format!("loading `{name}`: {e}")))
+    }
+
     /// The generator on `device` (what a sampler needs).
     pub fn generator(&self, device: &Device) -> Result<Generator, ModelError> {
         self.expect_gan()?;

@@ -155,9 +155,7 @@ impl StudioApp {
         let made = if same_rate {
             Ok((g.clone(), self.beside.clone()))
         } else {
-            let parts: Vec<_> = (self.state.parts.iter())
-                .map(|(part, mix)| (*part, mix.clone()))
-                .collect();
+            let parts = self.part_mixes();
             let body = self.state.strip.timeline(&self.state.mix);
             (model.generate_at(&body, &parts, frames, request.fps, self.state.seed))
                 .and_then(|g| Ok((g, self.beside_clips(request.fps, frames)?)))
@@ -209,6 +207,13 @@ impl StudioApp {
             }
             Err(e) => self.error = Some(format!("Data set folder: {e}")),
         }
+    }
+
+    /// The body parts that follow a mixture of their own, as the engine takes them.
+    fn part_mixes(&self) -> Vec<(crate::dataset::parts::BodyPart, Vec<f32>)> {
+        (self.state.parts.iter())
+            .map(|(part, mix)| (*part, mix.clone()))
+            .collect()
     }
 
     /// What a file or folder dropped on the window does: a checkpoint opens, a folder
@@ -268,9 +273,7 @@ impl StudioApp {
         }
         self.dirty = false;
         let Some(model) = &self.model else { return };
-        let parts: Vec<_> = (self.state.parts.iter())
-            .map(|(part, mix)| (*part, mix.clone()))
-            .collect();
+        let parts = self.part_mixes();
         self.state.strip.fit(frames as f32 / model.fps());
         let body = self.state.strip.timeline(&self.state.mix);
         match model.generate(&body, &parts, frames, self.state.seed) {
@@ -319,9 +322,7 @@ impl StudioApp {
         let Some(model) = &self.model else {
             return Ok(Vec::new());
         };
-        let parts: Vec<_> = (self.state.parts.iter())
-            .map(|(part, mix)| (*part, mix.clone()))
-            .collect();
+        let parts = self.part_mixes();
         let seed = self.state.seed;
         match self.state.player.beside {
             Beside::Nothing => Ok(Vec::new()),

@@ -191,6 +191,11 @@ impl ActorTrainer {
 
     /// Writes a checkpoint of the VAE, its optimizer and the step, atomically.
     pub fn save_checkpoint(&self, path: &Path, data: &DataInfo) -> Result<(), ModelError> {
+        // As the GAN's trainer: weights a failed step left behind never replace the
+        // last good checkpoint.
+        if !super::save::finite(&self.actor) {
+            return Err(error(path, "not written: ACTOR's weights are not finite"));
+        }
         let encode = |bytes: Result<Bytes, _>, name: &str| {
             bytes
                 .map(|b| b.to_vec())
@@ -226,9 +231,7 @@ impl ActorTrainer {
             checkpoint.header.step,
             device,
         );
-        let bytes = Bytes::from_bytes_vec(checkpoint.section(OPTIM)?.to_vec());
-        trainer.optim = (trainer.optim.from_bytes(bytes))
-            .map_err(|e| error(&checkpoint.path, format!("loading `{OPTIM}`: {e}")))?;
+        trainer.optim = checkpoint.optimizer(OPTIM, trainer.optim)?;
         Ok(trainer)
     }
 }

@@ -8,7 +8,6 @@ use burn::module::{Module, ModuleVisitor, Param};
 use burn::optim::ModuleOptimizer;
 use burn::prelude::*;
 use burn::store::ModuleRecord;
-use burn::tensor::Bytes;
 
 use super::Trainer;
 use crate::checkpoint::{
@@ -73,11 +72,7 @@ impl Trainer {
             checkpoint.header.step,
             device,
         );
-        let optim = |name: &str, o: ModuleOptimizer| -> Result<ModuleOptimizer, ModelError> {
-            let bytes = Bytes::from_bytes_vec(checkpoint.section(name)?.to_vec());
-            o.from_bytes(bytes)
-                .map_err(|e| error(&checkpoint.path, format!("loading `{name}`: {e}")))
-        };
+        let optim = |name: &str, o| checkpoint.optimizer(name, o);
         trainer.decoder_optim = optim("optim.decoder", trainer.decoder_optim)?;
         trainer.critic_optim = optim("optim.critic", trainer.critic_optim)?;
         trainer.generator_optim = optim("optim.generator", trainer.generator_optim)?;
@@ -91,19 +86,21 @@ impl Trainer {
     }
 }
 
-/// The first network with a NaN or infinite parameter, if any.
-fn non_finite_network(nets: &Networks) -> Option<&'static str> {
+/// Whether every parameter of `module` is finite.
+pub(super) fn finite<M: Module>(module: &M) -> bool {
     struct AllFinite(bool);
     impl ModuleVisitor for AllFinite {
         fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
             self.0 = self.0 && param.val().is_finite().all().into_scalar::<bool>();
         }
     }
-    fn finite<M: Module>(module: &M) -> bool {
-        let mut visitor = AllFinite(true);
-        module.visit(&mut visitor);
-        visitor.0
-    }
+    let mut visitor = AllFinite(true);
+    module.visit(&mut visitor);
+    visitor.0
+}
+
+/// The first network with a NaN or infinite parameter, if any.
+fn non_finite_network(nets: &Networks) -> Option<&'static str> {
     let checks = [
         finite(&nets.generator),
         finite(&nets.classifier),
