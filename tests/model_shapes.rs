@@ -149,6 +149,46 @@ fn a_bounded_path_stays_in_the_box_and_matches_the_free_one_inside_it() {
     }
 }
 
+/// Stage 2's long rollouts show C and D windows cut from longer clips: each must be
+/// exactly that stretch of the whole clip, in every representation.
+#[test]
+fn rollout_windows_are_the_stretches_of_the_whole_clip() {
+    let device = inference_device();
+    for (residual, pose_space) in [(true, false), (false, false), (false, true)] {
+        let cfg = tiny_model()
+            .with_residual(residual)
+            .with_pose_space(pose_space);
+        let generator = cfg.init_generator(&device);
+        let (frames, window) = (40, 7);
+        let (y, h0, xi) = inputs(3, frames, cfg.latent, cfg.noise, 12);
+        let whole = generator.forward(y.clone(), h0.clone(), xi.clone());
+        let starts = [0, 33, 14];
+        let cut = generator.forward_windows(y, h0, xi, &starts, window);
+        let pairs = [
+            (whole.poses, cut.poses, window),
+            (whole.latents, cut.latents, window),
+            (whole.velocities, cut.velocities, window - 1),
+        ];
+        for (full, part, len) in pairs {
+            let [_, full_len, width] = full.dims();
+            assert_eq!(part.dims(), [3, len, width]);
+            let (full, part) = (values(full), values(part));
+            for (b, &s) in starts.iter().enumerate() {
+                for t in 0..len {
+                    for k in 0..width {
+                        let a = full[(b * full_len + s + t) * width + k];
+                        let c = part[(b * len + t) * width + k];
+                        assert!(
+                            (a - c).abs() < 1e-5,
+                            "residual {residual}, pose space {pose_space}: clip {b}, frame {t}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
+
 #[test]
 fn plain_latents_report_their_differences_as_velocities() {
     let device = inference_device();

@@ -179,6 +179,30 @@ fn the_same_seed_gives_the_same_run() {
     assert_eq!(run(), run());
 }
 
+/// Long rollouts (G runs 40 frames, C and D see 16 of them cut anywhere) train
+/// reproducibly, with and without mixture clips, and train on something else than
+/// the windows-only run of the same seed.
+#[test]
+fn a_rollout_run_is_reproducible_and_trains_on_cut_windows() {
+    let data = synthetic_set(3);
+    let run = |rollout: usize, mix_clips: usize| {
+        let config = tiny_train().with_rollout(rollout).with_mix_clips(mix_clips);
+        let mut trainer = Trainer::new(tiny_model(), config, &training_device()).unwrap();
+        let mut rng = seeded_rng(9);
+        trainer.stage1_iteration(&data, &mut rng).unwrap();
+        let mut all = vec![trainer.stage2_iteration(&data, &mut rng).unwrap()];
+        all.push(trainer.stage2_iteration(&data, &mut rng).unwrap());
+        all
+    };
+    let rolled = run(40, 0);
+    assert_eq!(rolled, run(40, 0));
+    assert_ne!(rolled, run(0, 0), "the rollout changed nothing");
+    // A rollout no longer than the window is the windows-only run.
+    assert_eq!(run(16, 0), run(0, 0));
+    let mixed = run(40, 2);
+    assert!(mixed[1].get("mix_cycle").is_some());
+}
+
 #[test]
 fn a_nan_loss_is_an_error_not_a_silent_continue() {
     let device = training_device();

@@ -268,6 +268,15 @@ pub struct TrainConfig {
     /// Frames per training window T.
     #[config(default = 32)]
     pub window: usize,
+    /// Frames G runs for in stage 2 before C and D see `window` of them, cut from each
+    /// clip at a random start. Not in the paper (0, or anything up to `window`, runs
+    /// G for the window alone, as the paper does): a generator that only ever ran for
+    /// its window had never been asked what comes after it, and 10-second clips
+    /// shook (HDM05) or froze (Bandai) past the first window. Rolled out for the
+    /// length users ask for, any window of the clip may be the one D, C and the
+    /// smoothness and box terms see.
+    #[config(default = 0)]
+    pub rollout: usize,
     /// Critic steps per decoder step in stage 1.
     #[config(default = 5)]
     pub critic_steps: usize,

@@ -178,13 +178,71 @@ impl Generator {
         if self.pose_space {
             return self.forward_pose_space(y, h0, noise);
         }
+        let (latents, velocities) = self.latent_path(y.clone(), h0, noise, bound);
+        GeneratorOutput {
+            poses: self.decode(latents.clone(), y),
+            latents,
+            velocities,
+        }
+    }
+
+    /// G run for T = noise steps + 1 frames, cut to the `window` frames from `starts[b]`
+    /// of each clip b: what stage 2's long rollouts show C and D (see
+    /// `TrainConfig::rollout`). The latent path is cut before decoding, so the decoder
+    /// runs on the windows alone.
+    ///
+    /// y: [B, K], h0: [B, L], noise: [B, T-1, Z], starts: B offsets with
+    /// start + window <= T -> poses [B, window, D], latents [B, window, L],
+    /// velocities [B, window-1, L]
+    pub fn forward_windows(
+        &self,
+        y: Tensor<2>,
+        h0: Tensor<2>,
+        noise: Tensor<3>,
+        starts: &[usize],
+        window: usize,
+    ) -> GeneratorOutput {
+        let cut = |t: Tensor<3>, len: usize| {
+            let clips = starts
+                .iter()
+                .enumerate()
+                .map(|(b, &s)| t.clone().narrow(0, b, 1).narrow(1, s, len))
+                .collect();
+            Tensor::cat(clips, 0)
+        };
+        if self.pose_space {
+            let out = self.forward_pose_space(y, h0, noise);
+            return GeneratorOutput {
+                poses: cut(out.poses, window),
+                latents: cut(out.latents, window),
+                velocities: cut(out.velocities, window - 1),
+            };
+        }
+        let (latents, velocities) = self.latent_path(y.clone(), h0, noise, None);
+        let latents = cut(latents, window);
+        GeneratorOutput {
+            poses: self.decode(latents.clone(), y),
+            latents,
+            velocities: cut(velocities, window - 1),
+        }
+    }
+
+    /// The latent path of [`forward_bounded`](Self::forward_bounded) (not the
+    /// pose-space baseline's).
+    ///
+    /// y: [B, K], h0: [B, L], noise: [B, T-1, Z] -> latents [B, T, L], velocities
+    /// [B, T-1, L]
+    fn latent_path(
+        &self,
+        y: Tensor<2>,
+        h0: Tensor<2>,
+        noise: Tensor<3>,
+        bound: Option<f64>,
+    ) -> (Tensor<3>, Tensor<3>) {
         let [batch, steps, _] = noise.dims();
         let classes = y.dims()[1];
         // [B, T-1, K]: the label is fed at every step.
-        let y_steps = y
-            .clone()
-            .unsqueeze_dim::<3>(1)
-            .expand([batch, steps, classes]);
+        let y_steps = y.unsqueeze_dim::<3>(1).expand([batch, steps, classes]);
         // [B, T-1, H]
         let out = self
             .lstm
@@ -192,7 +250,7 @@ impl Generator {
         // [B, T-1, L]
         let step = self.head.forward(out);
         let h0_3 = h0.unsqueeze_dim::<3>(1); // [B, 1, L]
-        let (latents, velocities) = if self.residual {
+        if self.residual {
             let v = step.clamp(-self.v_clip, self.v_clip);
             if let Some(b) = bound {
                 let mut path = vec![h0_3.clamp(-b, b)];
@@ -212,21 +270,23 @@ impl Generator {
             let latents = Tensor::cat(vec![h0_3, step], 1);
             let v = latents.clone().narrow(1, 1, steps) - latents.clone().narrow(1, 0, steps);
             (latents, v)
-        };
-        let frames = steps + 1;
-        // The decoder sees every frame of every clip as one batch: [B*T, L] -> [B*T, D].
-        let flat_h = latents.clone().reshape([batch * frames, self.latent]);
+        }
+    }
+
+    /// The shared decoder over every frame of every clip as one batch.
+    ///
+    /// latents: [B, T, L], y: [B, K] -> poses [B, T, D]
+    fn decode(&self, latents: Tensor<3>, y: Tensor<2>) -> Tensor<3> {
+        let [batch, frames, _] = latents.dims();
+        let classes = y.dims()[1];
+        let flat_h = latents.reshape([batch * frames, self.latent]);
         let flat_y = y
             .unsqueeze_dim::<3>(1)
             .expand([batch, frames, classes])
             .reshape([batch * frames, classes]);
         let poses = self.decoder.forward(flat_h, flat_y);
         let pose_dim = poses.dims()[1];
-        GeneratorOutput {
-            poses: poses.reshape([batch, frames, pose_dim]),
-            latents,
-            velocities,
-        }
+        poses.reshape([batch, frames, pose_dim])
     }
 
     /// The pose-space baseline: T LSTM steps on [xi_t, y, h_0] (a zero noise step

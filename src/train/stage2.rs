@@ -118,9 +118,11 @@ impl Trainer {
         let y_fake = one_hot(&fake_labels, classes, &device);
         let y_true = one_hot(&real.labels, classes, &device);
         let h0 = self.tensor2(uniform(rng, batch * latent, -1.0, 1.0), [batch, latent]);
+        // G runs for `rollout` frames (at least the window) and is cut to the window.
+        let run = cfg.rollout.max(frames);
         let xi = self.tensor3(
-            standard_normal(rng, batch * (frames - 1) * noise),
-            [batch, frames - 1, noise],
+            standard_normal(rng, batch * (run - 1) * noise),
+            [batch, run - 1, noise],
         );
         let gumbel = self.tensor2(gumbel_noise(rng, batch * classes), [batch, classes]);
         // Drawn after the rest, and only when on, so runs without mixtures draw the
@@ -130,8 +132,8 @@ impl Trainer {
             let y = self.tensor2(mixture_labels(rng, m, classes), [m, classes]);
             let h0 = self.tensor2(uniform(rng, m * latent, -1.0, 1.0), [m, latent]);
             let xi = self.tensor3(
-                standard_normal(rng, m * (frames - 1) * noise),
-                [m, frames - 1, noise],
+                standard_normal(rng, m * (run - 1) * noise),
+                [m, run - 1, noise],
             );
             (y, h0, xi)
         });
@@ -144,6 +146,17 @@ impl Trainer {
             ),
             None => (y_fake.clone(), h0.clone(), xi.clone()),
         };
+        // Drawn last, and only for rollouts, so windows-only runs draw as before.
+        let starts: Option<Vec<usize>> = (run > frames).then(|| {
+            (0..generated)
+                .map(|_| rng.random_range(0..=run - frames))
+                .collect()
+        });
+        let generator_pass =
+            |generator: &crate::model::Generator, y, h0, xi, clips: usize| match &starts {
+                Some(s) => generator.forward_windows(y, h0, xi, &s[..clips], frames),
+                None => generator.forward(y, h0, xi),
+            };
         let x_real = real.poses.clone();
         let mut losses = Losses::default();
 
@@ -152,9 +165,13 @@ impl Trainer {
         // decoder in training (each pass updates its BatchNorm's running statistics)
         // or with mixtures (the G steps' batch is larger): those keep two passes.
         let mut first_pass = (self.decoder_frozen && mixes.is_none()).then(|| {
-            self.nets
-                .generator
-                .forward(y_gen.clone(), h0_gen.clone(), xi_gen.clone())
+            generator_pass(
+                &self.nets.generator,
+                y_gen.clone(),
+                h0_gen.clone(),
+                xi_gen.clone(),
+                generated,
+            )
         });
 
         // --- D step: real pairs -> 1, fake pairs -> 0.
@@ -163,8 +180,7 @@ impl Trainer {
                 Some(out) => out.poses.clone().detach(),
                 None => {
                     let generator = self.nets.generator.clone().no_grad();
-                    generator
-                        .forward(y_fake.clone(), h0.clone(), xi.clone())
+                    generator_pass(&generator, y_fake.clone(), h0.clone(), xi.clone(), batch)
                         .poses
                         .detach()
                 }
@@ -192,9 +208,13 @@ impl Trainer {
         for g_step in 0..cfg.g_steps.max(1) {
             // The first `batch` clips carry one-hot labels, the rest (if any) mixtures.
             let out = first_pass.take().unwrap_or_else(|| {
-                self.nets
-                    .generator
-                    .forward(y_gen.clone(), h0_gen.clone(), xi_gen.clone())
+                generator_pass(
+                    &self.nets.generator,
+                    y_gen.clone(),
+                    h0_gen.clone(),
+                    xi_gen.clone(),
+                    generated,
+                )
             });
             let one_hot_poses = out.poses.clone().narrow(0, 0, batch);
             let g_adv = bce_with_logits(discriminator.forward(one_hot_poses, y_fake.clone()), true);
