@@ -35,16 +35,25 @@ fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
 
 #[test]
 fn the_fused_path_gives_burns_numbers_on_the_shipped_model() {
-    fused_path_gives_burns_numbers("assets/hdm05.ckpt", true);
+    fused_path_gives_burns_numbers("assets/hdm05.ckpt", true, None);
+}
+
+#[test]
+fn the_fused_path_gives_burns_numbers_with_a_leaky_latent() {
+    fused_path_gives_burns_numbers("assets/hdm05.ckpt", true, Some(0.05));
 }
 
 #[test]
 fn the_fused_path_gives_burns_numbers_on_the_position_decoder() {
-    fused_path_gives_burns_numbers("assets/baselines/hdm05-positions.ckpt", false);
+    fused_path_gives_burns_numbers("assets/baselines/hdm05-positions.ckpt", false, None);
 }
 
-fn fused_path_gives_burns_numbers(name: &str, rotations: bool) {
-    let (generator, device) = shipped(name);
+/// `leak`: the model's own latent path, or this `latent_leak` in its place.
+fn fused_path_gives_burns_numbers(name: &str, rotations: bool, leak: Option<f64>) {
+    let (mut generator, device) = shipped(name);
+    if let Some(leak) = leak {
+        generator.latent_leak = leak;
+    }
     assert_eq!(generator.decoder.fk.is_some(), rotations, "{name}");
     let fast = InferenceGenerator::from_generator(&generator).expect("a latent model");
     let (classes, latent, noise) = (11, generator.latent, generator.noise);
@@ -91,8 +100,12 @@ fn fused_path_gives_burns_numbers(name: &str, rotations: bool) {
         // Float sums in another order, fused multiply-adds and a polynomial exp:
         // measured 2e-6 on poses (1e-5 on the unbounded path, whose poses reach 12)
         // in units of the data's standard deviation, and no growth over 200 frames.
+        // With a leak the shipped weights were not trained for, the unbounded case 3
+        // measured latents within 4e-7 but poses within 1.9e-4 after the decoder
+        // and kinematics: the path is what this case checks.
+        let pose_tolerance = if leak.is_some() { 1e-3 } else { 1e-4 };
         assert!(
-            dp < 1e-4 && dl < 1e-5,
+            dp < pose_tolerance && dl < 1e-5,
             "case {case}: poses {dp}, latents {dl}"
         );
     }

@@ -149,6 +149,54 @@ fn a_bounded_path_stays_in_the_box_and_matches_the_free_one_inside_it() {
     }
 }
 
+/// A leaky residual path, h_{t+1} = (1 - lambda) h_t + v_t, steps by the same v_t as
+/// eq. 3's path of the same weights, free or held in the box.
+#[test]
+fn a_leaky_latent_forgets_its_past_at_the_rate_asked() {
+    let device = inference_device();
+    let cfg = tiny_model();
+    let mut generator = cfg.init_generator(&device);
+    generator.head.weight =
+        burn::module::Param::from_tensor(generator.head.weight.val().mul_scalar(20.0));
+    let (frames, latent, leak) = (50, cfg.latent, 0.1);
+    let (y, h0, xi) = inputs(2, frames, latent, cfg.noise, 5);
+    let steps = values(
+        generator
+            .forward(y.clone(), h0.clone(), xi.clone())
+            .velocities,
+    );
+    generator.latent_leak = leak;
+    let free = generator.forward(y.clone(), h0.clone(), xi.clone());
+    let bounded = generator.forward_bounded(y, h0.clone(), xi, Some(1.0));
+    let (h, hb) = (values(free.latents), values(bounded.latents));
+    let (v, h0) = (values(free.velocities), values(h0));
+    for b in 0..2 {
+        for l in 0..latent {
+            assert_eq!(h[b * frames * latent + l], h0[b * latent + l], "h_1 is h_0");
+        }
+        for t in 0..frames - 1 {
+            for l in 0..latent {
+                let at = |t: usize| h[(b * frames + t) * latent + l];
+                let step = steps[(b * (frames - 1) + t) * latent + l];
+                let expected = (1.0 - leak as f32) * at(t) + step;
+                assert!(
+                    (at(t + 1) - expected).abs() < 1e-4,
+                    "clip {b}, frame {t}: {} against {expected}",
+                    at(t + 1)
+                );
+                // The reported velocities are the steps the path took.
+                let taken = v[(b * (frames - 1) + t) * latent + l];
+                assert!((taken - (at(t + 1) - at(t))).abs() < 1e-5);
+                let inside = (0..=t + 1).all(|s| at(s).abs() <= 1.0);
+                if inside {
+                    let bounded = hb[(b * frames + t + 1) * latent + l];
+                    assert!((bounded - at(t + 1)).abs() < 1e-4, "bounded = free inside");
+                }
+            }
+        }
+    }
+}
+
 /// Stage 2's long rollouts show C and D windows cut from longer clips: each must be
 /// exactly that stretch of the whole clip, in every representation.
 #[test]

@@ -72,6 +72,15 @@ pub struct ModelConfig {
     /// |v_t| is clipped to this (per coordinate).
     #[config(default = 1.0)]
     pub v_clip: f64,
+    /// lambda of a leaky residual latent, h_{t+1} = (1 - lambda) h_t + v_t. Not in the
+    /// paper (0, the default, is its eq. 3): with lambda = 0 the latent integrates its
+    /// steps, so steps that vary (the noise's doing) make a random walk whose spread
+    /// grows with the clip's length, and the only way G found to keep long clips in
+    /// the decoder's box was to stop moving. With lambda > 0 the path forgets its
+    /// past with a time constant of 1 / lambda frames and varying steps keep it
+    /// moving within a spread that does not grow.
+    #[config(default = 0.0)]
+    pub latent_leak: f64,
     /// true: the frame decoder outputs each joint's rotation (6-D, Zhou et al. 2019)
     /// and the root's height and travel, and forward kinematics on the data's rigid
     /// skeleton (`model::fk`) turns them into the position features everything else
@@ -140,6 +149,12 @@ impl ModelConfig {
         if !(self.v_clip.is_finite() && self.v_clip > 0.0) {
             return Err(format!("v_clip must be positive, got {}", self.v_clip));
         }
+        if !(0.0..1.0).contains(&self.latent_leak) {
+            return Err(format!(
+                "latent_leak must be in [0, 1), got {}",
+                self.latent_leak
+            ));
+        }
         if self.rotations && self.rotation_dim == 0 {
             return Err("the rotation decoder needs the data's rotation feature size".into());
         }
@@ -177,6 +192,7 @@ impl ModelConfig {
             residual: self.residual,
             pose_space: self.pose_space,
             v_clip: self.v_clip,
+            latent_leak: self.latent_leak,
         }
         .init(device)
     }

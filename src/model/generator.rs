@@ -30,6 +30,8 @@ pub struct GeneratorConfig {
     pub pose_space: bool,
     /// Clip of v_t.
     pub v_clip: f64,
+    /// lambda of h_{t+1} = (1 - lambda) h_t + v_t (0: eq. 3).
+    pub latent_leak: f64,
 }
 
 /// GSDC: [h_t, y] -> Linear -> BatchNorm -> ReLU -> Linear -> x_t, shared by all frames;
@@ -93,6 +95,9 @@ pub struct Generator {
     pub pose_space: bool,
     /// Clip of v_t.
     pub v_clip: f64,
+    /// lambda of h_{t+1} = (1 - lambda) h_t + v_t (see
+    /// [`ModelConfig::latent_leak`](super::ModelConfig)).
+    pub latent_leak: f64,
 }
 
 /// What one generator pass returns.
@@ -103,7 +108,8 @@ pub struct GeneratorOutput {
     /// Latent frames h_1..h_T [B, T, L]; the poses themselves in the pose-space
     /// baseline, which has no latent ([B, T, D]).
     pub latents: Tensor<3>,
-    /// Latent steps [B, T-1, L]: v_t (residual) or h_{t+1} - h_t (plain, pose space).
+    /// Latent steps [B, T-1, L]: v_t (residual) or h_{t+1} - h_t (plain, pose space,
+    /// a leaky or bounded residual path).
     pub velocities: Tensor<3>,
 }
 
@@ -141,6 +147,7 @@ impl GeneratorConfig {
             residual: self.residual,
             pose_space: self.pose_space,
             v_clip: self.v_clip,
+            latent_leak: self.latent_leak,
         }
     }
 }
@@ -250,26 +257,47 @@ impl Generator {
         // [B, T-1, L]
         let step = self.head.forward(out);
         let h0_3 = h0.unsqueeze_dim::<3>(1); // [B, 1, L]
+        let differences = |latents: Tensor<3>| {
+            let v = latents.clone().narrow(1, 1, steps) - latents.clone().narrow(1, 0, steps);
+            (latents, v)
+        };
         if self.residual {
             let v = step.clamp(-self.v_clip, self.v_clip);
+            let keep = 1.0 - self.latent_leak;
             if let Some(b) = bound {
                 let mut path = vec![h0_3.clamp(-b, b)];
                 for t in 0..steps {
-                    let next = (path[t].clone() + v.clone().narrow(1, t, 1)).clamp(-b, b);
+                    let next =
+                        (path[t].clone().mul_scalar(keep) + v.clone().narrow(1, t, 1)).clamp(-b, b);
                     path.push(next);
                 }
-                let latents = Tensor::cat(path, 1);
-                let v = latents.clone().narrow(1, 1, steps) - latents.clone().narrow(1, 0, steps);
-                (latents, v)
+                differences(Tensor::cat(path, 1))
+            } else if self.latent_leak > 0.0 {
+                // h_t = keep^t h_0 + sum_{s<t} keep^(t-1-s) v_s: one product with a
+                // lower-triangular [T-1, T-1] matrix of powers.
+                let device = v.device();
+                let powers: Vec<f32> = (0..=steps).map(|n| keep.powi(n as i32) as f32).collect();
+                let mut decay = vec![0.0f32; steps * steps];
+                for i in 0..steps {
+                    for s in 0..=i {
+                        decay[i * steps + s] = powers[i - s];
+                    }
+                }
+                let decay = Tensor::<2>::from_data(TensorData::new(decay, [steps, steps]), &device)
+                    .unsqueeze_dim::<3>(0)
+                    .expand([batch, steps, steps]);
+                let start =
+                    Tensor::<1>::from_data(TensorData::new(powers[1..].to_vec(), [steps]), &device)
+                        .reshape([1, steps, 1]);
+                let path = decay.matmul(v) + h0_3.clone() * start;
+                differences(Tensor::cat(vec![h0_3, path], 1))
             } else {
                 // h_{t+1} = h_t + v_t, i.e. h_0 plus the running sum of the steps.
                 let path = h0_3.clone() + v.clone().cumsum(1);
                 (Tensor::cat(vec![h0_3, path], 1), v)
             }
         } else {
-            let latents = Tensor::cat(vec![h0_3, step], 1);
-            let v = latents.clone().narrow(1, 1, steps) - latents.clone().narrow(1, 0, steps);
-            (latents, v)
+            differences(Tensor::cat(vec![h0_3, step], 1))
         }
     }
 

@@ -72,6 +72,8 @@ pub struct InferenceGenerator {
     decoder_dim: usize,
     residual: bool,
     v_clip: f32,
+    /// 1 - lambda of the leaky residual path (1 for eq. 3).
+    keep: f32,
     /// The LSTM's weights, gathered for the recurrence (see [`GateWeights`]).
     lstm: GateWeights,
     /// o_t -> v_t (or h_{t+1}): [H, L] row-major, and its bias.
@@ -155,6 +157,7 @@ impl InferenceGenerator {
             decoder_dim,
             residual: generator.residual,
             v_clip: generator.v_clip as f32,
+            keep: (1.0 - generator.latent_leak) as f32,
             lstm,
             head: head.weight,
             head_bias: head.bias,
@@ -255,7 +258,7 @@ impl InferenceGenerator {
             for k in 0..l {
                 let next = if self.residual {
                     let v = step[k].clamp(-self.v_clip, self.v_clip);
-                    clamp(latents[previous + k] + v)
+                    clamp(self.keep * latents[previous + k] + v)
                 } else {
                     step[k]
                 };
