@@ -39,8 +39,8 @@ fn the_fused_path_gives_burns_numbers_on_the_shipped_model() {
 }
 
 #[test]
-fn the_fused_path_gives_burns_numbers_with_a_leaky_latent() {
-    fused_path_gives_burns_numbers("assets/hdm05.ckpt", true, Some(0.05));
+fn the_fused_path_gives_burns_numbers_with_another_leak() {
+    fused_path_gives_burns_numbers("assets/hdm05.ckpt", true, Some(0.1));
 }
 
 #[test]
@@ -48,7 +48,8 @@ fn the_fused_path_gives_burns_numbers_on_the_position_decoder() {
     fused_path_gives_burns_numbers("assets/baselines/hdm05-positions.ckpt", false, None);
 }
 
-/// `leak`: the model's own latent path, or this `latent_leak` in its place.
+/// `leak`: the model's own latent path (the shipped one's leaky since session 9), or
+/// this `latent_leak` in its place.
 fn fused_path_gives_burns_numbers(name: &str, rotations: bool, leak: Option<f64>) {
     let (mut generator, device) = shipped(name);
     if let Some(leak) = leak {
@@ -100,7 +101,7 @@ fn fused_path_gives_burns_numbers(name: &str, rotations: bool, leak: Option<f64>
         // Float sums in another order, fused multiply-adds and a polynomial exp:
         // measured 2e-6 on poses (1e-5 on the unbounded path, whose poses reach 12)
         // in units of the data's standard deviation, and no growth over 200 frames.
-        // With a leak the shipped weights were not trained for, the unbounded case 3
+        // With a leak the weights were not trained for, the unbounded case 3 once
         // measured latents within 4e-7 but poses within 1.9e-4 after the decoder
         // and kinematics: the path is what this case checks.
         let pose_tolerance = if leak.is_some() { 1e-3 } else { 1e-4 };

@@ -7,7 +7,10 @@
 //! iteration: one D update, then `g_steps` updates of G and C on the same noise,
 //! Adam(beta 0.5, 0.9). With `mix_clips` > 0, G also makes that many clips from
 //! two-class mixtures each step, held only to a constant C's reading of the mixture and
-//! to the smoothness and box terms (see `TrainConfig::mix_clips`).
+//! to the smoothness and box terms (see `TrainConfig::mix_clips`). With `rollout`
+//! longer than the window, G runs that many frames and every clip is cut to one
+//! window at a random start before C, D and the terms see it (see
+//! `TrainConfig::rollout`).
 //!
 //! The draw y~ ~ C(x) is one-hot, as eq. 5 has it, through the straight-through
 //! Gumbel-softmax trick: D sees a one-hot label, C gets the gradient of the softmax.
