@@ -160,6 +160,16 @@ impl Trainer {
                 Some(s) => generator.forward_windows(y, h0, xi, &s[..clips], frames),
                 None => generator.forward(y, h0, xi),
             };
+        // Every clip G makes this iteration: one-hot ones first, then any mixtures.
+        let all_clips = |generator: &crate::model::Generator| {
+            generator_pass(
+                generator,
+                y_gen.clone(),
+                h0_gen.clone(),
+                xi_gen.clone(),
+                generated,
+            )
+        };
         let x_real = real.poses.clone();
         let mut losses = Losses::default();
 
@@ -167,15 +177,8 @@ impl Trainer {
         // those of the first G step, and one tracked pass serves both. Not with a
         // decoder in training (each pass updates its BatchNorm's running statistics)
         // or with mixtures (the G steps' batch is larger): those keep two passes.
-        let mut first_pass = (self.decoder_frozen && mixes.is_none()).then(|| {
-            generator_pass(
-                &self.nets.generator,
-                y_gen.clone(),
-                h0_gen.clone(),
-                xi_gen.clone(),
-                generated,
-            )
-        });
+        let mut first_pass =
+            (self.decoder_frozen && mixes.is_none()).then(|| all_clips(&self.nets.generator));
 
         // --- D step: real pairs -> 1, fake pairs -> 0.
         {
@@ -210,15 +213,9 @@ impl Trainer {
         let discriminator = self.nets.discriminator.clone().no_grad();
         for g_step in 0..cfg.g_steps.max(1) {
             // The first `batch` clips carry one-hot labels, the rest (if any) mixtures.
-            let out = first_pass.take().unwrap_or_else(|| {
-                generator_pass(
-                    &self.nets.generator,
-                    y_gen.clone(),
-                    h0_gen.clone(),
-                    xi_gen.clone(),
-                    generated,
-                )
-            });
+            let out = first_pass
+                .take()
+                .unwrap_or_else(|| all_clips(&self.nets.generator));
             let one_hot_poses = out.poses.clone().narrow(0, 0, batch);
             let g_adv = bce_with_logits(discriminator.forward(one_hot_poses, y_fake.clone()), true);
 
