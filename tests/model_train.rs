@@ -316,3 +316,33 @@ fn the_mixture_term_moves_the_generator_and_leaves_the_classifier_alone() {
     assert!(c_off == c_on, "the mixture term reached C");
     assert!(g_off != g_on, "the mixture term did not reach G");
 }
+
+/// The acceleration term does what it is for: from the same start and the same
+/// draws, a run that weighs it heavily ends with clips that accelerate less. On the
+/// pose-space path, whose untrained LSTM turns fresh noise at every frame into
+/// jitter (the latent path starts out all but still).
+#[test]
+fn the_acceleration_term_quiets_the_clips() {
+    let data = synthetic_set(3);
+    let final_accel = |weight: f64| {
+        let config = tiny_train()
+            .with_stage2_lr(2e-3)
+            .with_pose_accel_weight(weight);
+        let model = tiny_model().with_pose_space(true);
+        let mut trainer = Trainer::new(model, config, &training_device()).unwrap();
+        let mut rng = seeded_rng(4);
+        let mut last = None;
+        for _ in 0..15 {
+            last = Some(trainer.stage2_iteration(&data, &mut rng).unwrap());
+        }
+        last.unwrap()
+            .get("pose_accel")
+            .expect("pose_accel is logged")
+    };
+    let (off, on) = (final_accel(0.0), final_accel(10.0));
+    assert!(off.is_finite() && off > 0.0, "{off}");
+    assert!(
+        on < 0.5 * off,
+        "acceleration {on} with the term vs {off} without"
+    );
+}

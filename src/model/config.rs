@@ -305,6 +305,14 @@ pub struct TrainConfig {
     /// sigma_2 of eq. 4: weight of sum_t ||x_{t+1} - x_t||^2.
     #[config(default = 1e-4)]
     pub pose_smooth_weight: f64,
+    /// Weight of sum_t ||x_{t+1} - 2 x_t + x_{t-1}||^2 (per clip, averaged over the
+    /// batch): the poses' acceleration. Not in the paper (0 turns it off). Eq. 4's
+    /// sigma_2 term weighs every frequency of the motion by its square and this one by
+    /// its fourth power, so it quiets frame-to-frame jitter while slowing the motion
+    /// itself far less: on HDM05's validation split, 10-second clips at sigma_2 = 1e-2
+    /// still shook (acceleration 1.6-2.9x real's), and sigma_2 = 1e-1 slowed them.
+    #[config(default = 0.0)]
+    pub pose_accel_weight: f64,
     /// sigma_1 of eq. 4: weight of sum_t ||h_{t+1} - h_t||^2 (per clip, averaged over
     /// the batch; the authors' code sums over the batch, see `train::stage2`).
     #[config(default = 0.1)]

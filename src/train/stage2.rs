@@ -94,7 +94,7 @@ impl Trainer {
     /// One stage-2 iteration on a batch of real windows [B, T, D] (T >= 2); the fake
     /// clips have the same B and T. Losses: `d` (D's loss), and of the last G step
     /// `g_adv`, `c_adv` (C's adversarial term, 0 with true-label pairing),
-    /// `pose_smooth`, `latent_smooth`, `latent_box`, `cycle`, `g_total`, `mix_cycle` (with
+    /// `pose_smooth`, `pose_accel`, `latent_smooth`, `latent_box`, `cycle`, `g_total`, `mix_cycle` (with
     /// `mix_clips` > 0: a constant C's cross-entropy against the mixtures' soft labels); and
     /// `c_acc`, C's accuracy on the real batch (a metric, not a loss). The smoothness
     /// and box terms average over every generated clip, mixtures included.
@@ -237,7 +237,13 @@ impl Trainer {
             // poses came apart; the box term below keeps it in.
             let steps = frames - 1;
             let dx = out.poses.clone().narrow(1, 1, steps) - out.poses.clone().narrow(1, 0, steps);
-            let pose_smooth = dx.square().sum().div_scalar(generated as f64);
+            let pose_smooth = dx.clone().square().sum().div_scalar(generated as f64);
+            let pose_accel = if steps >= 2 {
+                let ddx = dx.clone().narrow(1, 1, steps - 1) - dx.narrow(1, 0, steps - 1);
+                ddx.square().sum().div_scalar(generated as f64)
+            } else {
+                Tensor::zeros([1], &device) // a 2-frame window has no acceleration
+            };
             let latent_smooth = out.velocities.square().sum().div_scalar(generated as f64);
             let latent_box = if self.model.pose_space {
                 Tensor::zeros([1], &device) // no latent to keep in a box
@@ -269,6 +275,7 @@ impl Trainer {
             let total = g_adv.clone()
                 + c_adv.clone()
                 + pose_smooth.clone().mul_scalar(cfg.pose_smooth_weight)
+                + pose_accel.clone().mul_scalar(cfg.pose_accel_weight)
                 + latent_smooth.clone().mul_scalar(cfg.latent_smooth_weight)
                 + latent_box.clone().mul_scalar(cfg.latent_box_weight)
                 + cycle.clone().mul_scalar(cfg.cycle_weight)
@@ -287,6 +294,7 @@ impl Trainer {
                 losses.push("g_adv", g_adv);
                 losses.push("c_adv", c_adv);
                 losses.push("pose_smooth", pose_smooth);
+                losses.push("pose_accel", pose_accel);
                 losses.push("latent_smooth", latent_smooth);
                 losses.push("latent_box", latent_box);
                 losses.push("cycle", cycle);
