@@ -95,6 +95,9 @@ enum Command {
         /// The data set the model was trained on (its test split is used).
         #[arg(long)]
         data: PathBuf,
+        /// Take id held out for test in flat take folders.
+        #[arg(long, default_value = "005")]
+        test_take: String,
         #[arg(long)]
         out: PathBuf,
         /// At most this many clips per class.
@@ -221,6 +224,7 @@ fn run(cli: Cli) -> Result<()> {
             model,
             baseline,
             data,
+            test_take,
             out,
             samples,
             seed,
@@ -232,6 +236,7 @@ fn run(cli: Cli) -> Result<()> {
             let request = motion_studio::eval::protocol::EvalRequest {
                 models,
                 data,
+                test_take,
                 out: out.clone(),
                 samples,
                 seed,

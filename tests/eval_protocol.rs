@@ -71,6 +71,7 @@ fn eval_writes_report_json_md_and_plots_with_the_real_floor() {
     let request = EvalRequest {
         models: vec![model, baseline, rotations, actor],
         data: common::hdm05(),
+        test_take: "005".into(),
         out: out.clone(),
         samples: 12,
         seed: 1,
@@ -198,6 +199,7 @@ fn eval_on_another_data_set_names_both_class_lists() {
     let request = EvalRequest {
         models: vec![model],
         data: common::bandai2(),
+        test_take: "005".into(),
         out: dir.path().join("eval"),
         samples: 4,
         seed: 0,

@@ -35,6 +35,9 @@ pub struct EvalRequest {
     /// The model first, then baselines.
     pub models: Vec<PathBuf>,
     pub data: PathBuf,
+    /// The take held out for test in flat take folders (Bandai's `005`; a validation
+    /// split of the other takes holds out `004`). Split folders ignore it.
+    pub test_take: String,
     pub out: PathBuf,
     /// At most this many clips per class.
     pub samples: usize,
@@ -86,6 +89,7 @@ pub fn run(request: &EvalRequest, progress: &mut dyn FnMut(&str)) -> Result<Repo
     let (candidates, info, frames) = candidate::load(&request.models)?;
     let config = DataConfig {
         fps: info.fps,
+        test_take: request.test_take.clone(),
         ..DataConfig::default()
     };
     let ds = Dataset::load(&request.data, &config).map_err(|e| e.to_string())?;
