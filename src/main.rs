@@ -95,9 +95,10 @@ enum Command {
         /// The data set the model was trained on (its test split is used).
         #[arg(long)]
         data: PathBuf,
-        /// Take id held out for test in flat take folders.
-        #[arg(long, default_value = "005")]
-        test_take: String,
+        /// Take id held out for test in flat take folders [default: the one the
+        /// model's run held out, 005 for older checkpoints].
+        #[arg(long)]
+        test_take: Option<String>,
         #[arg(long)]
         out: PathBuf,
         /// At most this many clips per class.

@@ -71,7 +71,7 @@ fn eval_writes_report_json_md_and_plots_with_the_real_floor() {
     let request = EvalRequest {
         models: vec![model, baseline, rotations, actor],
         data: common::hdm05(),
-        test_take: "005".into(),
+        test_take: None,
         out: out.clone(),
         samples: 12,
         seed: 1,
@@ -199,7 +199,7 @@ fn eval_on_another_data_set_names_both_class_lists() {
     let request = EvalRequest {
         models: vec![model],
         data: common::bandai2(),
-        test_take: "005".into(),
+        test_take: None,
         out: dir.path().join("eval"),
         samples: 4,
         seed: 0,
@@ -212,4 +212,56 @@ fn eval_on_another_data_set_names_both_class_lists() {
         "unclear error: {err}"
     );
     assert!(!dir.path().join("eval/report.json").exists());
+}
+
+/// A run trained holding out another take (a validation split of Bandai's takes)
+/// records it, and `eval` scores the model on that take unless told another.
+#[test]
+fn eval_holds_out_the_take_the_run_held_out() {
+    use motion_studio::checkpoint::Checkpoint;
+    use motion_studio::eval::protocol::data_config;
+    use motion_studio::train::session::{self, Control, TrainRequest};
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("take4.toml");
+    let tiny = std::fs::read_to_string(common::fixture("tiny_train.toml")).unwrap();
+    std::fs::write(&config, format!("{tiny}\n[data]\ntest_take = \"004\"\n")).unwrap();
+    let request = TrainRequest {
+        data: common::bandai2(),
+        out: dir.path().join("run"),
+        config: Some(config),
+        steps: Some(2),
+        seed: Some(3),
+        resume: false,
+    };
+    let ckpt = session::run(&request, &Control::default(), &mut |_| {}).unwrap();
+    let info = Checkpoint::read(&ckpt).unwrap().header.data;
+    assert_eq!(info.test_take.as_deref(), Some("004"));
+
+    let mut eval = EvalRequest {
+        models: vec![ckpt],
+        data: common::bandai2(),
+        test_take: None,
+        out: dir.path().join("eval"),
+        samples: 4,
+        seed: 0,
+        repeats: 1,
+        recogniser_steps: 1,
+    };
+    let held_out = |c: &DataConfig| {
+        let ds = Dataset::load(&common::bandai2(), c).unwrap();
+        let test = ds.samples.iter().filter(|s| s.split == Split::Test);
+        test.map(|s| s.source.clone()).collect::<Vec<_>>()
+    };
+    let recorded = held_out(&data_config(&eval, &info));
+    assert!(!recorded.is_empty());
+    assert!(
+        (recorded.iter()).all(|p| p.to_string_lossy().ends_with("_004.bvh")),
+        "{recorded:?}"
+    );
+    eval.test_take = Some("005".into());
+    let told = held_out(&data_config(&eval, &info));
+    assert!(
+        told.iter()
+            .all(|p| p.to_string_lossy().ends_with("_005.bvh"))
+    );
 }

@@ -46,6 +46,11 @@ pub struct DataInfo {
     /// studio's Train tab starts there when it exists); absent in older checkpoints.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub source: Option<String>,
+    /// The take the run held out for test in a flat take folder (Bandai's `005`, or
+    /// `004` for a validation split), so that `eval` scores the model on it; absent
+    /// in older checkpoints (which held out `005`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub test_take: Option<String>,
 }
 
 impl DataInfo {

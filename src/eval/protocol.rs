@@ -35,9 +35,10 @@ pub struct EvalRequest {
     /// The model first, then baselines.
     pub models: Vec<PathBuf>,
     pub data: PathBuf,
-    /// The take held out for test in flat take folders (Bandai's `005`; a validation
-    /// split of the other takes holds out `004`). Split folders ignore it.
-    pub test_take: String,
+    /// The take held out for test in flat take folders; `None`: the one the model's
+    /// run held out (`005` for checkpoints that predate the record). Split folders
+    /// ignore it.
+    pub test_take: Option<String>,
     pub out: PathBuf,
     /// At most this many clips per class.
     pub samples: usize,
@@ -78,6 +79,18 @@ impl Context<'_> {
     }
 }
 
+/// How `run` reads the data set for a model trained with `info`: at the model's rate,
+/// holding out the request's take, else the one the model's run held out.
+pub fn data_config(request: &EvalRequest, info: &DataInfo) -> DataConfig {
+    DataConfig {
+        fps: info.fps,
+        test_take: (request.test_take.clone())
+            .or_else(|| info.test_take.clone())
+            .unwrap_or_else(|| DataConfig::default().test_take),
+        ..DataConfig::default()
+    }
+}
+
 /// Runs the evaluation and writes `report.json`, `report.md` and the plots to `out`.
 pub fn run(request: &EvalRequest, progress: &mut dyn FnMut(&str)) -> Result<Report, String> {
     if request.samples < 2 {
@@ -87,11 +100,7 @@ pub fn run(request: &EvalRequest, progress: &mut dyn FnMut(&str)) -> Result<Repo
         ));
     }
     let (candidates, info, frames) = candidate::load(&request.models)?;
-    let config = DataConfig {
-        fps: info.fps,
-        test_take: request.test_take.clone(),
-        ..DataConfig::default()
-    };
+    let config = data_config(request, &info);
     let ds = Dataset::load(&request.data, &config).map_err(|e| e.to_string())?;
     if ds.classes != info.class_names || ds.dim() != info.dim {
         return Err(format!(

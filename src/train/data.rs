@@ -142,6 +142,7 @@ impl TrainingSet {
                 rest_offsets: Vec::new(),
                 rotations: None,
                 source: None,
+                test_take: None,
             },
         };
         set.validate()?;

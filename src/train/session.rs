@@ -156,6 +156,7 @@ pub fn run(
     let ds = Dataset::load(&request.data, &config.data).map_err(|e| e.to_string())?;
     let mut set = TrainingSet::from_dataset(&ds, config.train.window).map_err(|e| e.to_string())?;
     set.info.source = Some(request.data.display().to_string());
+    set.info.test_take = Some(config.data.test_take.clone());
     let mut model = config.model_config(set.classes(), set.dim())?;
     if model.actor && config.train.stage1_steps > 0 {
         return Err("ACTOR trains in one stage: set [train] stage1_steps = 0".into());
