@@ -94,8 +94,9 @@ impl Trainer {
     /// One stage-2 iteration on a batch of real windows [B, T, D] (T >= 2); the fake
     /// clips have the same B and T. Losses: `d` (D's loss), and of the last G step
     /// `g_adv`, `c_adv` (C's adversarial term, 0 with true-label pairing),
-    /// `pose_smooth`, `pose_accel`, `latent_smooth`, `latent_box`, `cycle`, `g_total`, `mix_cycle` (with
-    /// `mix_clips` > 0: a constant C's cross-entropy against the mixtures' soft labels); and
+    /// `pose_smooth`, `pose_accel`, `latent_smooth`, `latent_box`, `cycle`, `g_total`,
+    /// `mix_cycle` (with `mix_clips` > 0: a constant C's cross-entropy against the
+    /// mixtures' soft labels); and
     /// `c_acc`, C's accuracy on the real batch (a metric, not a loss). The smoothness
     /// and box terms average over every generated clip, mixtures included.
     pub fn stage2_step(&mut self, real: &Batch, rng: &mut SeededRng) -> Result<Losses, ModelError> {
