@@ -196,16 +196,7 @@ fn eval_writes_report_json_md_and_plots_with_the_real_floor() {
 fn eval_on_another_data_set_names_both_class_lists() {
     let dir = tempfile::tempdir().unwrap();
     let model = common::train_tiny(&dir.path().join("run"), Some(2));
-    let request = EvalRequest {
-        models: vec![model],
-        data: common::bandai2(),
-        test_take: None,
-        out: dir.path().join("eval"),
-        samples: 4,
-        seed: 0,
-        repeats: 1,
-        recogniser_steps: 1,
-    };
+    let request = quick_bandai_request(model, dir.path());
     let err = run(&request, &mut |_| {}).unwrap_err();
     assert!(
         err.contains("bandai2") && err.contains("squat"),
@@ -214,39 +205,36 @@ fn eval_on_another_data_set_names_both_class_lists() {
     assert!(!dir.path().join("eval/report.json").exists());
 }
 
+/// The smallest evaluation of `model` on Bandai, writing under `dir`.
+fn quick_bandai_request(model: std::path::PathBuf, dir: &std::path::Path) -> EvalRequest {
+    EvalRequest {
+        models: vec![model],
+        data: common::bandai2(),
+        test_take: None,
+        out: dir.join("eval"),
+        samples: 4,
+        seed: 0,
+        repeats: 1,
+        recogniser_steps: 1,
+    }
+}
+
 /// A run trained holding out another take (a validation split of Bandai's takes)
 /// records it, and `eval` scores the model on that take unless told another.
 #[test]
 fn eval_holds_out_the_take_the_run_held_out() {
     use motion_studio::checkpoint::Checkpoint;
     use motion_studio::eval::protocol::data_config;
-    use motion_studio::train::session::{self, Control, TrainRequest};
     let dir = tempfile::tempdir().unwrap();
     let config = dir.path().join("take4.toml");
     let tiny = std::fs::read_to_string(common::fixture("tiny_train.toml")).unwrap();
     std::fs::write(&config, format!("{tiny}\n[data]\ntest_take = \"004\"\n")).unwrap();
-    let request = TrainRequest {
-        data: common::bandai2(),
-        out: dir.path().join("run"),
-        config: Some(config),
-        steps: Some(2),
-        seed: Some(3),
-        resume: false,
-    };
-    let ckpt = session::run(&request, &Control::default(), &mut |_| {}).unwrap();
+    let run_dir = dir.path().join("run");
+    let ckpt = common::train_tiny_on(&common::bandai2(), &run_dir, Some(2), &config);
     let info = Checkpoint::read(&ckpt).unwrap().header.data;
     assert_eq!(info.test_take.as_deref(), Some("004"));
 
-    let mut eval = EvalRequest {
-        models: vec![ckpt],
-        data: common::bandai2(),
-        test_take: None,
-        out: dir.path().join("eval"),
-        samples: 4,
-        seed: 0,
-        repeats: 1,
-        recogniser_steps: 1,
-    };
+    let mut eval = quick_bandai_request(ckpt, dir.path());
     let held_out = |c: &DataConfig| {
         let ds = Dataset::load(&common::bandai2(), c).unwrap();
         let test = ds.samples.iter().filter(|s| s.split == Split::Test);

@@ -54,11 +54,22 @@ pub fn train_tiny(out: &std::path::Path, steps: Option<usize>) -> PathBuf {
 
 /// [`train_tiny`] with another config of `tests/fixtures`.
 pub fn train_tiny_with(out: &std::path::Path, steps: Option<usize>, config: &str) -> PathBuf {
+    train_tiny_on(&hdm05(), out, steps, &fixture(config))
+}
+
+/// Trains the model of `config` (any path) on `data` into `out`, seed 3, and returns
+/// its checkpoint.
+pub fn train_tiny_on(
+    data: &std::path::Path,
+    out: &std::path::Path,
+    steps: Option<usize>,
+    config: &std::path::Path,
+) -> PathBuf {
     use motion_studio::train::session::{self, Control, TrainRequest};
     let request = TrainRequest {
-        data: hdm05(),
+        data: data.to_path_buf(),
         out: out.to_path_buf(),
-        config: Some(fixture(config)),
+        config: Some(config.to_path_buf()),
         steps,
         seed: Some(3),
         resume: false,
