@@ -1,6 +1,8 @@
 //! Forward kinematics of the rotation decoder (src/model/fk.rs): the fused CPU op
 //! gives the outputs and gradients of the same kinematics in burn's own ops, on the
-//! real rig and statistics of HDM05, with and without autodiff.
+//! real rig and statistics of HDM05, with and without autodiff; and the term that
+//! keeps the decoder's 6-D output near orthonormal is 0 on real rotations and trains
+//! the decoder towards them.
 
 mod common;
 
@@ -10,7 +12,8 @@ use motion_studio::device::{inference_device, training_device};
 use motion_studio::model::{ModelConfig, PoseFk};
 use motion_studio::train::TrainingSet;
 
-fn hdm05_fk() -> PoseFk {
+/// HDM05's train set and a rotation model of its size (untrained sizes left default).
+fn hdm05() -> (TrainingSet, ModelConfig) {
     let config = DataConfig {
         fps: 15.0,
         ..DataConfig::default()
@@ -19,6 +22,11 @@ fn hdm05_fk() -> PoseFk {
     let set = TrainingSet::from_dataset(&ds, 16).unwrap();
     let mut model = ModelConfig::new(set.classes(), set.dim()).with_rotations(true);
     model.rotation_dim = ds.rig.dim();
+    (set, model)
+}
+
+fn hdm05_fk() -> PoseFk {
+    let (set, model) = hdm05();
     set.info
         .pose_fk(&model)
         .unwrap()
@@ -81,4 +89,65 @@ fn the_fused_kinematics_match_burns_ops_in_values_and_gradients() {
         err <= 1e-4 * scale.max(1.0),
         "gradients differ by {err} (largest {scale})"
     );
+}
+
+#[test]
+fn the_orthonormality_term_is_zero_on_real_rotations_and_grows_off_them() {
+    let (set, model) = hdm05();
+    let fk = set.info.pose_fk(&model).unwrap().unwrap();
+    let dim = fk.rotation_dim();
+    let frames = 20;
+    let real = set.clips[0].rotations[..frames * dim].to_vec();
+    let device = inference_device();
+    let score = |v: &[f32]| {
+        let t = Tensor::<2>::from_data(TensorData::new(v.to_vec(), [frames, dim]), &device);
+        fk.orthonormality(t).into_scalar::<f32>()
+    };
+    let on_real = score(&real);
+    assert!(on_real < 1e-6, "real rotations score {on_real}");
+    // The root's first column shrunk to a tenth: the shape a decoder flips a limb at.
+    let mut raw = real.clone();
+    fk.rotation.denormalise(&mut raw);
+    for frame in raw.chunks_exact_mut(dim) {
+        for v in &mut frame[3..6] {
+            *v *= 0.1;
+        }
+    }
+    fk.rotation.normalise(&mut raw);
+    let shrunk = score(&raw);
+    assert!(shrunk > 0.01, "a shrunk column scores {shrunk}");
+}
+
+#[test]
+fn stage_one_with_the_orthonormality_term_learns_nearer_orthonormal_rotations() {
+    use motion_studio::model::TrainConfig;
+    use motion_studio::rng::seeded_rng;
+    use motion_studio::train::Trainer;
+    let (set, model) = hdm05();
+    let model = (model.with_latent(4))
+        .with_noise(8)
+        .with_decoder_hidden(32)
+        .with_critic_hidden(32);
+    let device = training_device();
+    let final_norm = |weight: f64| {
+        let config = (TrainConfig::new().with_seed(7))
+            .with_stage1_batch(32)
+            .with_critic_steps(1)
+            .with_stage1_lr(1e-3)
+            .with_rotation_norm_weight(weight);
+        let trainer = Trainer::new(model.clone(), config, &device).unwrap();
+        let mut trainer = trainer.on_data(&set.info).unwrap();
+        let mut rng = seeded_rng(3);
+        let mut last = None;
+        for _ in 0..40 {
+            last = Some(trainer.stage1_iteration(&set, &mut rng).unwrap());
+        }
+        last.unwrap()
+            .get("rotation_norm")
+            .expect("rotation_norm is logged")
+    };
+    let (off, on) = (final_norm(0.0), final_norm(10.0));
+    assert!(off.is_finite() && off > 0.0, "{off}");
+    eprintln!("rotation_norm after 40 steps: {on} with the term, {off} without");
+    assert!(on < 0.5 * off, "{on} with the term vs {off} without");
 }

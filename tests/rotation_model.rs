@@ -127,6 +127,18 @@ fn body_parts_take_their_rotations_from_their_own_mixture() {
     let dim = rig.dim();
     let rotations = |o: &motion_studio::sample::SampleOutput| o.rotations.clone().unwrap();
     let (m, w, v) = (rotations(&mixed), rotations(&walking), rotations(&waving));
+    let arm = |j: usize| of_joint[j] == BodyPart::RightArm;
+    let shoulder = (0..rig.len()).find(|&j| arm(j)).expect("a right arm");
+    assert!(!arm(rig.parents[shoulder] as usize) && of_joint.contains(&BodyPart::Legs));
+    let n = rig.len();
+    let (mut rot, mut pos) = (vec![glam::Mat3::IDENTITY; n], vec![glam::Vec3::ZERO; n]);
+    let mut arm_of = |frame: &[f32]| {
+        rig.pose(frame, &mut rot, &mut pos);
+        (0..n)
+            .filter(|&j| arm(j))
+            .map(|j| pos[j] - pos[shoulder])
+            .collect::<Vec<_>>()
+    };
     for f in 0..90 {
         let frame = |r: &[f32]| r[f * dim..(f + 1) * dim].to_vec();
         let (m, w, v) = (frame(&m), frame(&w), frame(&v));
@@ -134,15 +146,26 @@ fn body_parts_take_their_rotations_from_their_own_mixture() {
         for (j, part) in of_joint.iter().enumerate() {
             let block = ROOT_VALUES + 6 * j..ROOT_VALUES + 6 * j + 6;
             let source = if *part == BodyPart::RightArm { &v } else { &w };
-            assert_eq!(
-                m[block.clone()],
-                source[block],
-                "{} follows {part}'s clip",
-                rig.names[j]
+            if j != shoulder {
+                assert_eq!(
+                    m[block.clone()],
+                    source[block],
+                    "{} follows {part}'s clip",
+                    rig.names[j]
+                );
+            }
+        }
+        // The arm moves as in the waving clip, relative to the way the body faces: the
+        // same heights above the shoulder, the same reach over the ground.
+        for (mixed, waving) in arm_of(&m).into_iter().zip(arm_of(&v)) {
+            let ground = |v: glam::Vec3| v.x.hypot(v.z);
+            assert!(
+                (mixed.y - waving.y).abs() < 1e-4,
+                "frame {f}: {mixed} vs {waving}"
             );
+            assert!((ground(mixed) - ground(waving)).abs() < 1e-4, "frame {f}");
         }
     }
-    assert!(of_joint.contains(&BodyPart::RightArm) && of_joint.contains(&BodyPart::Legs));
     // Put together by forward kinematics: the positions are the rig's.
     assert_eq!(mixed.features, rig.position_features(&m));
     // The clip JSON says which part did what.

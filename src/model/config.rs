@@ -299,6 +299,13 @@ pub struct TrainConfig {
     /// Gradient-penalty weight lambda.
     #[config(default = 10.0)]
     pub gp_lambda: f64,
+    /// Weight in stage 1 of the decoder's distance from orthonormal rotations
+    /// (`PoseFk::orthonormality`, logged as `rotation_norm`), rotation decoders only.
+    /// Not in the paper (0 turns it off): positions see only the directions Gram-Schmidt
+    /// makes of the 6-D output, so nothing else keeps the decoder away from outputs
+    /// where those directions turn fast, and limbs flipped between frames.
+    #[config(default = 0.0)]
+    pub rotation_norm_weight: f64,
     /// Generator steps per discriminator step in stage 2 (same noise).
     #[config(default = 2)]
     pub g_steps: usize,

@@ -90,6 +90,43 @@ impl PoseFk {
         }
     }
 
+    /// How far the decoder's rotations are from rotations before Gram-Schmidt makes
+    /// them so: `||M^T M - I||^2` of each joint's two un-normalised 6-D columns
+    /// `M = [a b]`, averaged over frames and the joints whose rotation moves a kept
+    /// joint (the root and every joint with children). Every real frame scores 0.
+    /// Where a column shrinks towards zero, or the two turn parallel, Gram-Schmidt's
+    /// output turns fast for a small change of input: a decoder that passes there
+    /// flips a limb between two frames (seen in HDM05's shipped model: a forearm
+    /// turning 120 degrees in one frame at 30 fps where its first column was 0.09 long).
+    ///
+    /// r: [N, 3 + 6R] -> [1]
+    pub fn orthonormality(&self, r: Tensor<2>) -> Tensor<1> {
+        let device = r.device();
+        let [n, _] = r.dims();
+        let joints = self.rig.len();
+        let row = |v: &[f32]| {
+            Tensor::<1>::from_data(TensorData::new(v.to_vec(), [v.len()]), &device)
+                .unsqueeze_dim::<2>(0)
+        };
+        let raw = r * row(&self.rotation.std) + row(&self.rotation.mean);
+        let six = raw
+            .narrow(1, ROOT_VALUES, 6 * joints)
+            .reshape([n, joints, 2, 3]); // [N, R, column, xyz]
+        let a = six.clone().narrow(2, 0, 1);
+        let b = six.narrow(2, 1, 1);
+        let aa = (a.clone() * a.clone()).sum_dim(3) - 1.0; // [N, R, 1, 1]
+        let bb = (b.clone() * b.clone()).sum_dim(3) - 1.0;
+        let ab = (a * b).sum_dim(3);
+        let error = aa.square() + bb.square() + ab.square().mul_scalar(2.0);
+        let used: Vec<f32> = (0..joints)
+            .map(|j| f32::from(j == 0 || self.has_children[j]))
+            .collect();
+        let count = used.iter().sum::<f32>().max(1.0) as f64;
+        let mask = Tensor::<1>::from_data(TensorData::new(used, [joints]), &device)
+            .reshape([1, joints, 1, 1]);
+        (error * mask).sum().div_scalar(n as f64 * count)
+    }
+
     /// [`forward`](Self::forward) in burn's own ops, for any backend.
     ///
     /// r: [N, 3 + 6R] -> [N, 3J]

@@ -66,12 +66,20 @@ impl FrameDecoder {
 
     /// h: [N, L], y: [N, K] -> poses [N, D]
     pub fn forward(&self, h: Tensor<2>, y: Tensor<2>) -> Tensor<2> {
-        let x = self.fc1.forward(Tensor::cat(vec![h, y], 1));
-        let out = self.fc2.forward(self.act.forward(self.norm.forward(x)));
+        let out = self.forward_features(h, y);
         match &self.fk {
             Some(fk) => fk.forward(out),
             None => out,
         }
+    }
+
+    /// The last layer's output, before any forward kinematics: the rotation features
+    /// of a rotation decoder, the poses of a position decoder.
+    ///
+    /// h: [N, L], y: [N, K] -> [N, 3 + 6R] (or [N, D])
+    pub fn forward_features(&self, h: Tensor<2>, y: Tensor<2>) -> Tensor<2> {
+        let x = self.fc1.forward(Tensor::cat(vec![h, y], 1));
+        self.fc2.forward(self.act.forward(self.norm.forward(x)))
     }
 }
 

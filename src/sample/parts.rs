@@ -6,11 +6,21 @@
 //! from its part's clip; the root (height, travel, heading) comes with the legs. The
 //! result is put together by forward kinematics on the rig, so bones stay rigid and
 //! the joints where parts meet (a shoulder on the chest) stay attached.
+//!
+//! A part's first joint (a clavicle, the lowest spine joint) is the exception: it
+//! keeps its own clip's orientation relative to the body's heading, not relative to
+//! its parent, as game engines' "mesh-space" layered blends do. Copied locally, an arm
+//! that waves above the head on an upright torso would point forward when the body's
+//! clip bends over or sways its chest; this way the arm moves as it does in its own
+//! clip, turned to face where the body faces.
+
+use glam::{Mat3, Quat, Vec3};
 
 use super::{SampleOutput, Sampler, Timeline};
 use crate::dataset::parts::BodyPart;
-use crate::dataset::rig::ROOT_VALUES;
+use crate::dataset::rig::{ROOT_VALUES, Rig};
 use crate::model::ModelError;
+use crate::rotation;
 
 impl Sampler {
     /// A clip of `frames` frames at `fps` in which the `parts` named follow their own
@@ -52,22 +62,26 @@ impl Sampler {
         let mut rotations = body.rotations.clone().expect("a rotation model's clip");
         let mut own = Vec::with_capacity(parts.len());
         let joint_parts = BodyPart::of_joints(&rig.names, &rig.parents);
+        // Each joint's source: its part's clip, or the body's (`None`).
+        let mut source: Vec<Option<usize>> = vec![None; rig.len()];
+        let mut clips = Vec::with_capacity(parts.len());
         for (part, part_mix) in parts {
             let clip = self.sample_at(part_mix, frames, fps, seed)?;
-            let theirs = clip.rotations.as_ref().expect("a rotation model's clip");
-            for (ours, theirs) in rotations
-                .chunks_exact_mut(rig.dim())
-                .zip(theirs.chunks_exact(rig.dim()))
-            {
-                if *part == BodyPart::Legs {
-                    ours[..ROOT_VALUES].copy_from_slice(&theirs[..ROOT_VALUES]);
-                }
-                for j in (0..rig.len()).filter(|&j| joint_parts[j] == *part) {
-                    let block = ROOT_VALUES + 6 * j..ROOT_VALUES + 6 * j + 6;
-                    ours[block.clone()].copy_from_slice(&theirs[block]);
-                }
+            for j in (0..rig.len()).filter(|&j| joint_parts[j] == *part) {
+                source[j] = Some(clips.len());
             }
-            own.push((*part, clip.mix));
+            own.push((*part, clip.mix.clone()));
+            clips.push(clip.rotations.expect("a rotation model's clip"));
+        }
+        let dim = rig.dim();
+        let mut theirs = vec![vec![Mat3::IDENTITY; rig.len()]; clips.len()];
+        let mut scratch = vec![Vec3::ZERO; rig.len()];
+        for (f, ours) in rotations.chunks_exact_mut(dim).enumerate() {
+            for (world, clip) in theirs.iter_mut().zip(&clips) {
+                rig.pose(&clip[f * dim..(f + 1) * dim], world, &mut scratch);
+            }
+            let frame_of = |k: usize| &clips[k][f * dim..(f + 1) * dim];
+            compose_frame(rig, ours, &source, &theirs, frame_of);
         }
         Ok(SampleOutput {
             features: rig.position_features(&rotations),
@@ -76,4 +90,60 @@ impl Sampler {
             ..body
         })
     }
+}
+
+/// One frame of a part mix, in place over the body's rotation features `ours`: each
+/// joint whose `source` names a part clip takes that clip's local rotation (`frame_of`
+/// its features, `theirs` its joints' world rotations), except a part's first joint,
+/// which takes its clip's world rotation turned from that clip's heading to the body's.
+/// The root follows its own source like any joint, with its height and travel.
+fn compose_frame<'a>(
+    rig: &Rig,
+    ours: &mut [f32],
+    source: &[Option<usize>],
+    theirs: &[Vec<Mat3>],
+    frame_of: impl Fn(usize) -> &'a [f32],
+) {
+    let block = |j: usize| ROOT_VALUES + 6 * j..ROOT_VALUES + 6 * j + 6;
+    if let Some(k) = source[0] {
+        ours[..ROOT_VALUES].copy_from_slice(&frame_of(k)[..ROOT_VALUES]);
+        ours[block(0)].copy_from_slice(&frame_of(k)[block(0)]);
+    }
+    let six = |frame: &[f32], j: usize| {
+        let s = &frame[block(j)];
+        rotation::from_6d([s[0], s[1], s[2], s[3], s[4], s[5]])
+    };
+    let mut world = vec![Mat3::IDENTITY; rig.len()];
+    world[0] = six(ours, 0);
+    let heading = heading(world[0]);
+    for j in 1..rig.len() {
+        let p = rig.parents[j] as usize;
+        if let Some(k) = source[j] {
+            if source[p] == Some(k) {
+                ours[block(j)].copy_from_slice(&frame_of(k)[block(j)]);
+            } else {
+                let turn = Mat3::from_quat(heading * heading_of(&theirs[k]).inverse());
+                let local = world[p].transpose() * turn * theirs[k][j];
+                ours[block(j)].copy_from_slice(&rotation::matrix_to_6d(local));
+            }
+        }
+        world[j] = world[p] * six(ours, j);
+    }
+}
+
+/// The heading of a clip's frame: its root's.
+fn heading_of(world: &[Mat3]) -> Quat {
+    heading(world[0])
+}
+
+/// The turn about the vertical (Y) that faces the way `r` faces: where it sends the
+/// local Z axis, over the ground (the X axis where Z points straight up or down).
+fn heading(r: Mat3) -> Quat {
+    let (z, x) = (r * Vec3::Z, r * Vec3::X);
+    let yaw = if z.x.hypot(z.z) > 1e-3 {
+        z.x.atan2(z.z)
+    } else {
+        (-x.z).atan2(x.x)
+    };
+    Quat::from_rotation_y(yaw)
 }

@@ -29,7 +29,9 @@ impl Trainer {
     /// One stage-1 step: one critic update per batch in `real`, then one decoder
     /// update (conditioned on the labels of `real[0]`). Losses: `critic` (the critic's
     /// full loss), `gp` (its penalty term), `wasserstein` (E[f(real)] - E[f(fake)], the
-    /// critic's distance estimate) of the last critic update, and `decoder`.
+    /// critic's distance estimate) of the last critic update, `decoder` (its adversarial
+    /// loss) and, for a rotation decoder, `rotation_norm` (weighed in by
+    /// `rotation_norm_weight`).
     pub fn stage1_step(
         &mut self,
         real: &[FrameBatch],
@@ -71,15 +73,32 @@ impl Trainer {
         let n = labels.len();
         let y = one_hot(labels, classes, &self.device);
         let h = self.tensor2(uniform(rng, n * latent, -1.0, 1.0), [n, latent]);
-        let fake = self.nets.generator.decoder.forward(h, y.clone());
+        let decoder = &self.nets.generator.decoder;
+        let features = decoder.forward_features(h, y.clone());
+        let (fake, rotation_norm) = match &decoder.fk {
+            Some(fk) => (
+                fk.forward(features.clone()),
+                Some(fk.orthonormality(features)),
+            ),
+            None => (features, None),
+        };
         // A gradient-free copy of the critic: only the decoder learns here.
         let critic = self.nets.critic.clone().no_grad();
-        let loss = critic.forward(fake, y).mean().neg();
+        let adversarial = critic.forward(fake, y).mean().neg();
+        let loss = match &rotation_norm {
+            Some(norm) if self.config.rotation_norm_weight > 0.0 => {
+                adversarial.clone() + norm.clone().mul_scalar(self.config.rotation_norm_weight)
+            }
+            _ => adversarial.clone(),
+        };
         let grads = GradientsParams::from_grads(loss.backward(), &self.nets.generator.decoder);
         self.nets.generator.decoder =
             self.decoder_optim
                 .step(lr, self.nets.generator.decoder.clone(), grads);
-        losses.push("decoder", loss);
+        losses.push("decoder", adversarial);
+        if let Some(norm) = rotation_norm {
+            losses.push("rotation_norm", norm);
+        }
         self.step += 1;
         losses.check("stage1", self.step)
     }

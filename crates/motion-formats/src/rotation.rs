@@ -130,7 +130,11 @@ pub fn decompose_continuous(q: DQuat, order: [Axis; 3], previous: Option<[f64; 3
 /// first two columns of its matrix, `[c0.x, c0.y, c0.z, c1.x, c1.y, c1.z]`. Unlike
 /// Euler angles or quaternions it has no jumps, so a network can output it.
 pub fn to_6d(q: Quat) -> [f32; 6] {
-    let m = Mat3::from_quat(q.normalize());
+    matrix_to_6d(Mat3::from_quat(q.normalize()))
+}
+
+/// [`to_6d`] of a rotation matrix.
+pub fn matrix_to_6d(m: Mat3) -> [f32; 6] {
     let (a, b) = (m.x_axis, m.y_axis);
     [a.x, a.y, a.z, b.x, b.y, b.z]
 }
