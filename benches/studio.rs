@@ -1,7 +1,8 @@
 //! What one slider move costs the studio: regenerating the clip (180 frames, the
 //! studio's default 6 s at 30 fps) and the four faint other-seed paths of the latent
 //! plot, with the default model sizes and the rotation decoder; and a 10-second clip
-//! composed of two parts' mixtures over a timeline of three keys. Then what one frame
+//! of the shipped HDM05 model composed of two parts' mixtures over a timeline of
+//! three keys. Then what one frame
 //! of the Generate tab costs on the CPU while a clip plays: the player's scene alone
 //! (trails, ghosts and contacts off, then on, then with three more clips beside it),
 //! and the whole window's frame driven by egui_kittest without a GPU (the studio's
@@ -62,10 +63,13 @@ fn bench(c: &mut Criterion) {
             (clip, others)
         })
     });
-    // Legs on class 3, the right arm on class 5, the body from class 0 to 1 and back.
-    let sampler = Sampler::from_checkpoint(&path).unwrap();
+    // Legs on class 3, the right arm on class 5, the body from class 0 to 1 and back;
+    // on the shipped HDM05 model, whose rate (15 fps) sets how many frames the LSTM
+    // runs for a 30-fps clip (the default-size model above learns at 30).
+    let shipped = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/hdm05.ckpt");
+    let sampler = Sampler::from_checkpoint(&shipped).unwrap();
     let one = |c: usize| {
-        let mut m = vec![0.0f32; set.classes()];
+        let mut m = vec![0.0f32; sampler.model.classes];
         m[c] = 1.0;
         m
     };

@@ -15,6 +15,7 @@
 //! clip, turned to face where the body faces.
 
 use glam::{Mat3, Quat, Vec3};
+use rayon::prelude::*;
 
 use super::{SampleOutput, Sampler, Timeline};
 use crate::dataset::parts::BodyPart;
@@ -58,19 +59,27 @@ impl Sampler {
             }
         }
         let rig = &info.rig;
-        let body = self.sample_timeline(body, frames, fps, seed)?;
+        // The clips are independent: made side by side, on the cores the studio has.
+        let (body, part_clips) = rayon::join(
+            || self.sample_timeline(body, frames, fps, seed),
+            || {
+                (parts.par_iter())
+                    .map(|(_, mix)| self.sample_at(mix, frames, fps, seed))
+                    .collect::<Result<Vec<_>, _>>()
+            },
+        );
+        let (body, part_clips) = (body?, part_clips?);
         let mut rotations = body.rotations.clone().expect("a rotation model's clip");
         let mut own = Vec::with_capacity(parts.len());
         let joint_parts = BodyPart::of_joints(&rig.names, &rig.parents);
         // Each joint's source: its part's clip, or the body's (`None`).
         let mut source: Vec<Option<usize>> = vec![None; rig.len()];
         let mut clips = Vec::with_capacity(parts.len());
-        for (part, part_mix) in parts {
-            let clip = self.sample_at(part_mix, frames, fps, seed)?;
+        for ((part, _), clip) in parts.iter().zip(part_clips) {
             for j in (0..rig.len()).filter(|&j| joint_parts[j] == *part) {
                 source[j] = Some(clips.len());
             }
-            own.push((*part, clip.mix.clone()));
+            own.push((*part, clip.mix));
             clips.push(clip.rotations.expect("a rotation model's clip"));
         }
         let dim = rig.dim();
