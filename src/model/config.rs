@@ -303,7 +303,9 @@ pub struct TrainConfig {
     /// (`PoseFk::orthonormality`, logged as `rotation_norm`), rotation decoders only.
     /// Not in the paper (0 turns it off): positions see only the directions Gram-Schmidt
     /// makes of the 6-D output, so nothing else keeps the decoder away from outputs
-    /// where those directions turn fast, and limbs flipped between frames.
+    /// where those directions turn fast, and limbs flipped between frames. At 1 it
+    /// thinned the flips on both validation splits but moved joint speed out of
+    /// 0.8-1.2x real (README, "The model"), so the shipped configs leave it off.
     #[config(default = 0.0)]
     pub rotation_norm_weight: f64,
     /// Generator steps per discriminator step in stage 2 (same noise).
