@@ -7,7 +7,8 @@
 //! result is put together by forward kinematics on the rig, so bones stay rigid and
 //! the joints where parts meet (a shoulder on the chest) stay attached.
 //!
-//! A part's first joint (a clavicle, the lowest spine joint) is the exception: it
+//! A part's first joint below the root (a clavicle, the lowest spine joint; the legs'
+//! first joint is the root itself, which brings the heading) is the exception: it
 //! keeps its own clip's orientation relative to the body's heading, not relative to
 //! its parent, as game engines' "mesh-space" layered blends do. Copied locally, an arm
 //! that waves above the head on an upright torso would point forward when the body's
@@ -124,25 +125,20 @@ fn compose_frame<'a>(
     };
     let mut world = vec![Mat3::IDENTITY; rig.len()];
     world[0] = six(ours, 0);
-    let heading = heading(world[0]);
+    let body_heading = heading(world[0]);
     for j in 1..rig.len() {
         let p = rig.parents[j] as usize;
         if let Some(k) = source[j] {
             if source[p] == Some(k) {
                 ours[block(j)].copy_from_slice(&frame_of(k)[block(j)]);
             } else {
-                let turn = Mat3::from_quat(heading * heading_of(&theirs[k]).inverse());
+                let turn = Mat3::from_quat(body_heading * heading(theirs[k][0]).inverse());
                 let local = world[p].transpose() * turn * theirs[k][j];
                 ours[block(j)].copy_from_slice(&rotation::matrix_to_6d(local));
             }
         }
         world[j] = world[p] * six(ours, j);
     }
-}
-
-/// The heading of a clip's frame: its root's.
-fn heading_of(world: &[Mat3]) -> Quat {
-    heading(world[0])
 }
 
 /// The turn about the vertical (Y) that faces the way `r` faces: where it sends the
