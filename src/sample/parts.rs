@@ -152,3 +152,25 @@ fn heading(r: Mat3) -> Quat {
     };
     Quat::from_rotation_y(yaw)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_heading_is_the_turn_about_the_vertical_alone() {
+        for yaw in [-2.5f32, -0.3, 0.0, 1.0, 3.0] {
+            let turn = Quat::from_rotation_y(yaw);
+            // A pelvis tipped forward and rolled still faces the same way.
+            let tipped = turn * Quat::from_rotation_x(0.6) * Quat::from_rotation_z(-0.4);
+            for r in [turn, tipped] {
+                let h = heading(Mat3::from_quat(r));
+                assert!(h.angle_between(turn) < 1e-4, "yaw {yaw}: {h:?}");
+            }
+        }
+        // Z straight up: the X axis tells the heading.
+        let up = Quat::from_rotation_y(0.7) * Quat::from_rotation_x(-std::f32::consts::FRAC_PI_2);
+        let h = heading(Mat3::from_quat(up));
+        assert!(h.angle_between(Quat::from_rotation_y(0.7)) < 1e-3, "{h:?}");
+    }
+}
