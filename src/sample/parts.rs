@@ -86,12 +86,13 @@ impl Sampler {
         let dim = rig.dim();
         let mut theirs = vec![vec![Mat3::IDENTITY; rig.len()]; clips.len()];
         let mut scratch = vec![Vec3::ZERO; rig.len()];
+        let mut world = vec![Mat3::IDENTITY; rig.len()];
         for (f, ours) in rotations.chunks_exact_mut(dim).enumerate() {
             for (world, clip) in theirs.iter_mut().zip(&clips) {
                 rig.pose(&clip[f * dim..(f + 1) * dim], world, &mut scratch);
             }
             let frame_of = |k: usize| &clips[k][f * dim..(f + 1) * dim];
-            compose_frame(rig, ours, &source, &theirs, frame_of);
+            compose_frame(rig, ours, &source, &theirs, frame_of, &mut world);
         }
         Ok(SampleOutput {
             features: rig.position_features(&rotations),
@@ -107,12 +108,14 @@ impl Sampler {
 /// its features, `theirs` its joints' world rotations), except a part's first joint,
 /// which takes its clip's world rotation turned from that clip's heading to the body's.
 /// The root follows its own source like any joint, with its height and travel.
+/// `world` (one a rig joint) is scratch for the result's world rotations.
 fn compose_frame<'a>(
     rig: &Rig,
     ours: &mut [f32],
     source: &[Option<usize>],
     theirs: &[Vec<Mat3>],
     frame_of: impl Fn(usize) -> &'a [f32],
+    world: &mut [Mat3],
 ) {
     let block = |j: usize| ROOT_VALUES + 6 * j..ROOT_VALUES + 6 * j + 6;
     if let Some(k) = source[0] {
@@ -123,7 +126,6 @@ fn compose_frame<'a>(
         let s = &frame[block(j)];
         rotation::from_6d([s[0], s[1], s[2], s[3], s[4], s[5]])
     };
-    let mut world = vec![Mat3::IDENTITY; rig.len()];
     world[0] = six(ours, 0);
     let body_heading = heading(world[0]);
     for j in 1..rig.len() {
