@@ -2,7 +2,8 @@
 //! studio's default 6 s at 30 fps) and the four faint other-seed paths of the latent
 //! plot, with the default model sizes and the rotation decoder; and a 10-second clip
 //! of the shipped HDM05 model composed of two parts' mixtures over a timeline of
-//! three keys. Then what one frame
+//! three keys, made whole and made again as one part's slider is dragged (the other
+//! clips cached). Then what one frame
 //! of the Generate tab costs on the CPU while a clip plays: the player's scene alone
 //! (trails, ghosts and contacts off, then on, then with three more clips beside it),
 //! and the whole window's frame driven by egui_kittest without a GPU (the studio's
@@ -18,7 +19,7 @@ use egui_kittest::Harness;
 use motion_studio::dataset::parts::BodyPart;
 use motion_studio::dataset::{DataConfig, Dataset};
 use motion_studio::model::{ModelConfig, TrainConfig};
-use motion_studio::sample::{Key, Sampler, Timeline};
+use motion_studio::sample::{ClipCache, Key, Sampler, Timeline};
 use motion_studio::studio::engine::Model;
 use motion_studio::studio::player::{Beside, Player};
 use motion_studio::studio::{StudioApp, StudioOptions};
@@ -86,6 +87,21 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             sampler
                 .sample_parts(&timeline, &parts, 300, 30.0, 7)
+                .unwrap()
+        })
+    });
+    // Dragging the right arm's slider: the body's and the legs' clips come from the
+    // cache, the arm's is made again (its mix moves between two values).
+    let mut cache = ClipCache::default();
+    let mut drag = 0usize;
+    group.bench_function("compose/drag_one_part_300_frames_2_parts_3_keys", |b| {
+        b.iter(|| {
+            drag += 1;
+            let mut arm = one(5);
+            arm[6] = (drag % 2) as f32 * 0.1;
+            let parts = [(BodyPart::Legs, one(3)), (BodyPart::RightArm, arm)];
+            sampler
+                .sample_parts_cached(&timeline, &parts, 300, 30.0, 7, &mut cache)
                 .unwrap()
         })
     });

@@ -119,3 +119,46 @@ fn the_pose_space_baseline_has_no_fused_path() {
     let generator = checkpoint.generator(&inference_device()).unwrap();
     assert!(InferenceGenerator::from_generator(&generator).is_none());
 }
+
+#[test]
+fn clips_stepped_together_are_each_the_same_bit_for_bit_as_alone() {
+    let (generator, _) = shipped("assets/hdm05.ckpt");
+    let fast = InferenceGenerator::from_generator(&generator).expect("a latent model");
+    let (classes, latent, noise, frames) = (11, generator.latent, generator.noise, 40);
+    // Five clips (a group of four and one alone), each its own seed and label; one
+    // label changes frame by frame, as a timeline's does.
+    let clips: Vec<(Vec<f32>, Vec<f32>, Vec<f32>)> = (0..5)
+        .map(|c| {
+            let mut rng = seeded_rng(100 + c as u64);
+            let h0 = uniform(&mut rng, latent, -1.0, 1.0);
+            let xi = standard_normal(&mut rng, (frames - 1) * noise);
+            let y = if c == 2 {
+                (0..frames)
+                    .flat_map(|f| {
+                        let w = f as f32 / (frames - 1) as f32;
+                        (0..classes).map(move |k| match k {
+                            0 => 1.0 - w,
+                            4 => w,
+                            _ => 0.0,
+                        })
+                    })
+                    .collect()
+            } else {
+                (0..classes).map(|k| f32::from(k == c)).collect()
+            };
+            (y, h0, xi)
+        })
+        .collect();
+    let inputs: Vec<_> = (clips.iter())
+        .map(|(y, h0, xi)| (y.as_slice(), h0.as_slice(), xi.as_slice()))
+        .collect();
+    let bound = Some(LATENT_BOUND as f32);
+    let together = fast.latent_paths(&inputs, bound);
+    assert_eq!(together.len(), 5);
+    for (c, ((y, h0, xi), path)) in clips.iter().zip(&together).enumerate() {
+        let alone = fast.generate(y, h0, xi, bound).latents;
+        assert_eq!(path, &alone, "clip {c}");
+        assert_eq!(path, &fast.latent_paths(&[inputs[c]], bound)[0], "clip {c}");
+    }
+    assert_ne!(together[0], together[1], "each clip its own path");
+}

@@ -111,6 +111,20 @@ fn batches_are_deterministic_and_match_single_samples() {
         // Clips run one by one on the fused path: alone or batched, the same bits.
         assert_eq!(&s.sample(&request.mix, 20, request.seed).unwrap(), out);
     }
+    // The latent plot's paths, made without decoding (five: groups on every core),
+    // are the clips' paths; an unnormalised mix is normalised as for a clip.
+    let mut more = requests.clone();
+    more.push(SampleRequest {
+        mix: vec![2.0, 2.0, 0.0],
+        seed: 7,
+    });
+    let paths = s.latent_paths(&more, 20).unwrap();
+    let clips = s.sample_batch(&more, 20).unwrap();
+    assert_eq!(
+        paths,
+        clips.into_iter().map(|c| c.latent).collect::<Vec<_>>()
+    );
+    assert!(s.latent_paths(&more, MAX_FRAMES + 1).is_err());
 }
 
 #[test]

@@ -185,6 +185,100 @@ fn body_parts_take_their_rotations_from_their_own_mixture() {
 }
 
 #[test]
+fn a_part_mix_made_again_from_the_cache_is_the_clip_made_afresh() {
+    use motion_studio::dataset::parts::BodyPart;
+    use motion_studio::sample::ClipCache;
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/hdm05.ckpt");
+    let sampler = Sampler::from_checkpoint(&path).unwrap();
+    let mix = |name: &str| sampler.parse_mix(name).unwrap();
+    let sneak_then_squat = Timeline {
+        keys: vec![
+            Key {
+                seconds: 0.0,
+                mix: mix("sneak"),
+            },
+            Key {
+                seconds: 1.0,
+                mix: mix("squat"),
+            },
+        ],
+        transition: 0.5,
+    };
+    let mut cache = ClipCache::default();
+    // A session of edits: each changes one thing the clips depend on, or nothing.
+    let arm = |m: &str| vec![(BodyPart::RightArm, mix(m))];
+    let legs_and_arm =
+        |a: &str, l: &str| vec![(BodyPart::RightArm, mix(a)), (BodyPart::Legs, mix(l))];
+    let sneak = Timeline::constant(mix("sneak"));
+    type Parts = Vec<(BodyPart, Vec<f32>)>;
+    let edits: Vec<(&Timeline, Parts, usize, f32, u64)> = vec![
+        (&sneak, arm("throwBasketball"), 60, 30.0, 1),
+        (&sneak, arm("throwBasketball"), 60, 30.0, 1),
+        (&sneak, arm("rotateArmsBackward"), 60, 30.0, 1),
+        (
+            &sneak,
+            legs_and_arm("rotateArmsBackward", "jogLeftCircle"),
+            60,
+            30.0,
+            1,
+        ),
+        (
+            &sneak,
+            legs_and_arm("throwBasketball", "jogLeftCircle"),
+            60,
+            30.0,
+            1,
+        ),
+        (
+            &sneak_then_squat,
+            legs_and_arm("throwBasketball", "jogLeftCircle"),
+            60,
+            30.0,
+            1,
+        ),
+        (
+            &sneak_then_squat,
+            legs_and_arm("throwBasketball", "jogLeftCircle"),
+            60,
+            30.0,
+            2,
+        ),
+        (
+            &sneak_then_squat,
+            legs_and_arm("throwBasketball", "jogLeftCircle"),
+            75,
+            30.0,
+            2,
+        ),
+        (
+            &sneak_then_squat,
+            legs_and_arm("throwBasketball", "jogLeftCircle"),
+            75,
+            24.0,
+            2,
+        ),
+    ];
+    let mut previous = None;
+    for (k, (body, parts, frames, fps, seed)) in edits.into_iter().enumerate() {
+        let cached = sampler
+            .sample_parts_cached(body, &parts, frames, fps, seed, &mut cache)
+            .unwrap();
+        let fresh = sampler
+            .sample_parts(body, &parts, frames, fps, seed)
+            .unwrap();
+        assert_eq!(cached, fresh, "edit {k}");
+        if k > 0 {
+            assert_eq!(
+                previous.as_ref() == Some(&fresh),
+                k == 1,
+                "edit {k} changes the clip"
+            );
+        }
+        previous = Some(fresh);
+    }
+}
+
+#[test]
 fn a_position_model_cannot_mix_by_part() {
     use motion_studio::dataset::parts::BodyPart;
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/baselines/hdm05-positions.ckpt");

@@ -18,6 +18,7 @@ mod actor;
 mod parts;
 mod timeline;
 
+pub use parts::ClipCache;
 pub use timeline::{DEFAULT_TRANSITION, Key, Timeline};
 
 use std::path::Path;
@@ -217,6 +218,35 @@ impl Sampler {
             self.data.norm.denormalise(&mut out.features);
         }
         Ok(outputs)
+    }
+
+    /// The latent paths alone (frames x L each, frame-major) of the clips
+    /// [`sample_batch`](Self::sample_batch) would make, without decoding them: what
+    /// the latent plot draws. A latent model's clips step their LSTMs together; the
+    /// baselines' paths come from their clips.
+    pub fn latent_paths(
+        &self,
+        requests: &[SampleRequest],
+        frames: usize,
+    ) -> Result<Vec<Vec<f32>>, ModelError> {
+        let Some(fast) = &self.fast else {
+            let clips = self.sample_batch_normalised(requests, frames)?;
+            return Ok(clips.into_iter().map(|c| c.latent).collect());
+        };
+        if !(MIN_FRAMES..=MAX_FRAMES).contains(&frames) {
+            return Err(ModelError::Sample(format!(
+                "frames must be in {MIN_FRAMES}..={MAX_FRAMES}, got {frames}"
+            )));
+        }
+        let mut draws = Vec::with_capacity(requests.len());
+        for request in requests {
+            let (h0, noise) = self.draws(request.seed, frames);
+            draws.push((self.normalise_mix(&request.mix)?, h0, noise));
+        }
+        let inputs: Vec<_> = (draws.iter())
+            .map(|(y, h0, noise)| (y.as_slice(), h0.as_slice(), noise.as_slice()))
+            .collect();
+        Ok(timeline::latent_paths_on_every_core(fast, &inputs))
     }
 
     /// [`sample_batch`](Self::sample_batch) with `features` left in the model's

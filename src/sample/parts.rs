@@ -16,13 +16,29 @@
 //! clip, turned to face where the body faces.
 
 use glam::{Mat3, Quat, Vec3};
-use rayon::prelude::*;
 
 use super::{SampleOutput, Sampler, Timeline};
 use crate::dataset::parts::BodyPart;
 use crate::dataset::rig::{ROOT_VALUES, Rig};
 use crate::model::ModelError;
 use crate::rotation;
+
+/// The clips a part mix was last made of (the body's and each part's), for
+/// [`Sampler::sample_parts_cached`]: a slider drag moves one mixture, so only that
+/// clip need be made again.
+#[derive(Debug, Clone, Default)]
+pub struct ClipCache {
+    clips: Vec<(ClipRequest, SampleOutput)>,
+}
+
+/// What one clip of a part mix is made from.
+#[derive(Debug, Clone, PartialEq)]
+struct ClipRequest {
+    timeline: Timeline,
+    frames: usize,
+    fps: f32,
+    seed: u64,
+}
 
 impl Sampler {
     /// A clip of `frames` frames at `fps` in which the `parts` named follow their own
@@ -36,6 +52,23 @@ impl Sampler {
         frames: usize,
         fps: f32,
         seed: u64,
+    ) -> Result<SampleOutput, ModelError> {
+        let mut cache = ClipCache::default();
+        self.sample_parts_cached(body, parts, frames, fps, seed, &mut cache)
+    }
+
+    /// [`sample_parts`](Self::sample_parts), taking from `cache` the clips whose
+    /// mixture, length, rate and seed have not changed since the call that filled it
+    /// (the same bit for bit: a clip depends on nothing else), and leaving this call's
+    /// clips there.
+    pub fn sample_parts_cached(
+        &self,
+        body: &Timeline,
+        parts: &[(BodyPart, Vec<f32>)],
+        frames: usize,
+        fps: f32,
+        seed: u64,
+        cache: &mut ClipCache,
     ) -> Result<SampleOutput, ModelError> {
         if parts.is_empty() {
             return self.sample_timeline(body, frames, fps, seed);
@@ -60,16 +93,13 @@ impl Sampler {
             }
         }
         let rig = &info.rig;
-        // The clips are independent: made side by side, on the cores the studio has.
-        let (body, part_clips) = rayon::join(
-            || self.sample_timeline(body, frames, fps, seed),
-            || {
-                (parts.par_iter())
-                    .map(|(_, mix)| self.sample_at(mix, frames, fps, seed))
-                    .collect::<Result<Vec<_>, _>>()
-            },
-        );
-        let (body, part_clips) = (body?, part_clips?);
+        let mut timelines = vec![self.checked(body, frames, fps)?];
+        for (_, mix) in parts {
+            timelines.push(Timeline::constant(self.normalise_mix(mix)?));
+        }
+        let mut clips = self.clips_of(timelines, frames, fps, seed, cache)?;
+        let part_clips = clips.split_off(1);
+        let body = clips.remove(0);
         let mut rotations = body.rotations.clone().expect("a rotation model's clip");
         let mut own = Vec::with_capacity(parts.len());
         let joint_parts = BodyPart::of_joints(&rig.names, &rig.parents);
@@ -100,6 +130,49 @@ impl Sampler {
             parts: own,
             ..body
         })
+    }
+}
+
+impl Sampler {
+    /// One clip for each of the `timelines` (checked), from `cache` where it has the
+    /// clip, made otherwise; `cache` then holds these clips.
+    fn clips_of(
+        &self,
+        timelines: Vec<Timeline>,
+        frames: usize,
+        fps: f32,
+        seed: u64,
+        cache: &mut ClipCache,
+    ) -> Result<Vec<SampleOutput>, ModelError> {
+        let requests: Vec<ClipRequest> = (timelines.into_iter())
+            .map(|timeline| ClipRequest {
+                timeline,
+                frames,
+                fps,
+                seed,
+            })
+            .collect();
+        let cached = |r: &ClipRequest| cache.clips.iter().find(|(c, _)| c == r);
+        let missing: Vec<Timeline> = (requests.iter())
+            .filter(|r| cached(r).is_none())
+            .map(|r| r.timeline.clone())
+            .collect();
+        let mut made = match self.fast {
+            // Their LSTMs stepped together.
+            Some(_) if !missing.is_empty() => self.latent_clips(&missing, frames, fps, seed)?,
+            _ => (missing.iter())
+                .map(|t| self.sample_timeline(t, frames, fps, seed))
+                .collect::<Result<_, _>>()?,
+        }
+        .into_iter();
+        let clips: Vec<SampleOutput> = (requests.iter())
+            .map(|r| match cached(r) {
+                Some((_, clip)) => clip.clone(),
+                None => made.next().expect("a clip made for each one missing"),
+            })
+            .collect();
+        cache.clips = requests.into_iter().zip(clips.iter().cloned()).collect();
+        Ok(clips)
     }
 }
 

@@ -6,7 +6,7 @@
 //! which is what the paper's smooth latent transitions are for.
 
 use super::{LATENT_BOUND, SampleOutput, Sampler, interpolate};
-use crate::model::ModelError;
+use crate::model::{InferenceGenerator, ModelError};
 
 /// The default transition between two keys, seconds.
 pub const DEFAULT_TRANSITION: f32 = 0.5;
@@ -112,6 +112,28 @@ impl Sampler {
         fps: f32,
         seed: u64,
     ) -> Result<SampleOutput, ModelError> {
+        let timeline = self.checked(timeline, frames, fps)?;
+        if timeline.keys.len() == 1 {
+            return self.sample_at(&timeline.keys[0].mix, frames, fps, seed);
+        }
+        if self.fast.is_none() {
+            return Err(ModelError::Sample(
+                "timelines need the paper's latent model; this baseline (pose-space RNN or ACTOR) \
+                 conditions a whole clip on one class vector"
+                    .into(),
+            ));
+        }
+        Ok(self.latent_clips(&[timeline], frames, fps, seed)?.remove(0))
+    }
+
+    /// The timeline with its mixtures normalised, once checked against a clip of
+    /// `frames` frames at `fps`.
+    pub(super) fn checked(
+        &self,
+        timeline: &Timeline,
+        frames: usize,
+        fps: f32,
+    ) -> Result<Timeline, ModelError> {
         if !(fps.is_finite() && fps > 0.0) {
             return Err(ModelError::Sample(format!(
                 "the frame rate must be positive, got {fps}"
@@ -124,43 +146,88 @@ impl Sampler {
         timeline
             .check(frames as f32 / fps)
             .map_err(ModelError::Sample)?;
-        if timeline.keys.len() == 1 {
-            return self.sample_at(&timeline.keys[0].mix, frames, fps, seed);
-        }
-        let Some(fast) = &self.fast else {
-            return Err(ModelError::Sample(
-                "timelines need the paper's latent model; this baseline (pose-space RNN or ACTOR) \
-                 conditions a whole clip on one class vector"
-                    .into(),
-            ));
-        };
-        // The model's own frames over the clip's span, each with its class vector.
+        Ok(timeline)
+    }
+
+    /// One clip of a latent model for each of the `timelines` (checked), all of one
+    /// seed, length and rate: their LSTMs step together (each step's recurrent
+    /// weights read once for all, see [`latent_paths_on_every_core`]), then each
+    /// clip is decoded on a core of its own. A clip is the same bit for bit as
+    /// [`sample_at`](Self::sample_at)'s (one key) or `sample_timeline`'s alone.
+    ///
+    pub(super) fn latent_clips(
+        &self,
+        timelines: &[Timeline],
+        frames: usize,
+        fps: f32,
+        seed: u64,
+    ) -> Result<Vec<SampleOutput>, ModelError> {
+        use rayon::prelude::*;
+        let fast = self.fast.as_ref().expect("a latent model");
+        // The model's own frames over the clip's span, each with its class vector (one
+        // for the clip where it has one key).
         let model_fps = self.data.fps as f64;
         let span = self.span(frames, fps)?;
-        let labels = |times: &mut dyn Iterator<Item = f64>| -> Vec<f32> {
-            times.flat_map(|t| timeline.mix_at(t)).collect()
+        let labels = |timeline: &Timeline, times: &mut dyn Iterator<Item = f64>| -> Vec<f32> {
+            match timeline.keys.as_slice() {
+                [key] => key.mix.clone(),
+                _ => times.flat_map(|t| timeline.mix_at(t)).collect(),
+            }
         };
-        let model_labels = labels(&mut (0..span).map(|k| k as f64 / model_fps));
+        let model_labels: Vec<Vec<f32>> = (timelines.iter())
+            .map(|t| labels(t, &mut (0..span).map(|k| k as f64 / model_fps)))
+            .collect();
         let (h0, noise) = self.draws(seed, span);
-        let base = fast.generate(&model_labels, &h0, &noise, Some(LATENT_BOUND as f32));
+        let inputs: Vec<_> = (model_labels.iter())
+            .map(|y| (y.as_slice(), h0.as_slice(), noise.as_slice()))
+            .collect();
+        let paths = latent_paths_on_every_core(fast, &inputs);
         // Each output frame decoded from the latent path at its time, with its label.
         let step = model_fps / fps as f64;
         let times: Vec<f64> = (0..frames).map(|i| i as f64 * step).collect();
-        let latent = interpolate(&base.latents, self.model.latent, &times);
-        let out_labels = labels(&mut (0..frames).map(|i| i as f64 / fps as f64));
-        let (features, rotations) = self.at_rate(fast.decode_frames(&out_labels, &latent), step);
-        Ok(SampleOutput {
-            frames,
-            fps,
-            features,
-            latent,
-            rotations,
-            mix: timeline.keys[0].mix.clone(),
-            parts: Vec::new(),
-            timeline: Some(timeline),
-            seed,
-        })
+        let clip = |(timeline, path): (&Timeline, &Vec<f32>)| {
+            let latent = interpolate(path, self.model.latent, &times);
+            let out_labels = labels(timeline, &mut (0..frames).map(|i| i as f64 / fps as f64));
+            let decoded = fast.decode_frames(&out_labels, &latent);
+            let (features, rotations) = self.at_rate(decoded, step);
+            SampleOutput {
+                frames,
+                fps,
+                features,
+                latent,
+                rotations,
+                mix: timeline.keys[0].mix.clone(),
+                parts: Vec::new(),
+                timeline: (timeline.keys.len() > 1).then(|| timeline.clone()),
+                seed,
+            }
+        };
+        if timelines.len() == 1 {
+            return Ok(vec![clip((&timelines[0], &paths[0]))]);
+        }
+        Ok(timelines.par_iter().zip(&paths).map(clip).collect())
     }
+}
+
+/// The latent paths of clips of one length ([`InferenceGenerator::latent_paths`]'s
+/// inputs), batched four at most and in as many groups as there are cores: each
+/// core's cache carries its own share of the weight traffic. Three 10-second clips
+/// of the shipped HDM05 model on two cores: 12.7 ms as 2 + 1, 14.5 ms one clip a
+/// core, 16.8 ms all three batched on one (one run). One clip stays on the calling
+/// thread (see [`Sampler::sample_batch`]).
+pub(super) fn latent_paths_on_every_core(
+    fast: &InferenceGenerator,
+    inputs: &[(&[f32], &[f32], &[f32])],
+) -> Vec<Vec<f32>> {
+    use rayon::prelude::*;
+    let bound = Some(LATENT_BOUND as f32);
+    if inputs.len() <= 1 {
+        return fast.latent_paths(inputs, bound);
+    }
+    let group = inputs.len().div_ceil(rayon::current_num_threads()).min(4);
+    (inputs.par_chunks(group))
+        .flat_map_iter(|clips| fast.latent_paths(clips, bound))
+        .collect()
 }
 
 #[cfg(test)]

@@ -4,9 +4,10 @@
 use crate::clip::Clip;
 use crate::dataset::parts::BodyPart;
 use crate::kinematics::Motion;
-use crate::sample::{SampleRequest, Sampler, Timeline};
+use crate::sample::{ClipCache, SampleRequest, Sampler, Timeline};
 use crate::skeleton::Skeleton;
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
 /// The rate of the studio's clips, whatever the model's own (frames between the
 /// model's are decoded from its latent path).
@@ -26,6 +27,9 @@ pub struct Model {
     pub path: PathBuf,
     sampler: Sampler,
     pca: Pca,
+    /// The clips the last part mix was made of: dragging one part's slider makes that
+    /// part's clip again, not the body's and every other part's.
+    clips: Mutex<ClipCache>,
 }
 
 /// A clip of a checkpoint being trained, for the Train tab's preview: `mix` where it
@@ -56,6 +60,7 @@ impl Model {
             path: path.to_path_buf(),
             sampler,
             pca,
+            clips: Mutex::default(),
         })
     }
 
@@ -105,9 +110,11 @@ impl Model {
         fps: f32,
         seed: u64,
     ) -> Result<Generated, String> {
+        // (A cache left by a panic elsewhere holds whole clips or none: still good.)
+        let mut cache = self.clips.lock().unwrap_or_else(|e| e.into_inner());
         let out = self
             .sampler
-            .sample_parts(body, parts, frames, fps, seed)
+            .sample_parts_cached(body, parts, frames, fps, seed, &mut cache)
             .map_err(|e| e.to_string())?;
         let latent_2d = self.pca.project_path(&out.latent);
         Ok(Generated {
@@ -132,12 +139,8 @@ impl Model {
             })
             .collect();
         self.sampler
-            .sample_batch(&requests, span)
-            .map(|outs| {
-                outs.iter()
-                    .map(|o| self.pca.project_path(&o.latent))
-                    .collect()
-            })
+            .latent_paths(&requests, span)
+            .map(|paths| paths.iter().map(|p| self.pca.project_path(p)).collect())
             .unwrap_or_default()
     }
 }

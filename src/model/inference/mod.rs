@@ -221,19 +221,85 @@ impl InferenceGenerator {
         noise: &[f32],
         bound: Option<f32>,
     ) -> InferenceOutput {
+        let latents = (self.latent_paths_with::<FMA>(&[(y, h0, noise)], bound)).remove(0);
+        let (poses, rotations) = self.kinematics(self.decode::<FMA>(y, &latents));
+        InferenceOutput {
+            poses,
+            rotations,
+            latents,
+        }
+    }
+
+    /// The latent paths h_1..h_T alone (no decoding) of several clips of one length,
+    /// each (y, h0, noise) as [`generate`](Self::generate) takes them, their LSTMs
+    /// stepped together so that a step reads the recurrent weights once for up to
+    /// four clips. Each path is the same bit for bit as `generate`'s `latents`.
+    ///
+    /// clips: ([K] or [T, K], [L], [T-1, Z]) each -> [T, L] each
+    pub fn latent_paths(
+        &self,
+        clips: &[(&[f32], &[f32], &[f32])],
+        bound: Option<f32>,
+    ) -> Vec<Vec<f32>> {
+        #[cfg(target_arch = "x86_64")]
+        if crate::model::fastmath::avx2_fma() {
+            // SAFETY: the CPU has both features, checked just above.
+            return unsafe { self.latent_paths_avx2(clips, bound) };
+        }
+        self.latent_paths_with::<false>(clips, bound)
+    }
+
+    /// [`latent_paths`](Self::latent_paths) compiled for AVX2 and FMA.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn latent_paths_avx2(
+        &self,
+        clips: &[(&[f32], &[f32], &[f32])],
+        bound: Option<f32>,
+    ) -> Vec<Vec<f32>> {
+        self.latent_paths_with::<true>(clips, bound)
+    }
+
+    #[inline(always)]
+    fn latent_paths_with<const FMA: bool>(
+        &self,
+        clips: &[(&[f32], &[f32], &[f32])],
+        bound: Option<f32>,
+    ) -> Vec<Vec<f32>> {
+        let mut inputs = Vec::with_capacity(clips.len());
+        for &(y, h0, noise) in clips {
+            let steps = noise.len() / self.noise;
+            assert!(
+                y.len() == self.classes || y.len() == (steps + 1) * self.classes,
+                "one weight per class, for the clip or for each frame"
+            );
+            assert_eq!(h0.len(), self.latent, "h0 has L values");
+            assert_eq!(noise.len() % self.noise, 0, "noise is [T-1, Z]");
+            // The LSTM's input is noise and label only, so its recurrence runs alone
+            // first; the head and the latent path then read its outputs. Step t
+            // (making h_{t+1}) reads frame t's label; the last frame's only decodes.
+            let step_labels = if y.len() == self.classes {
+                y
+            } else {
+                &y[..steps * self.classes]
+            };
+            inputs.push((step_labels, noise));
+        }
+        let hidden = recurrence::run_batch::<FMA>(&self.lstm, &inputs);
+        let mut paths = Vec::with_capacity(clips.len());
+        for (hidden, &(_, h0, _)) in hidden.iter().zip(clips) {
+            paths.push(self.path(hidden, h0, bound));
+        }
+        paths
+    }
+
+    /// The latent path h_1..h_T from h0 [L] and the LSTM's outputs o_1..o_{T-1}
+    /// [T-1, H]: each step's v_t from the head, added to the path (eq. 3) or taken as
+    /// the next latent, inside the box `bound`.
+    fn path(&self, hidden: &[f32], h0: &[f32], bound: Option<f32>) -> Vec<f32> {
         let l = self.latent;
-        let steps = noise.len() / self.noise;
-        let frames = steps + 1;
-        // The LSTM's input is noise and label only, so its recurrence runs alone
-        // first; the head, the latent path and the decoder then read its outputs.
-        // Step t (making h_{t+1}) reads frame t's label; the last frame's only decodes.
-        let step_labels = if y.len() == self.classes {
-            y
-        } else {
-            &y[..steps * self.classes]
-        };
-        let hidden = recurrence::run::<FMA>(&self.lstm, step_labels, noise);
-        let mut latents = Vec::with_capacity(frames * l);
+        let steps = hidden.len() / self.hidden;
+        let mut latents = Vec::with_capacity((steps + 1) * l);
         let clamp = |v: f32| match bound {
             Some(b) => v.clamp(-b, b),
             None => v,
@@ -247,7 +313,7 @@ impl InferenceGenerator {
         let mut head_out = self.head_bias.repeat(steps);
         matmul(
             Mat::rows(&mut head_out, l),
-            Src::rows(&hidden, self.hidden),
+            Src::rows(hidden, self.hidden),
             Src::rows(&self.head, l),
             (steps, self.hidden, l),
             true,
@@ -265,12 +331,7 @@ impl InferenceGenerator {
                 latents.push(next);
             }
         }
-        let (poses, rotations) = self.kinematics(self.decode::<FMA>(y, &latents));
-        InferenceOutput {
-            poses,
-            rotations,
-            latents,
-        }
+        latents
     }
 
     /// The frame decoder alone, on any latent frames (points between the path's
@@ -309,21 +370,30 @@ impl InferenceGenerator {
         self.decode::<true>(y, latents)
     }
 
+    /// The label's share of the decoder's first layer, with its bias: y [K] -> [DH].
+    #[inline(always)]
+    fn label_bias<const FMA: bool>(&self, y: &[f32]) -> Vec<f32> {
+        let mut bias = self.decoder_bias.clone();
+        matvec_acc::<FMA>(&mut bias, y, &self.decoder_label);
+        bias
+    }
+
     /// The frame decoder's layers on every latent frame: latents [T, L] -> [T, D] (the
     /// rotation features, normalised, of a rotation decoder).
     #[inline(always)]
     fn decode<const FMA: bool>(&self, y: &[f32], latents: &[f32]) -> Vec<f32> {
         let (l, width, d) = (self.latent, self.decoder_hidden, self.decoder_dim);
         let frames = latents.len() / l;
-        let label_bias = |y: &[f32]| {
-            let mut bias = self.decoder_bias.clone();
-            matvec_acc::<FMA>(&mut bias, y, &self.decoder_label);
-            bias
-        };
         let mut act = if y.len() == self.classes {
-            label_bias(y).repeat(frames)
+            self.label_bias::<FMA>(y).repeat(frames)
         } else {
-            y.chunks_exact(self.classes).flat_map(label_bias).collect()
+            // A loop and a method, not `flat_map` and a closure: see
+            // `recurrence::GateWeights::input_gates`.
+            let mut act = Vec::with_capacity(frames * width);
+            for y in y.chunks_exact(self.classes) {
+                act.extend_from_slice(&self.label_bias::<FMA>(y));
+            }
+            act
         };
         // Batch-1 calls run one per rayon task already: no threads inside.
         matmul(

@@ -54,6 +54,48 @@ pub fn matvec_acc<const FMA: bool>(out: &mut [f32], x: &[f32], w: &Panels) {
     }
 }
 
+/// Rows of a panel one vector's accumulators run over before the next vector's:
+/// 32 rows of BLOCK floats are 8 KB, which stay in L1 for all B vectors.
+const CHUNK: usize = 32;
+
+/// `out[b] += x[b] W` for B vectors at once, W [x[b].len(), out[b].len()] in panels:
+/// each weight comes from memory once for all B and from L1 for the others. Each
+/// output sums its terms in [`matvec_acc`]'s order, so the results are the same bit
+/// for bit.
+#[inline(always)]
+pub fn matvec_acc_batch<const FMA: bool, const B: usize>(
+    out: [&mut [f32]; B],
+    x: [&[f32]; B],
+    w: &Panels,
+) {
+    for b in 0..B {
+        debug_assert_eq!((x[b].len(), out[b].len()), (w.rows, w.cols));
+    }
+    for (p, panel) in w.data.chunks_exact(w.rows * BLOCK).enumerate() {
+        let start = p * BLOCK;
+        let width = BLOCK.min(w.cols - start);
+        let mut acc = [[0.0f32; BLOCK]; B];
+        for b in 0..B {
+            acc[b][..width].copy_from_slice(&out[b][start..start + width]);
+        }
+        for (c, rows) in panel.chunks(CHUNK * BLOCK).enumerate() {
+            for b in 0..B {
+                // One vector's accumulators at a time, in registers.
+                let mut sum = acc[b];
+                for (&a, row) in x[b][c * CHUNK..].iter().zip(rows.chunks_exact(BLOCK)) {
+                    for (s, &wv) in sum.iter_mut().zip(row) {
+                        *s = madd::<FMA>(a, wv, *s);
+                    }
+                }
+                acc[b] = sum;
+            }
+        }
+        for b in 0..B {
+            out[b][start..start + width].copy_from_slice(&acc[b][..width]);
+        }
+    }
+}
+
 /// a b + c, fused where the CPU has it (without FMA, `mul_add` is a slow libm call).
 #[inline(always)]
 pub fn madd<const FMA: bool>(a: f32, b: f32, c: f32) -> f32 {
@@ -75,10 +117,19 @@ mod tests {
             let expected: Vec<f32> = (0..cols)
                 .map(|j| j as f32 + (0..rows).map(|i| x[i] * w[i * cols + j]).sum::<f32>())
                 .collect();
-            matvec_acc::<false>(&mut out, &x, &Panels::new(&w, rows, cols));
+            let panels = Panels::new(&w, rows, cols);
+            let mut first = out.clone();
+            let mut second: Vec<f32> = out.iter().map(|v| -v).collect();
+            let other: Vec<f32> = x.iter().map(|v| v * 0.3 + 0.1).collect();
+            matvec_acc::<false>(&mut out, &x, &panels);
             for (a, b) in out.iter().zip(&expected) {
                 assert!((a - b).abs() < 1e-4, "{rows}x{cols}: {a} vs {b}");
             }
+            // Two at once: each the same bit for bit as alone.
+            let mut alone = second.clone();
+            matvec_acc::<false>(&mut alone, &other, &panels);
+            matvec_acc_batch::<false, 2>([&mut first, &mut second], [&x, &other], &panels);
+            assert_eq!((first, second), (out, alone), "{rows}x{cols}");
         }
     }
 }

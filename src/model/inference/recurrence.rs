@@ -1,17 +1,20 @@
-//! The generator's LSTM recurrence at batch 1.
+//! The generator's LSTM recurrence, one clip or a few side by side.
 //!
 //! The noise is known up front, so its share of every step's gates is one matrix
 //! product [S, Z] x [Z, 4H] before the loop (each weight read once, not once a step).
-//! A step then reads the whole recurrent [H, 4H] matrix (1 MB at the default sizes,
-//! inside one core's 2 MB L2) for one multiply-add per weight, so it is bound by how
-//! fast the cache delivers weights; the panels make that a sequential stream.
+//! A step then reads the whole recurrent [H, 4H] matrix (1 MB at the default sizes)
+//! for one multiply-add per weight, so it is bound by how fast the caches deliver
+//! weights; the panels make that a sequential stream. Clips stepped together share
+//! that stream: three 10-second clips of the shipped HDM05 model took 16.8 ms so
+//! against 22.3 ms one after another (one run, a host whose 1 MB L2 does not hold
+//! the matrix).
 //!
 //! Splitting the hidden units over two threads, each half in its own core's L2 and
 //! the halves meeting once a step, was tried and measured: 31 ms a clip against
 //! 1.6 ms on one thread here, as a spin barrier per step waits whenever the VM's
 //! second vCPU is descheduled. One thread it is; a batch runs its clips in parallel.
 
-use super::panels::{Panels, matvec_acc};
+use super::panels::{Panels, matvec_acc, matvec_acc_batch};
 use crate::matmul::{Mat, Parallelism, Src, matmul};
 use crate::model::lstm_cell;
 
@@ -54,6 +57,7 @@ impl GateWeights {
 
     /// Every step's gates before the recurrent term: xi_t W_noise + y_t W_label + b,
     /// y [K] (every step) or [S, K] (one label a step), noise [S, Z] -> [S, 4H].
+    #[inline(always)]
     fn input_gates<const FMA: bool>(&self, y: &[f32], noise: &[f32]) -> Vec<f32> {
         let g4 = 4 * self.hidden;
         let steps = noise.len() / self.noise;
@@ -61,9 +65,14 @@ impl GateWeights {
             self.label_gates::<FMA>(y).repeat(steps)
         } else {
             debug_assert_eq!(y.len(), steps * self.classes);
-            (y.chunks_exact(self.classes))
-                .flat_map(|y| self.label_gates::<FMA>(y))
-                .collect()
+            // A plain loop, not an iterator adapter or a closure: those are compiled
+            // as functions of their own, without the caller's AVX2 and FMA, where
+            // `mul_add` is a libm call (a 10-second timeline ran 4x slower for it).
+            let mut gates = Vec::with_capacity(steps * g4);
+            for y in y.chunks_exact(self.classes) {
+                gates.extend_from_slice(&self.label_gates::<FMA>(y));
+            }
+            gates
         };
         matmul(
             Mat::rows(&mut gates, g4),
@@ -83,20 +92,6 @@ impl GateWeights {
         let mut gates = self.bias.clone();
         matvec_acc::<FMA>(&mut gates, y, &self.label);
         gates
-    }
-
-    /// One step: the recurrent term added to the step's input gates [4H], then the
-    /// cell, writing the new hidden values into `out` [H].
-    #[inline(always)]
-    fn step<const FMA: bool>(
-        &self,
-        previous: &[f32],
-        gates: &mut [f32],
-        state: &mut CellState,
-        out: &mut [f32],
-    ) {
-        matvec_acc::<FMA>(gates, previous, &self.recurrent);
-        state.advance(gates, out);
     }
 }
 
@@ -133,25 +128,58 @@ impl CellState {
     }
 }
 
-/// The hidden outputs o_1..o_S [S, H] of the recurrence over noise [S, Z] with label
-/// y [K] (or one a step, [S, K]), zero initial state.
+/// The hidden outputs o_1..o_S [S, H] of the recurrence, from a zero state, of each
+/// clip (y [K] or one a step [S, K], noise [S, Z]), all of one length. Up to four
+/// clips step together, a step reading the recurrent weights once for all; each
+/// clip's outputs are the same bit for bit as alone.
 #[inline(always)]
-pub fn run<const FMA: bool>(lstm: &GateWeights, y: &[f32], noise: &[f32]) -> Vec<f32> {
-    let hidden = lstm.hidden;
-    let mut gates = lstm.input_gates::<FMA>(y, noise);
-    let steps = gates.len() / (4 * hidden);
-    let mut out = vec![0.0; steps * hidden];
-    let mut previous = vec![0.0; hidden]; // hidden_{t-1}, zero at the start
-    let mut state = CellState::new(hidden);
-    for (t, step_gates) in gates.chunks_exact_mut(4 * hidden).enumerate() {
-        let row = &mut out[t * hidden..(t + 1) * hidden];
-        if t == 0 {
-            // The state starts at zero: no recurrent term to add.
-            state.advance(step_gates, row);
-        } else {
-            lstm.step::<FMA>(&previous, step_gates, &mut state, row);
+pub fn run_batch<const FMA: bool>(lstm: &GateWeights, clips: &[(&[f32], &[f32])]) -> Vec<Vec<f32>> {
+    let mut out = Vec::with_capacity(clips.len());
+    for group in clips.chunks(4) {
+        match *group {
+            [a] => out.extend(run_group::<FMA, 1>(lstm, [a])),
+            [a, b] => out.extend(run_group::<FMA, 2>(lstm, [a, b])),
+            [a, b, c] => out.extend(run_group::<FMA, 3>(lstm, [a, b, c])),
+            [a, b, c, d] => out.extend(run_group::<FMA, 4>(lstm, [a, b, c, d])),
+            _ => unreachable!("groups of one to four clips"),
         }
-        previous.copy_from_slice(row);
+    }
+    out
+}
+
+/// B clips' recurrences side by side. (Loops, not closures or iterator adapters,
+/// around anything that computes: see [`GateWeights::input_gates`].)
+#[inline(always)]
+fn run_group<const FMA: bool, const B: usize>(
+    lstm: &GateWeights,
+    clips: [(&[f32], &[f32]); B],
+) -> [Vec<f32>; B] {
+    let (hidden, g4) = (lstm.hidden, 4 * lstm.hidden);
+    let mut gates: [Vec<f32>; B] = std::array::from_fn(|_| Vec::new());
+    for b in 0..B {
+        gates[b] = lstm.input_gates::<FMA>(clips[b].0, clips[b].1);
+    }
+    let steps = gates[0].len() / g4;
+    for g in &gates {
+        assert_eq!(g.len(), steps * g4, "clips of one length");
+    }
+    let mut out: [Vec<f32>; B] = std::array::from_fn(|_| vec![0.0; steps * hidden]);
+    // hidden_{t-1}, zero at the start
+    let mut previous: [Vec<f32>; B] = std::array::from_fn(|_| vec![0.0; hidden]);
+    let mut state: [CellState; B] = std::array::from_fn(|_| CellState::new(hidden));
+    for t in 0..steps {
+        let at = t * g4..(t + 1) * g4;
+        // The state starts at zero: no recurrent term to add at the first step.
+        if t > 0 {
+            let step_gates = gates.each_mut().map(|g| &mut g[at.clone()]);
+            let inputs = previous.each_ref().map(Vec::as_slice);
+            matvec_acc_batch::<FMA, B>(step_gates, inputs, &lstm.recurrent);
+        }
+        for b in 0..B {
+            let row = &mut out[b][t * hidden..(t + 1) * hidden];
+            state[b].advance(&mut gates[b][at.clone()], row);
+            previous[b].copy_from_slice(row);
+        }
     }
     out
 }
