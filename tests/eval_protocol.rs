@@ -134,6 +134,8 @@ fn eval_writes_report_json_md_and_plots_with_the_real_floor() {
         assert!((0.0..=1.0).contains(&v), "{key} = {v}");
     }
     assert!(timelines["switch_peak_over_p99"].as_f64().unwrap() > 0.0);
+    // Beside it, the same seconds without a switch (the same seeds, A alone).
+    assert!(timelines["no_switch_peak_over_p99"].as_f64().unwrap() > 0.0);
     assert!(timelines["real_acceleration_p99"].as_f64().unwrap() > 0.0);
     // Composition: scored for the rotation model, absent for the position models.
     assert!(a["composition"].is_null());

@@ -213,7 +213,8 @@ const TIMELINE_SECONDS: f32 = 12.0;
 /// Timelines A -> B -> A, one clip a pair: the whole-body recogniser on a window in the
 /// middle of each segment (from 1 s after its key), against its accuracy on pure
 /// generated clips; and the peak acceleration in the second around each switch (at the
-/// reference's rate) over real test clips' 99th percentile.
+/// reference's rate) over real test clips' 99th percentile, beside the same seconds of
+/// the same seed's clip of A alone.
 pub(super) fn timelines(
     sampler: &Sampler,
     recogniser: &Recogniser,
@@ -239,7 +240,7 @@ pub(super) fn timelines(
         pure.extend(normalised(out.map_err(|e| e.to_string())?.features));
         pure_labels.push(c);
     }
-    let mut peaks = Vec::new();
+    let (mut peaks, mut no_switch_peaks) = (Vec::new(), Vec::new());
     for a in 0..classes {
         for b in (0..classes).filter(|&b| b != a) {
             let timeline = Timeline {
@@ -270,16 +271,26 @@ pub(super) fn timelines(
             let out = sampler
                 .sample_timeline(&timeline, frames_at, clip_fps, s)
                 .map_err(|e| e.to_string())?;
-            let acc =
-                frame_accelerations(&features::decode(&out.features, joints), joints, clip_fps);
-            for &switch in &TIMELINE_KEYS[1..] {
+            let acc = |features: &[f32]| {
+                frame_accelerations(&features::decode(features, joints), joints, clip_fps)
+            };
+            let switched = acc(&out.features);
+            // The same seed's clip of A alone: the seconds around the switches, no switch.
+            let alone = sampler
+                .sample_at(&one_hot(a), frames_at, clip_fps, s)
+                .map_err(|e| e.to_string())?;
+            let alone = acc(&alone.features);
+            let peak = |acc: &[f64], switch: f32| {
                 // Frame t of `acc` is the clip's frame t + 1.
                 let lo = ((switch - 0.5) * clip_fps).round() as usize;
                 let hi = (((switch + 0.5) * clip_fps).round() as usize).min(acc.len());
-                let peak = acc[lo.saturating_sub(1)..hi.saturating_sub(1)]
+                acc[lo.saturating_sub(1)..hi.saturating_sub(1)]
                     .iter()
-                    .fold(0.0f64, |m, v| m.max(*v));
-                peaks.push(peak);
+                    .fold(0.0f64, |m, v| m.max(*v))
+            };
+            for &switch in &TIMELINE_KEYS[1..] {
+                peaks.push(peak(&switched, switch));
+                no_switch_peaks.push(peak(&alone, switch));
             }
         }
     }
@@ -299,6 +310,11 @@ pub(super) fn timelines(
         pure_accuracy,
         switch_peak_over_p99: if p99 > 0.0 { mean(&peaks) / p99 } else { 0.0 },
         worst_switch_peak_over_p99: if p99 > 0.0 { worst / p99 } else { 0.0 },
+        no_switch_peak_over_p99: if p99 > 0.0 {
+            mean(&no_switch_peaks) / p99
+        } else {
+            0.0
+        },
         real_acceleration_p99: p99,
     })
 }

@@ -134,6 +134,10 @@ pub struct TimelineScores {
     pub switch_peak_over_p99: f64,
     /// The largest such peak over the same percentile.
     pub worst_switch_peak_over_p99: f64,
+    /// The same peak in the same seconds of clips of the first key's class alone (same
+    /// seeds, no switch), mean over switches, over the same percentile: how much of a
+    /// switch's peak the model's motion has without one.
+    pub no_switch_peak_over_p99: f64,
     /// That percentile, m/s^2.
     pub real_acceleration_p99: f64,
 }
@@ -385,15 +389,16 @@ impl Report {
              One 12-second clip for every ordered pair of classes (`sample --at`, 0.5 s \
              transitions). The recogniser on a window from 1 s after each key, against its \
              accuracy on pure generated clips; the peak acceleration in the second around \
-             each switch (at {} fps) over real test clips' 99th percentile ({:.1} m/s^2).\n",
+             each switch (at {} fps) over real test clips' 99th percentile ({:.1} m/s^2), and \
+             in the same seconds of the same seeds' clips of A alone (no switch).\n",
             crate::sample::CLIP_FPS,
             first.real_acceleration_p99
         );
         let _ = writeln!(
             s,
-            "| | segments read as their key | pure clips | ratio | switch peak / p99 (mean, worst) |"
+            "| | segments read as their key | pure clips | ratio | switch peak / p99 (mean, worst) | no switch: peak / p99 |"
         );
-        let _ = writeln!(s, "|---|---|---|---|---|");
+        let _ = writeln!(s, "|---|---|---|---|---|---|");
         for (name, t) in rows {
             let ratio = if t.pure_accuracy > 0.0 {
                 t.segment_accuracy / t.pure_accuracy
@@ -402,11 +407,12 @@ impl Report {
             };
             let _ = writeln!(
                 s,
-                "| {name} | {:.2} | {:.2} | {ratio:.2} | {:.2}, {:.2} |",
+                "| {name} | {:.2} | {:.2} | {ratio:.2} | {:.2}, {:.2} | {:.2} |",
                 t.segment_accuracy,
                 t.pure_accuracy,
                 t.switch_peak_over_p99,
-                t.worst_switch_peak_over_p99
+                t.worst_switch_peak_over_p99,
+                t.no_switch_peak_over_p99
             );
         }
     }
