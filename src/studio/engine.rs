@@ -27,8 +27,8 @@ pub struct Model {
     pub path: PathBuf,
     sampler: Sampler,
     pca: Pca,
-    /// The clips the last part mix was made of: dragging one part's slider makes that
-    /// part's clip again, not the body's and every other part's.
+    /// The clips the studio's last part mix was made of: dragging one part's slider
+    /// makes that part's clip again, not the body's and every other part's.
     clips: Mutex<ClipCache>,
 }
 
@@ -89,8 +89,9 @@ impl Model {
         self.sampler.model.rotations
     }
 
-    /// A clip that follows `body` (one mixture, or keys over time), the `parts` given
-    /// following their own mixtures.
+    /// The studio's clip: it follows `body` (one mixture, or keys over time), the
+    /// `parts` given following their own mixtures. The clips of the last call are kept
+    /// (the body's and each part's), so a drag that moves one mixture makes one clip.
     pub fn generate(
         &self,
         body: &Timeline,
@@ -98,10 +99,14 @@ impl Model {
         frames: usize,
         seed: u64,
     ) -> Result<Generated, String> {
-        self.generate_at(body, parts, frames, CLIP_FPS, seed)
+        // (A cache left by a panic elsewhere holds whole clips or none: still good.)
+        let mut cache = self.clips.lock().unwrap_or_else(|e| e.into_inner());
+        self.make(body, parts, frames, CLIP_FPS, seed, &mut cache)
     }
 
-    /// [`generate`](Self::generate) at another frame rate (an export's).
+    /// Another clip than the studio's (an export's rate, the clips beside it): the
+    /// same as [`generate`](Self::generate)'s for the same request, and it leaves
+    /// the studio's kept clips as they are.
     pub fn generate_at(
         &self,
         body: &Timeline,
@@ -110,11 +115,21 @@ impl Model {
         fps: f32,
         seed: u64,
     ) -> Result<Generated, String> {
-        // (A cache left by a panic elsewhere holds whole clips or none: still good.)
-        let mut cache = self.clips.lock().unwrap_or_else(|e| e.into_inner());
+        self.make(body, parts, frames, fps, seed, &mut ClipCache::default())
+    }
+
+    fn make(
+        &self,
+        body: &Timeline,
+        parts: &[(BodyPart, Vec<f32>)],
+        frames: usize,
+        fps: f32,
+        seed: u64,
+        cache: &mut ClipCache,
+    ) -> Result<Generated, String> {
         let out = self
             .sampler
-            .sample_parts_cached(body, parts, frames, fps, seed, &mut cache)
+            .sample_parts_cached(body, parts, frames, fps, seed, cache)
             .map_err(|e| e.to_string())?;
         let latent_2d = self.pca.project_path(&out.latent);
         Ok(Generated {
