@@ -303,7 +303,8 @@ fn a_position_model_cannot_mix_by_part() {
 #[test]
 fn a_timeline_runs_on_from_one_key_to_the_next_without_a_cut() {
     let dir = tempfile::tempdir().unwrap();
-    let sampler = Sampler::from_checkpoint(&train(dir.path())).unwrap();
+    let trained = train(dir.path());
+    let sampler = Sampler::from_checkpoint(&trained).unwrap();
     let walk = sampler.parse_mix("walk").unwrap();
     let wave = sampler.parse_mix("wave-right-hand").unwrap();
     let key = |seconds: f32, mix: &Vec<f32>| Key {
@@ -350,6 +351,41 @@ fn a_timeline_runs_on_from_one_key_to_the_next_without_a_cut() {
             around <= 4.0 * typical.max(1e-6),
             "a jump at frame {switch}: {around} against {typical}"
         );
+    }
+    // Over a transition the decoder's poses under both keys are crossfaded: each
+    // joint turns along the arc from walk's pose to wave's of the same latent frame,
+    // by the eased weight; once it is over, the pose is wave's.
+    let checkpoint = motion_studio::checkpoint::Checkpoint::read(&trained).unwrap();
+    let generator = checkpoint
+        .generator(&motion_studio::device::inference_device())
+        .unwrap();
+    let fast = motion_studio::model::InferenceGenerator::from_generator(&generator).unwrap();
+    let rig = &sampler.data.rotations.as_ref().unwrap().rig;
+    let rotations = out.rotations.as_ref().unwrap();
+    let dim = rig.dim();
+    let quat =
+        |s: &[f32]| glam::Quat::from_mat3(&motion_studio::rotation::from_6d(s.try_into().unwrap()));
+    for (frame, w) in [(64, 4.0 / 15.0), (70, 10.0 / 15.0), (80, 1.0)] {
+        let latent = &out.latent[frame * l..(frame + 1) * l];
+        let (_, from) = fast.decode_frames(&walk, latent);
+        let (_, to) = fast.decode_frames(&wave, latent);
+        let (from, to) = (from.unwrap(), to.unwrap());
+        let eased = w * w * (3.0 - 2.0 * w);
+        for j in 0..rig.len() {
+            let block = |r: &[f32]| {
+                let start = motion_studio::dataset::rig::ROOT_VALUES + 6 * j;
+                r[start..start + 6].to_vec()
+            };
+            let expected = quat(&block(&from)).slerp(quat(&block(&to)), eased);
+            let got = quat(&block(&rotations[frame * dim..(frame + 1) * dim]));
+            // (q and -q are one rotation; `angle_between` is acos near 1, too coarse.)
+            let off = (got - expected).length().min((got + expected).length());
+            assert!(
+                off < 1e-4,
+                "frame {frame}, {}: {got:?} against {expected:?}",
+                rig.names[j]
+            );
+        }
     }
     // The clip JSON records the keys.
     let clip = sampler.to_clip(&out);

@@ -15,6 +15,7 @@
 //! (`timeline`).
 
 mod actor;
+mod crossfade;
 mod parts;
 mod timeline;
 

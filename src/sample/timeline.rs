@@ -1,9 +1,11 @@
 //! Sequencing actions: walk, then wave, then walk on.
 //!
 //! A timeline is keys of (time, mixture) and a transition time. The class vector the
-//! generator is fed moves from one key's mixture to the next over the transition,
-//! starting at the key, while the LSTM runs on: no cut, no reset of the latent path,
-//! which is what the paper's smooth latent transitions are for.
+//! LSTM is fed moves from one key's mixture to the next over the transition, starting
+//! at the key, while the LSTM runs on: no cut, no reset of the latent path, which is
+//! what the paper's smooth latent transitions are for. The decoder meanwhile decodes
+//! each frame of the transition under both keys' mixtures, and the two poses are
+//! crossfaded (`crossfade`).
 
 use super::{LATENT_BOUND, SampleOutput, Sampler, interpolate};
 use crate::model::{InferenceGenerator, ModelError};
@@ -81,24 +83,51 @@ impl Timeline {
     }
 
     /// The class vector at `seconds`: the last key's mixture, on its way from the key
-    /// before during the transition.
+    /// before during the transition (eased in and out, see [`Fade`]).
     pub fn mix_at(&self, seconds: f64) -> Vec<f32> {
+        let fade = self.fade_at(seconds);
+        match fade.to {
+            None => fade.from.to_vec(),
+            Some((to, w)) => (fade.from.iter())
+                .zip(to)
+                .map(|(a, b)| a + w * (b - a))
+                .collect(),
+        }
+    }
+
+    /// Where `seconds` stands between the keys: on one key's mixture, or in the
+    /// transition from the key before to the key.
+    pub fn fade_at(&self, seconds: f64) -> Fade<'_> {
         let k = self
             .keys
             .iter()
             .rposition(|key| key.seconds as f64 <= seconds)
             .unwrap_or(0);
         let key = &self.keys[k];
-        if k == 0 || self.transition <= 0.0 {
-            return key.mix.clone();
+        let w = (seconds - key.seconds as f64) / self.transition as f64;
+        // (A transition of 0 s is a cut: w is then NaN or infinite.)
+        if k == 0 || w.is_nan() || w >= 1.0 {
+            return Fade {
+                from: &key.mix,
+                to: None,
+            };
         }
-        let w = ((seconds - key.seconds as f64) / self.transition as f64).clamp(0.0, 1.0) as f32;
-        let from = &self.keys[k - 1].mix;
-        from.iter()
-            .zip(&key.mix)
-            .map(|(a, b)| a + w * (b - a))
-            .collect()
+        let w = w.clamp(0.0, 1.0) as f32;
+        Fade {
+            from: &self.keys[k - 1].mix,
+            to: Some((&key.mix, w * w * (3.0 - 2.0 * w))),
+        }
     }
+}
+
+/// A moment of a timeline: a key's mixture `from`, and during a transition the next
+/// key's mixture with its weight. The weight is smoothstep of the time into the
+/// transition (0 at the key, 1 at the transition's end, with no jump of its rate at
+/// either end, where a linear ramp's kink showed as a spike of acceleration).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fade<'a> {
+    pub from: &'a [f32],
+    pub to: Option<(&'a [f32], f32)>,
 }
 
 impl Sampler {
@@ -187,8 +216,7 @@ impl Sampler {
         let times: Vec<f64> = (0..frames).map(|i| i as f64 * step).collect();
         let clip = |(timeline, path): (&Timeline, &Vec<f32>)| {
             let latent = interpolate(path, self.model.latent, &times);
-            let out_labels = labels(timeline, &mut (0..frames).map(|i| i as f64 / fps as f64));
-            let decoded = fast.decode_frames(&out_labels, &latent);
+            let decoded = self.decode_crossfaded(fast, timeline, &latent, fps);
             let (features, rotations) = self.at_rate(decoded, step);
             SampleOutput {
                 frames,
