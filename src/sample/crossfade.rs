@@ -13,9 +13,13 @@
 //! (`timeline`), so the latent path is the paper's smooth transition.
 //!
 //! Measured by `eval`'s timeline table (A, then B at 4 s, then A at 8 s, every
-//! ordered pair; the peak acceleration in the second around a switch over real test
-//! clips' 99th percentile, a constant): against decoding the in-between class vector
-//! with a linear ramp, 4.41x to (report) on HDM05 and 3.43x to (report) on Bandai.
+//! ordered pair; the mean peak acceleration in the second around a switch over real
+//! test clips' 99th percentile), against decoding the in-between class vector on a
+//! linear ramp: HDM05 4.41x to 2.16x (the same seconds without a switch: 0.99x),
+//! Bandai 3.43x to 2.66x (1.81x), the HDM05 position decoder 1.37x to 0.71x; the
+//! segments read as their key's class as before. Crossfading the raw 6-D outputs
+//! linearly instead of slerping measured 3.1x on HDM05 in a scratch run: the lerp
+//! of two rotations far apart passes near a zero column, where Gram-Schmidt flips.
 
 use glam::{Mat3, Quat};
 
