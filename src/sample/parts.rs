@@ -25,7 +25,7 @@ use crate::rotation;
 
 /// The clips a part mix was last made of (the body's and each part's), for
 /// [`Sampler::sample_parts_cached`]: a slider drag moves one mixture, so only that
-/// clip need be made again.
+/// clip need be made again. One cache serves one sampler: the clips are its weights'.
 #[derive(Debug, Clone, Default)]
 pub struct ClipCache {
     clips: Vec<(ClipRequest, SampleOutput)>,
