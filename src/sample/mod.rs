@@ -20,7 +20,7 @@ mod parts;
 mod timeline;
 
 pub use parts::ClipCache;
-pub use timeline::{DEFAULT_TRANSITION, Key, Timeline};
+pub use timeline::{DEFAULT_TRANSITION, Fade, Key, Timeline};
 
 use std::path::Path;
 
