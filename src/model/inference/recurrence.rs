@@ -5,7 +5,7 @@
 //! A step then reads the whole recurrent [H, 4H] matrix (1 MB at the default sizes)
 //! for one multiply-add per weight, so it is bound by how fast the caches deliver
 //! weights; the panels make that a sequential stream. Clips stepped together share
-//! that stream: three 10-second clips of the shipped HDM05 model took 16.8 ms so
+//! that stream: three 10-second clips of the shipped HDM05 model took 16.8 ms thus
 //! against 22.3 ms one after another (one run, a host whose 1 MB L2 does not hold
 //! the matrix).
 //!
