@@ -234,11 +234,7 @@ impl Sampler {
             let clips = self.sample_batch_normalised(requests, frames)?;
             return Ok(clips.into_iter().map(|c| c.latent).collect());
         };
-        if !(MIN_FRAMES..=MAX_FRAMES).contains(&frames) {
-            return Err(ModelError::Sample(format!(
-                "frames must be in {MIN_FRAMES}..={MAX_FRAMES}, got {frames}"
-            )));
-        }
+        check_frames(frames)?;
         let mut draws = Vec::with_capacity(requests.len());
         for request in requests {
             let (h0, noise) = self.draws(request.seed, frames);
@@ -247,7 +243,7 @@ impl Sampler {
         let inputs: Vec<_> = (draws.iter())
             .map(|(y, h0, noise)| (y.as_slice(), h0.as_slice(), noise.as_slice()))
             .collect();
-        Ok(timeline::latent_paths_on_every_core(fast, &inputs))
+        Ok(latent_paths_on_every_core(fast, &inputs))
     }
 
     /// [`sample_batch`](Self::sample_batch) with `features` left in the model's
@@ -257,11 +253,7 @@ impl Sampler {
         requests: &[SampleRequest],
         frames: usize,
     ) -> Result<Vec<SampleOutput>, ModelError> {
-        if !(MIN_FRAMES..=MAX_FRAMES).contains(&frames) {
-            return Err(ModelError::Sample(format!(
-                "frames must be in {MIN_FRAMES}..={MAX_FRAMES}, got {frames}"
-            )));
-        }
+        check_frames(frames)?;
         if requests.is_empty() {
             return Ok(vec![]);
         }
@@ -397,11 +389,7 @@ impl Sampler {
         if fps == self.data.fps {
             return self.sample(mix, frames, seed);
         }
-        if !(MIN_FRAMES..=MAX_FRAMES).contains(&frames) {
-            return Err(ModelError::Sample(format!(
-                "frames must be in {MIN_FRAMES}..={MAX_FRAMES}, got {frames}"
-            )));
-        }
+        check_frames(frames)?;
         // Model frames per output frame, and the model frames the clip spans.
         let step = self.data.fps as f64 / fps as f64;
         let span = self.span(frames, fps)?;
@@ -559,6 +547,37 @@ impl Sampler {
         }
         self.normalise_mix(&mix)
     }
+}
+
+/// An error unless a clip of `frames` frames is one the sampler makes.
+fn check_frames(frames: usize) -> Result<(), ModelError> {
+    if !(MIN_FRAMES..=MAX_FRAMES).contains(&frames) {
+        return Err(ModelError::Sample(format!(
+            "frames must be in {MIN_FRAMES}..={MAX_FRAMES}, got {frames}"
+        )));
+    }
+    Ok(())
+}
+
+/// The latent paths of clips of one length ([`InferenceGenerator::latent_paths`]'s
+/// inputs), batched four at most and in as many groups as there are cores: each
+/// core's cache carries its own share of the weight traffic. Three 10-second clips
+/// of the shipped HDM05 model on two cores: 12.7 ms as 2 + 1, 14.5 ms one clip a
+/// core, 16.8 ms all three batched on one (one run). One clip stays on the calling
+/// thread (see [`Sampler::sample_batch`]).
+fn latent_paths_on_every_core(
+    fast: &InferenceGenerator,
+    inputs: &[(&[f32], &[f32], &[f32])],
+) -> Vec<Vec<f32>> {
+    use rayon::prelude::*;
+    let bound = Some(LATENT_BOUND as f32);
+    if inputs.len() <= 1 {
+        return fast.latent_paths(inputs, bound);
+    }
+    let group = inputs.len().div_ceil(rayon::current_num_threads()).min(4);
+    (inputs.par_chunks(group))
+        .flat_map_iter(|clips| fast.latent_paths(clips, bound))
+        .collect()
 }
 
 /// Rows of `dim` values at fractional row positions `times`, linearly between the

@@ -7,8 +7,8 @@
 //! each frame of the transition under both keys' mixtures, and the two poses are
 //! crossfaded (`crossfade`).
 
-use super::{LATENT_BOUND, SampleOutput, Sampler, interpolate};
-use crate::model::{InferenceGenerator, ModelError};
+use super::{SampleOutput, Sampler, interpolate, latent_paths_on_every_core};
+use crate::model::ModelError;
 
 /// The default transition between two keys, seconds.
 pub const DEFAULT_TRANSITION: f32 = 0.5;
@@ -238,27 +238,6 @@ impl Sampler {
         }
         Ok(timelines.par_iter().zip(&paths).map(clip).collect())
     }
-}
-
-/// The latent paths of clips of one length ([`InferenceGenerator::latent_paths`]'s
-/// inputs), batched four at most and in as many groups as there are cores: each
-/// core's cache carries its own share of the weight traffic. Three 10-second clips
-/// of the shipped HDM05 model on two cores: 12.7 ms as 2 + 1, 14.5 ms one clip a
-/// core, 16.8 ms all three batched on one (one run). One clip stays on the calling
-/// thread (see [`Sampler::sample_batch`]).
-pub(super) fn latent_paths_on_every_core(
-    fast: &InferenceGenerator,
-    inputs: &[(&[f32], &[f32], &[f32])],
-) -> Vec<Vec<f32>> {
-    use rayon::prelude::*;
-    let bound = Some(LATENT_BOUND as f32);
-    if inputs.len() <= 1 {
-        return fast.latent_paths(inputs, bound);
-    }
-    let group = inputs.len().div_ceil(rayon::current_num_threads()).min(4);
-    (inputs.par_chunks(group))
-        .flat_map_iter(|clips| fast.latent_paths(clips, bound))
-        .collect()
 }
 
 #[cfg(test)]
