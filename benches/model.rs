@@ -5,7 +5,9 @@
 //! (`assets/hdm05.ckpt`), on the dedicated CPU path and on burn's, on the CPU backend.
 //!
 //! `cargo bench --bench model`; `MODEL_BENCH_PAPER=1` adds the authors' BiLSTM and
-//! head sizes (256 per direction, 1024) for comparison with the defaults.
+//! head sizes (256 per direction, 1024) for comparison with the defaults;
+//! `MODEL_BENCH_DEVICES=cpu,wgpu` (any `train --device` names) adds the iteration on
+//! each of those devices at batch 32 and at batch 512, which fills a GPU.
 //! `benches/reference/run.sh` runs this beside the PyTorch reference (BENCHMARKS.md).
 
 use std::hint::black_box;
@@ -52,7 +54,18 @@ fn hdm05_shaped_set() -> TrainingSet {
 }
 
 fn stage2(c: &mut Criterion, name: &str, model: ModelConfig, data: &TrainingSet) {
-    let mut trainer = Trainer::new(model, TrainConfig::new(), &training_device()).unwrap();
+    stage2_on(c, name, model, TrainConfig::new(), data, training_device());
+}
+
+fn stage2_on(
+    c: &mut Criterion,
+    name: &str,
+    model: ModelConfig,
+    config: TrainConfig,
+    data: &TrainingSet,
+    device: Device,
+) {
+    let mut trainer = Trainer::new(model, config, &device).unwrap();
     let mut rng = seeded_rng(0);
     trainer.stage1_iteration(data, &mut rng).unwrap();
     // Flat sampling: an iteration takes most of a second, so criterion's default
@@ -78,6 +91,26 @@ fn benches(c: &mut Criterion) {
             .with_sequence_hidden(256)
             .with_head_hidden(1024);
         stage2(c, "stage2_iteration_b32_t32_paper_sizes", paper, &data);
+    }
+    if let Ok(names) = std::env::var("MODEL_BENCH_DEVICES") {
+        for name in names.split(',') {
+            let device = name
+                .parse::<motion_studio::device::DeviceName>()
+                .and_then(motion_studio::device::open)
+                .unwrap_or_else(|e| panic!("MODEL_BENCH_DEVICES: {e}"));
+            for batch in [32, 512] {
+                let config = TrainConfig::new().with_stage2_batch(batch);
+                let id = format!("stage2_iteration_b{batch}_t32_{}", name.replace(':', ""));
+                stage2_on(
+                    c,
+                    &id,
+                    model.clone(),
+                    config,
+                    &data,
+                    device.clone().autodiff(),
+                );
+            }
+        }
     }
 
     sampling(c);

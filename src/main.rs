@@ -48,6 +48,10 @@ enum Command {
         /// Continue from the run folder's checkpoint.
         #[arg(long)]
         resume: bool,
+        /// cpu (the default), wgpu, wgpu:N or cuda:N; several, comma-separated
+        /// (cuda:0,cuda:1), split stage 2's batches between them.
+        #[arg(long, value_name = "DEVICES")]
+        device: Option<motion_studio::device::DeviceSet>,
     },
     /// Generate a clip from a checkpoint.
     Sample {
@@ -149,6 +153,7 @@ enum DataCommand {
 }
 
 fn main() {
+    motion_studio::device::prefer_cpu_by_default();
     let cli = Cli::try_parse().unwrap_or_else(|e| {
         // --help and --version print as clap has them; a usage error is one line: its
         // first paragraph (clap's own adds the usage and a hint below it).
@@ -194,6 +199,7 @@ fn run(cli: Cli) -> Result<()> {
             steps,
             seed,
             resume,
+            device,
         } => train(TrainRequest {
             data,
             out,
@@ -201,6 +207,7 @@ fn run(cli: Cli) -> Result<()> {
             steps,
             seed,
             resume,
+            device,
         })?,
         Command::Sample {
             model,

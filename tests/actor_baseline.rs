@@ -18,6 +18,7 @@ fn request(out: &std::path::Path, steps: Option<usize>, resume: bool) -> TrainRe
         steps,
         seed: Some(2),
         resume,
+        device: None,
     }
 }
 

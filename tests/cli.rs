@@ -176,6 +176,19 @@ fn bad_input_exits_non_zero_with_one_line_and_writes_nothing() {
             train(&[&hdm05, "--out", &out_run, "--steps", "many"]),
             "many",
         ),
+        // An unavailable device: nothing starts, and the line lists what there is.
+        (
+            train(&[&hdm05, "--out", &out_run, "--device", "wgpu:9"]),
+            "available here: cpu",
+        ),
+        (
+            train(&[&hdm05, "--out", &out_run, "--device", "cuda:1"]),
+            "cuda:1",
+        ),
+        (
+            train(&[&hdm05, "--out", &out_run, "--device", "tpu"]),
+            "unknown device `tpu`",
+        ),
         // sample
         (sample(&none_ckpt, &[]), "none.ckpt"),
         (sample(folder, &[]), folder),

@@ -21,6 +21,7 @@ fn train(out: &Path) -> std::path::PathBuf {
         steps: None,
         seed: Some(5),
         resume: false,
+        device: None,
     };
     session::run(&request, &Control::default(), &mut |_| {}).unwrap()
 }

@@ -15,6 +15,7 @@ fn request(out: &std::path::Path) -> TrainRequest {
         steps: None,
         seed: Some(3),
         resume: false,
+        device: None,
     }
 }
 

@@ -10,6 +10,7 @@ use super::engine;
 use super::path_field::{NO_DIALOG_MESSAGE, PathEvent, PathKind, path_field};
 use super::player::Player;
 use crate::clip::Clip;
+use crate::device::{DeviceName, DeviceSet};
 use crate::train::session::{TrainEvent, TrainRequest, TrainingSession};
 use eframe::egui;
 use egui_plot::{Legend, Line, Plot, PlotPoints, VLine};
@@ -32,6 +33,10 @@ pub struct Preview {
 pub struct TrainingPanel {
     pub config: Option<PathBuf>,
     pub steps: usize,
+    /// The device picked in the form; `None`: the config's (the CPU if it names none).
+    pub device: Option<DeviceName>,
+    /// The devices this machine offers, listed when the picker first opens.
+    devices: Option<Vec<(DeviceName, String)>>,
     pub out_dir: Option<PathBuf>,
     session: Option<TrainingSession>,
     /// Loss name -> (step, value) points.
@@ -89,6 +94,7 @@ impl TrainingPanel {
             steps: (self.steps > 0).then_some(self.steps),
             seed: None,
             resume: false,
+            device: self.device.map(DeviceSet::one),
         };
         let status = format!("Training into {}", request.out.display());
         self.attach(TrainingSession::start(request), status);
@@ -206,6 +212,24 @@ impl TrainingPanel {
         changed
     }
 
+    /// The device combo box. wgpu's adapters are listed when it first opens, not
+    /// before: listing them starts the graphics driver.
+    fn device_picker(&mut self, ui: &mut egui::Ui) {
+        let shown = self
+            .device
+            .map_or("the config's (CPU)".to_string(), |d| d.to_string());
+        egui::ComboBox::from_id_salt("train_device")
+            .selected_text(shown)
+            .show_ui(ui, |ui| {
+                ui.selectable_value(&mut self.device, None, "the config's (CPU)");
+                let devices = self.devices.get_or_insert_with(crate::device::available);
+                for (name, description) in devices.iter() {
+                    ui.selectable_value(&mut self.device, Some(*name), name.to_string())
+                        .on_hover_text(description.as_str());
+                }
+            });
+    }
+
     /// Whether a preview is on its way (the studio keeps repainting to collect it).
     pub fn preview_pending(&self) -> bool {
         self.making.is_some() || self.queued.is_some()
@@ -247,6 +271,9 @@ impl TrainingPanel {
             ui.end_row();
             ui.label("Steps (0: the config's)");
             ui.add(egui::DragValue::new(&mut self.steps).range(0..=1_000_000));
+            ui.end_row();
+            ui.label("Device");
+            self.device_picker(ui);
             ui.end_row();
         });
         ui.horizontal(|ui| {

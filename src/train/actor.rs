@@ -9,7 +9,10 @@ use burn::optim::{AdamWConfig, GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
 use burn::tensor::Bytes;
 
-use super::{Losses, Stage, StepReport, TrainingSet, initialise_params, step_rng, with_burn_seed};
+use super::{
+    Losses, Stage, StepReport, TrainingSet, init_seeded, initialise_params, step_rng,
+    with_burn_seed,
+};
 use crate::checkpoint::{
     ACTOR, Checkpoint, CheckpointHeader, DataInfo, FORMAT_VERSION, error, write_checkpoint,
 };
@@ -62,11 +65,7 @@ impl ActorTrainer {
             ));
         }
         let fk = info.pose_fk(&model).map_err(ModelError::Data)?;
-        let actor = with_burn_seed(device, config.seed, || {
-            let actor = model.init_actor(device);
-            initialise_params(&actor);
-            actor
-        });
+        let actor = init_seeded(config.seed, device, |cpu| model.init_actor(cpu));
         Ok(Self::from_actor(
             model,
             config,

@@ -3,10 +3,12 @@
 //! Stage 1 pretrains the frame decoder as a conditional WGAN-GP on single frames
 //! (eq. 7); stage 2 trains the latent LSTM, the classifier and the discriminator in the
 //! bidirectional GAN game of eq. 5 with the decoder frozen. Each step returns its losses
-//! as plain numbers, or an error if one of them is NaN or infinite.
+//! as plain numbers, or an error if one of them is NaN or infinite. A trainer runs on
+//! one device, or splits stage 2's batches between several (`parallel`).
 
 pub mod actor;
 pub mod data;
+mod parallel;
 pub mod run_config;
 pub mod save;
 pub mod session;
@@ -77,6 +79,8 @@ pub struct Trainer {
     /// Completed steps (stage-1 steps, then stage-2 iterations).
     pub step: u64,
     device: Device,
+    /// With data-parallel training, every device stage 2 runs on, `device` first.
+    replicas: Vec<Device>,
     decoder_optim: ModuleOptimizer,
     critic_optim: ModuleOptimizer,
     generator_optim: ModuleOptimizer,
@@ -99,11 +103,7 @@ impl Trainer {
                 "training needs an autodiff device".into(),
             ));
         }
-        let nets = with_burn_seed(device, config.seed, || {
-            let nets = model.init(device);
-            initialise_params(&nets);
-            nets
-        });
+        let nets = init_seeded(config.seed, device, |cpu| model.init(cpu));
         Ok(Self::from_networks(model, config, nets, 0, device))
     }
 
@@ -133,6 +133,7 @@ impl Trainer {
             nets,
             step,
             device: device.clone(),
+            replicas: Vec::new(),
             decoder_optim: adam.init(),
             critic_optim: adam.init(),
             generator_optim: adam.init(),
@@ -214,6 +215,23 @@ fn with_burn_seed<T>(device: &Device, seed: u64, run: impl FnOnce() -> T) -> T {
     let _guard = INIT.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
     device.seed(seed);
     run()
+}
+
+/// A module made by `init` from burn's RNG seeded with `seed`, on `device`. It is made
+/// on the CPU and moved: burn's backends draw different numbers from the same seed,
+/// and a run's seed should give the same weights on every device.
+fn init_seeded<M: Module>(seed: u64, device: &Device, init: impl FnOnce(&Device) -> M) -> M {
+    let cpu = crate::device::training_device();
+    let module = with_burn_seed(&cpu, seed, || {
+        let module = init(&cpu);
+        initialise_params(&module);
+        module
+    });
+    if *device == cpu {
+        module
+    } else {
+        module.fork(device)
+    }
 }
 
 /// The training stages.

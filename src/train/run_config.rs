@@ -1,10 +1,12 @@
-//! The TOML file `train --config` reads: `[model]` sizes, `[train]` schedule and
-//! weights, `[data]` preprocessing. Every key is optional and defaults as documented
+//! The TOML file `train --config` reads: `device` (above the sections: `"cpu"`,
+//! `"wgpu"`, `"cuda:0,cuda:1"`, see [`crate::device`]), `[model]` sizes, `[train]`
+//! schedule and weights, `[data]` preprocessing. Every key is optional and defaults as documented
 //! in `model::config` and `dataset::DataConfig`; an unknown key is an error, so a typo
 //! never silently trains the default. The class count and pose size come from the
 //! data, not the file.
 
 use crate::dataset::DataConfig;
+use crate::device::DeviceSet;
 use crate::model::{ModelConfig, TrainConfig};
 use serde::{Serialize, de::DeserializeOwned};
 use std::path::Path;
@@ -16,11 +18,14 @@ pub struct RunConfig {
     pub model: toml::Table,
     pub train: TrainConfig,
     pub data: DataConfig,
+    /// The devices to train on; `None`: the CPU, unless `train --device` names some.
+    pub device: Option<DeviceSet>,
 }
 
 impl Default for RunConfig {
     fn default() -> Self {
         Self {
+            device: None,
             model: toml::Table::new(),
             train: TrainConfig::new(),
             data: DataConfig::default(),
@@ -81,12 +86,17 @@ impl RunConfig {
 
     fn from_table(doc: &toml::Table) -> Result<Self, String> {
         for key in doc.keys() {
-            if !["model", "train", "data"].contains(&key.as_str()) {
+            if !["device", "model", "train", "data"].contains(&key.as_str()) {
                 return Err(format!(
-                    "unknown section `{key}` (expected [model], [train], [data])"
+                    "unknown section `{key}` (expected device = \"...\", [model], [train], [data])"
                 ));
             }
         }
+        let device = match doc.get("device") {
+            None => None,
+            Some(toml::Value::String(text)) => Some(text.parse::<DeviceSet>()?),
+            Some(_) => return Err("`device` must be a string such as \"wgpu\"".into()),
+        };
         let model_defaults = ModelConfig::new(1, 1);
         let model: ModelConfig = overlay(&model_defaults, doc.get("model"), "model")?;
         let mut model_table = toml::Table::try_from(&model).map_err(|e| e.to_string())?;
@@ -94,6 +104,7 @@ impl RunConfig {
         model_table.remove("pose_dim");
         model_table.remove("rotation_dim");
         Ok(Self {
+            device,
             model: model_table,
             train: overlay(&TrainConfig::new(), doc.get("train"), "train")?,
             data: overlay(&DataConfig::default(), doc.get("data"), "data")?,
@@ -123,6 +134,9 @@ impl RunConfig {
     /// The whole configuration as TOML, for the run folder (what made this model).
     pub fn to_toml(&self) -> String {
         let mut doc = toml::Table::new();
+        if let Some(device) = &self.device {
+            doc.insert("device".into(), toml::Value::String(device.to_string()));
+        }
         doc.insert("model".into(), toml::Value::Table(self.model.clone()));
         doc.insert(
             "train".into(),
@@ -161,6 +175,12 @@ mod tests {
         assert!(RunConfig::parse("[train]\nstage2_steps = \"many\"\n").is_err());
         let again = RunConfig::parse(&c.to_toml()).unwrap();
         assert_eq!(again, c);
+        let on_two =
+            RunConfig::parse("device = \"cuda:0,cuda:1\"\n[train]\nstage2_steps = 10\n").unwrap();
+        assert_eq!(on_two.device.as_ref().unwrap().to_string(), "cuda:0,cuda:1");
+        assert_eq!(RunConfig::parse(&on_two.to_toml()).unwrap(), on_two);
+        let e = RunConfig::parse("device = \"tpu\"\n").unwrap_err();
+        assert!(e.contains("unknown device `tpu`"), "{e}");
     }
 
     #[test]

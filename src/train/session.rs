@@ -19,6 +19,7 @@ use super::{ActorTrainer, StepReport, Trainer};
 use crate::checkpoint::Checkpoint;
 use crate::checkpoint::DataInfo;
 use crate::dataset::{Dataset, Split};
+use crate::device::DeviceSet;
 use crate::model::ModelError;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -42,6 +43,8 @@ pub struct TrainRequest {
     pub seed: Option<u64>,
     /// Continue from `<out>/checkpoint.ckpt`.
     pub resume: bool,
+    /// Overrides the config's `device` (the CPU when neither names one).
+    pub device: Option<DeviceSet>,
 }
 
 #[derive(Debug, Clone)]
@@ -148,6 +151,11 @@ pub fn run(
     if let Some(seed) = request.seed {
         config.train.seed = seed;
     }
+    // An unavailable device stops the run before anything is read or written.
+    let device_set = (request.device.clone())
+        .or_else(|| config.device.clone())
+        .unwrap_or_default();
+    let devices = device_set.open_for_training()?;
     if let Some(total) = request.steps {
         let (s1, s2) = split_steps(total, config.train.stage1_steps, config.train.stage2_steps);
         config.train.stage1_steps = s1;
@@ -187,7 +195,7 @@ pub fn run(
             checkpoint.display()
         ));
     }
-    let device = crate::device::training_device();
+    let device = devices[0].clone();
     let mut trainer = if request.resume {
         let c = Checkpoint::read(&checkpoint).map_err(|e| e.to_string())?;
         c.expect_model(&model).map_err(|e| e.to_string())?;
@@ -207,6 +215,9 @@ pub fn run(
         RunTrainer::new(model, config.train.clone(), &set.info, &device)
             .map_err(|e| e.to_string())?
     };
+    trainer
+        .use_devices(devices)
+        .map_err(|e| format!("--device {device_set}: {e}"))?;
     crate::fs::write_atomic(&request.out.join(CONFIG_FILE), config.to_toml().as_bytes())
         .map_err(|e| e.to_string())?;
 
@@ -327,6 +338,18 @@ impl RunTrainer {
         } else {
             Self::Gan(Box::new(Trainer::resume(checkpoint, device)?))
         })
+    }
+
+    /// Splits stage 2 between `devices` (see [`Trainer::set_devices`]); ACTOR
+    /// trains on one.
+    fn use_devices(&mut self, devices: Vec<burn::prelude::Device>) -> Result<(), ModelError> {
+        match self {
+            Self::Gan(t) => t.set_devices(devices),
+            Self::Actor(_) if devices.len() > 1 => Err(ModelError::Config(
+                "ACTOR trains on one device, not several".into(),
+            )),
+            Self::Actor(_) => Ok(()),
+        }
     }
 
     fn set_config(&mut self, config: crate::model::TrainConfig) {

@@ -106,8 +106,4 @@ impl Trainer {
     pub(super) fn tensor2(&self, values: Vec<f32>, shape: [usize; 2]) -> Tensor<2> {
         Tensor::from_data(TensorData::new(values, shape), &self.device)
     }
-
-    pub(super) fn tensor3(&self, values: Vec<f32>, shape: [usize; 3]) -> Tensor<3> {
-        Tensor::from_data(TensorData::new(values, shape), &self.device)
-    }
 }

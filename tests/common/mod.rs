@@ -73,6 +73,7 @@ pub fn train_tiny_on(
         steps,
         seed: Some(3),
         resume: false,
+        device: None,
     };
     session::run(&request, &Control::default(), &mut |_| {}).unwrap_or_else(|e| panic!("{e}"))
 }
