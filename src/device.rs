@@ -1,12 +1,14 @@
 //! The one place that picks burn's device.
 //!
-//! A run names its devices as `cpu`, `wgpu`, `wgpu:N` or `cuda:N` (comma-separated
-//! for data-parallel training: `cuda:0,cuda:1`), on the command line (`train
+//! A run names its devices as `cpu`, `wgpu` or `wgpu:N` (comma-separated for
+//! data-parallel training: `wgpu:0,wgpu:1`), on the command line (`train
 //! --device`), at the top of its TOML (`device = "wgpu"`) or in the studio's Train
 //! tab; [`DeviceName`] and [`DeviceSet`] parse those names and [`open`] turns one into
 //! burn's [`Device`], or into a one-line error that lists the devices this machine and
-//! build have. The CPU (burn-flex) is the default: it has the fused LSTM and FK ops
-//! and the dedicated inference path; the other devices run burn's generic ops.
+//! build have. wgpu is in every build (the studio links it anyway); burn's CUDA
+//! backend is in none, see [`open`]. The CPU (burn-flex) is the default: it has the
+//! fused LSTM and FK ops and the dedicated inference path; the other devices run
+//! burn's generic ops.
 //! Sampling and evaluation always run on [`inference_device`], the CPU: a checkpoint
 //! holds no device, so a model trained anywhere samples here.
 //!
@@ -43,7 +45,7 @@ pub enum DeviceName {
     /// A wgpu adapter (Vulkan, Metal, DirectX or WebGPU): the N-th this machine lists,
     /// or without N the one wgpu picks (a high-power GPU first).
     Wgpu(Option<usize>),
-    /// The N-th CUDA GPU (a build with the `cuda` feature).
+    /// The N-th CUDA GPU: named, so that asking for one says why there is none.
     Cuda(usize),
 }
 
@@ -137,15 +139,11 @@ impl FromStr for DeviceSet {
 }
 
 /// The devices this machine and build offer, with a description of each:
-/// `cpu`, then every wgpu adapter, then (with the `cuda` feature) every CUDA GPU.
+/// `cpu`, then every wgpu adapter.
 pub fn available() -> Vec<(DeviceName, String)> {
     let mut out = vec![(DeviceName::Cpu, "the CPU (burn-flex)".to_string())];
     for (n, device) in wgpu_devices().iter().enumerate() {
         out.push((DeviceName::Wgpu(Some(n)), describe(device)));
-    }
-    #[cfg(feature = "cuda")]
-    for (n, device) in Device::enumerate(DeviceType::Cuda).iter().enumerate() {
-        out.push((DeviceName::Cuda(n), describe(device)));
     }
     out
 }
@@ -153,6 +151,11 @@ pub fn available() -> Vec<(DeviceName, String)> {
 /// burn's device for `name` (without autodiff), or a one-line error naming the
 /// devices that are available. Nothing runs on the device here: wgpu's adapters are
 /// only listed.
+///
+/// `cuda:N` is always such an error: burn's CUDA backend (cubecl-cuda) builds
+/// cubecl-llvm, whose build script downloads LLVM from outside the crate registry,
+/// which this project's build machines cannot reach, so no build here has it. An
+/// NVIDIA GPU trains through `wgpu` (Vulkan).
 pub fn open(name: DeviceName) -> Result<Device, String> {
     let unavailable = |why: String| {
         let names: Vec<String> = available().iter().map(|(n, _)| n.to_string()).collect();
@@ -180,21 +183,9 @@ pub fn open(name: DeviceName) -> Result<Device, String> {
     }
 }
 
-#[cfg(feature = "cuda")]
-fn open_cuda(n: usize) -> Result<Device, String> {
-    let devices = Device::enumerate(DeviceType::Cuda);
-    devices.get(n).cloned().ok_or_else(|| {
-        format!(
-            "device `cuda:{n}`: this machine has {} CUDA GPU(s)",
-            devices.len()
-        )
-    })
-}
-
-#[cfg(not(feature = "cuda"))]
 fn open_cuda(n: usize) -> Result<Device, String> {
     Err(format!(
-        "device `cuda:{n}`: this build has no CUDA backend (build with `--features cuda`)"
+        "device `cuda:{n}`: this build has no CUDA backend (an NVIDIA GPU trains through `wgpu`)"
     ))
 }
 
@@ -284,10 +275,10 @@ mod tests {
             "{e}"
         );
         assert!(!e.contains('\n'), "{e}");
-        #[cfg(not(feature = "cuda"))]
-        {
-            let e = open(DeviceName::Cuda(0)).unwrap_err();
-            assert!(e.contains("--features cuda") && e.contains("available here: cpu"));
-        }
+        let e = open(DeviceName::Cuda(0)).unwrap_err();
+        assert!(
+            e.contains("no CUDA backend") && e.contains("available here: cpu"),
+            "{e}"
+        );
     }
 }

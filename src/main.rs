@@ -48,8 +48,9 @@ enum Command {
         /// Continue from the run folder's checkpoint.
         #[arg(long)]
         resume: bool,
-        /// cpu (the default), wgpu, wgpu:N or cuda:N; several, comma-separated
-        /// (cuda:0,cuda:1), split stage 2's batches between them.
+        /// cpu (the default), wgpu or wgpu:N (a GPU through Vulkan, Metal or
+        /// DirectX); several, comma-separated (wgpu:0,wgpu:1), split stage 2's
+        /// batches between them.
         #[arg(long, value_name = "DEVICES")]
         device: Option<motion_studio::device::DeviceSet>,
     },

@@ -136,7 +136,7 @@ fn the_rotation_model_trains_on_wgpu_as_on_the_cpu_and_resumes_and_samples_on_th
     assert!(clip.features.iter().all(|v| v.is_finite()));
 
     // The wgpu run resumes on the CPU: four more steps, as the CPU's own run does.
-    let total = (c.header.train.stage1_steps + c.header.train.stage2_steps) as usize;
+    let total = c.header.train.stage1_steps + c.header.train.stage2_steps;
     run(train_on(&on_wgpu, Some("cpu"), Some(total + 4), true));
     run(train_on(&on_cpu, Some("cpu"), Some(total + 4), true));
     let resumed = Checkpoint::read(&checkpoint).unwrap().header.step;

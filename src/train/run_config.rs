@@ -1,5 +1,5 @@
 //! The TOML file `train --config` reads: `device` (above the sections: `"cpu"`,
-//! `"wgpu"`, `"cuda:0,cuda:1"`, see [`crate::device`]), `[model]` sizes, `[train]`
+//! `"wgpu"`, `"wgpu:0,wgpu:1"`, see [`crate::device`]), `[model]` sizes, `[train]`
 //! schedule and weights, `[data]` preprocessing. Every key is optional and defaults as documented
 //! in `model::config` and `dataset::DataConfig`; an unknown key is an error, so a typo
 //! never silently trains the default. The class count and pose size come from the
