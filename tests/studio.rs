@@ -1,6 +1,6 @@
 //! The studio driven headless with egui_kittest on wgpu (lavapipe in CI): the mixer,
-//! reseed, scrubbing, the latent plot and the player, and a training run started and
-//! stopped from the Train tab, on a tiny model trained on real HDM05 data; and bad
+//! reseed, scrubbing, the latent plot and the player, and a training run started (on
+//! wgpu) and stopped from the Train tab, on a tiny model trained on real HDM05 data; and bad
 //! input (files, folders, export targets, a panicking training thread), each a
 //! visible error that leaves the studio as it was.
 
@@ -173,7 +173,14 @@ fn a_training_run_starts_and_stops_from_the_train_tab() {
     h.state_mut().state.data_folder = Some(common::hdm05());
     h.state_mut().training.config = Some(common::fixture("tiny_train.toml"));
     h.state_mut().training.steps = 2_000;
-    h.state_mut().training.out_dir = Some(tempfile::tempdir().unwrap().keep());
+    let out = tempfile::tempdir().unwrap().keep();
+    h.state_mut().training.out_dir = Some(out.clone());
+    h.run_steps(2);
+    // The run goes to wgpu (lavapipe here), picked in the Device box.
+    h.get_by_value("as the config says (CPU if it says none)")
+        .click();
+    h.run_steps(2);
+    h.get_by_label("wgpu:0").click();
     h.run_steps(2);
     h.get_by_label("Start").click();
     h.run_steps(2);
@@ -204,6 +211,8 @@ fn a_training_run_starts_and_stops_from_the_train_tab() {
     }
     assert!(!h.state().training.is_running());
     assert!(h.state().training.latest_checkpoint.is_some());
+    let ran = std::fs::read_to_string(out.join("config.toml")).unwrap();
+    assert!(ran.contains("device = \"wgpu:0\""), "{ran}");
     // The studio still works: back to Generate, a clip is there.
     h.get_by_label("Generate").click();
     h.run_steps(2);

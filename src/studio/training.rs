@@ -73,6 +73,9 @@ pub struct FormEvents {
     pub error: Option<String>,
 }
 
+/// The device picker's choice that leaves the device to the config.
+const CONFIG_DEVICE: &str = "as the config says (CPU if it says none)";
+
 /// A config is a TOML file.
 const CONFIG: PathKind = PathKind::File {
     label: "toml",
@@ -217,11 +220,11 @@ impl TrainingPanel {
     fn device_picker(&mut self, ui: &mut egui::Ui) {
         let shown = self
             .device
-            .map_or("the config's (CPU)".to_string(), |d| d.to_string());
+            .map_or(CONFIG_DEVICE.to_string(), |d| d.to_string());
         egui::ComboBox::from_id_salt("train_device")
             .selected_text(shown)
             .show_ui(ui, |ui| {
-                ui.selectable_value(&mut self.device, None, "the config's (CPU)");
+                ui.selectable_value(&mut self.device, None, CONFIG_DEVICE);
                 let devices = self.devices.get_or_insert_with(crate::device::available);
                 for (name, description) in devices.iter() {
                     ui.selectable_value(&mut self.device, Some(*name), name.to_string())

@@ -156,6 +156,8 @@ pub fn run(
         .or_else(|| config.device.clone())
         .unwrap_or_default();
     let devices = device_set.open_for_training()?;
+    // The run folder's config.toml says where it ran.
+    config.device = Some(device_set.clone());
     if let Some(total) = request.steps {
         let (s1, s2) = split_steps(total, config.train.stage1_steps, config.train.stage2_steps);
         config.train.stage1_steps = s1;
