@@ -189,6 +189,11 @@ fn bad_input_exits_non_zero_with_one_line_and_writes_nothing() {
             train(&[&hdm05, "--out", &out_run, "--device", "tpu"]),
             "unknown device `tpu`",
         ),
+        // Three devices cannot share the default batch of 32: no run folder is made.
+        (
+            train(&[&hdm05, "--out", &out_run, "--device", "cpu,cpu,cpu"]),
+            "does not split evenly between 3 devices",
+        ),
         // sample
         (sample(&none_ckpt, &[]), "none.ckpt"),
         (sample(folder, &[]), folder),

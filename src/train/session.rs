@@ -188,7 +188,6 @@ pub fn run(
         model.velocity_scale = 1.0 / set.velocity_rms().max(1e-6);
     }
 
-    std::fs::create_dir_all(&request.out).map_err(|e| format!("{}: {e}", request.out.display()))?;
     let checkpoint = request.out.join(CHECKPOINT_FILE);
     // A fresh run would overwrite the model already there at its first checkpoint.
     if !request.resume && checkpoint.exists() {
@@ -220,6 +219,8 @@ pub fn run(
     trainer
         .use_devices(devices)
         .map_err(|e| format!("--device {device_set}: {e}"))?;
+    // Made only now that the run can start: a refused run leaves no folder behind.
+    std::fs::create_dir_all(&request.out).map_err(|e| format!("{}: {e}", request.out.display()))?;
     crate::fs::write_atomic(&request.out.join(CONFIG_FILE), config.to_toml().as_bytes())
         .map_err(|e| e.to_string())?;
 
