@@ -147,7 +147,7 @@ impl Stage2Draw {
     }
 
     /// The mixtures drawn.
-    pub(super) fn mix_count(&self) -> usize {
+    fn mix_count(&self) -> usize {
         self.mixes
             .as_ref()
             .map_or(0, |(y, _, _)| y.len() / self.classes)
@@ -243,27 +243,27 @@ impl Stage2Draw {
 #[derive(Clone)]
 pub(super) struct Stage2Inputs {
     /// Real windows [b, T, D] and their classes.
-    pub(super) x_real: Tensor<3>,
-    pub(super) real_labels: Vec<usize>,
+    x_real: Tensor<3>,
+    real_labels: Vec<usize>,
     /// [b, K] one-hot: the real windows' classes, the one-hot clips' classes.
-    pub(super) y_true: Tensor<2>,
-    pub(super) y_fake: Tensor<2>,
+    y_true: Tensor<2>,
+    y_fake: Tensor<2>,
     /// The one-hot clips' h_0 [b, L] and noise [b, run - 1, noise].
-    pub(super) h0: Tensor<2>,
-    pub(super) xi: Tensor<3>,
+    h0: Tensor<2>,
+    xi: Tensor<3>,
     /// Gumbel noise [b, K] for the draw y~ ~ C(x).
-    pub(super) gumbel: Tensor<2>,
+    gumbel: Tensor<2>,
     /// The mixtures' labels [m, K].
-    pub(super) y_mix: Option<Tensor<2>>,
+    y_mix: Option<Tensor<2>>,
     /// Every clip's inputs, one-hot ones first, then the mixtures.
-    pub(super) y_gen: Tensor<2>,
-    pub(super) h0_gen: Tensor<2>,
-    pub(super) xi_gen: Tensor<3>,
-    pub(super) starts: Option<Vec<usize>>,
+    y_gen: Tensor<2>,
+    h0_gen: Tensor<2>,
+    xi_gen: Tensor<3>,
+    starts: Option<Vec<usize>>,
     /// b, b + m and T.
-    pub(super) batch: usize,
-    pub(super) generated: usize,
-    pub(super) frames: usize,
+    batch: usize,
+    generated: usize,
+    frames: usize,
 }
 
 impl Stage2Inputs {
