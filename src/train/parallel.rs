@@ -61,11 +61,7 @@ impl Trainer {
         &self.replicas
     }
 
-    pub(super) fn stage2_data_parallel(
-        &mut self,
-        real: &Batch,
-        draw: &Stage2Draw,
-    ) -> Result<Losses, ModelError> {
+    pub(super) fn stage2_data_parallel(&mut self, real: &Batch, draw: &Stage2Draw) -> Losses {
         let cfg = self.config.clone();
         let n = self.replicas.len();
         let shares: Vec<Stage2Inputs> = (self.replicas.iter().enumerate())
@@ -100,7 +96,7 @@ impl Trainer {
                 losses.values.push(("c_acc", step.c_acc));
             }
         }
-        Ok(losses)
+        losses
     }
 
     /// D's loss over all shares (their mean) and its gradient, summed on the main

@@ -449,7 +449,7 @@ impl Trainer {
         }
         let draw = Stage2Draw::new(rng, batch, frames, &self.model, &self.config);
         let losses = if self.replicas.len() > 1 {
-            self.stage2_data_parallel(real, &draw)?
+            self.stage2_data_parallel(real, &draw)
         } else {
             self.stage2_one_device(real, &draw)
         };
