@@ -3,7 +3,8 @@
 //! plot, with the default model sizes and the rotation decoder; and a 10-second clip
 //! of the shipped HDM05 model composed of two parts' mixtures over a timeline of
 //! three keys, made whole and made again as one part's slider is dragged (the other
-//! clips cached). Then what one frame
+//! clips cached), exactly and as the studio previews it while the slider is held.
+//! Then what one frame
 //! of the Generate tab costs on the CPU while a clip plays: the player's scene alone
 //! (trails, ghosts and contacts off, then on, then with three more clips beside it),
 //! and the whole window's frame driven by egui_kittest without a GPU (the studio's
@@ -105,6 +106,26 @@ fn bench(c: &mut Criterion) {
                 .unwrap()
         })
     });
+    // The same drag as the studio makes it while the slider is held: by the model
+    // with half-precision LSTM weights (`Sampler::preview`), its own kept clips.
+    if let Some(preview) = sampler.preview() {
+        let mut cache = ClipCache::default();
+        let mut drag = 0usize;
+        group.bench_function(
+            "compose/drag_one_part_300_frames_2_parts_3_keys_preview",
+            |b| {
+                b.iter(|| {
+                    drag += 1;
+                    let mut arm = one(5);
+                    arm[6] = (drag % 2) as f32 * 0.1;
+                    let parts = [(BodyPart::Legs, one(3)), (BodyPart::RightArm, arm)];
+                    preview
+                        .sample_parts_cached(&timeline, &parts, 300, 30.0, 7, &mut cache)
+                        .unwrap()
+                })
+            },
+        );
+    }
     // One frame of the view while the clip plays.
     let clip = model.generate(&body, &[], 180, 7).unwrap().clip;
     let mut player = Player {

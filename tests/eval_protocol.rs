@@ -126,7 +126,7 @@ fn eval_writes_report_json_md_and_plots_with_the_real_floor() {
     }
     assert!(actor["classifier_accuracy_real"].is_null());
     assert!(actor["timelines"].is_null());
-    assert!(actor["composition"]["legs_composed"].as_f64().is_some());
+    assert!(actor["composition"]["legs"]["composed"].as_f64().is_some());
     // Timelines A -> B -> A: every latent model.
     let timelines = &a["timelines"];
     for key in ["segment_accuracy", "pure_accuracy"] {
@@ -140,16 +140,15 @@ fn eval_writes_report_json_md_and_plots_with_the_real_floor() {
     // Composition: scored for the rotation model, absent for the position models.
     assert!(a["composition"].is_null());
     let composition = &json["models"]["rotations"]["composition"];
-    for key in [
-        "legs_pure",
-        "arms_pure",
-        "legs_composed",
-        "arms_composed",
-        "legs_soft_mix",
-        "arms_soft_mix",
-    ] {
-        let v = composition[key].as_f64().unwrap();
-        assert!((0.0..=1.0).contains(&v), "{key} = {v}");
+    for part in ["legs", "arms", "arms_attached"] {
+        for key in ["pure", "composed", "soft_mix"] {
+            let v = composition[part][key].as_f64().unwrap();
+            assert!((0.0..=1.0).contains(&v), "{part}.{key} = {v}");
+        }
+        assert!(
+            composition[part]["ratio"].as_f64().unwrap() >= 0.0,
+            "{part}"
+        );
     }
     // Long clips: 10 seconds at the rate clips are played and exported at, every
     // second scored.

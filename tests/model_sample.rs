@@ -186,3 +186,58 @@ fn a_clip_at_twice_the_models_rate_interleaves_its_frames_with_decoded_ones() {
     );
     assert_eq!(s.sample_at(&jog, 60, 15.0, 5).unwrap(), slow);
 }
+
+#[test]
+fn a_drag_preview_stays_within_a_few_millimetres_of_the_exact_clip() {
+    use motion_studio::dataset::parts::BodyPart;
+    use motion_studio::sample::{Key, Timeline};
+    for name in ["assets/hdm05.ckpt", "assets/bandai2.ckpt"] {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(name);
+        let exact = Sampler::from_checkpoint(&path).unwrap();
+        let Some(preview) = exact.preview() else {
+            // Only a CPU without half-precision loads has no preview.
+            #[cfg(target_arch = "x86_64")]
+            assert!(!std::is_x86_feature_detected!("f16c"), "{name}: no preview");
+            return;
+        };
+        // The studio's drag benchmark: 10 s at 30 fps, two parts, three keys.
+        let one = |c: usize| {
+            let mut m = vec![0.0f32; exact.model.classes];
+            m[c] = 1.0;
+            m
+        };
+        let body = Timeline {
+            keys: [(0.0, 0), (4.0, 1), (8.0, 0)]
+                .map(|(seconds, c)| Key {
+                    seconds,
+                    mix: one(c),
+                })
+                .to_vec(),
+            transition: 0.5,
+        };
+        let parts = [(BodyPart::Legs, one(3)), (BodyPart::RightArm, one(5))];
+        for seed in [7, 8] {
+            let clip = |s: &Sampler| {
+                let out = s.sample_parts(&body, &parts, 300, 30.0, seed).unwrap();
+                s.to_clip(&out).positions
+            };
+            let (a, b) = (clip(&exact), clip(&preview));
+            let joints = exact.data.joint_names.len();
+            let (mut pose, mut root) = (0.0f32, 0.0f32);
+            for (fa, fb) in a.chunks(joints).zip(b.chunks(joints)) {
+                root = root.max(fa[0].distance(fb[0]));
+                for (p, q) in fa.iter().zip(fb) {
+                    pose = pose.max((*p - fa[0]).distance(*q - fb[0]));
+                }
+            }
+            eprintln!(
+                "{name}, seed {seed}: the preview's poses within {:.3} mm, its root within {:.3} mm",
+                pose * 1e3,
+                root * 1e3
+            );
+            assert!(pose < 5e-3, "{name}, seed {seed}: poses {pose} m off");
+            assert!(root < 1e-2, "{name}, seed {seed}: the root {root} m off");
+            assert!(pose > 0.0, "{name}: the preview is the exact clip");
+        }
+    }
+}

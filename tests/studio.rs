@@ -855,3 +855,43 @@ fn choose_on_a_machine_without_a_dialog_says_so_and_the_field_still_works() {
     );
     assert_eq!(h.state().state.data_folder, Some(common::hdm05()));
 }
+
+#[test]
+fn a_held_slider_shows_the_preview_and_letting_go_the_exact_clip() {
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/hdm05.ckpt");
+    let open = || {
+        let mut app = StudioApp::with_state(UiState::default(), None);
+        app.open_model(&shipped);
+        app.regenerate_if_needed(false);
+        assert!(app.error.is_none(), "{:?}", app.error);
+        app
+    };
+    let clip = |app: &StudioApp| app.current.as_ref().unwrap().clip.positions.clone();
+    let mut app = open();
+    assert!(
+        app.model.as_ref().unwrap().previews(),
+        "this CPU runs previews"
+    );
+    // A slider held and moved: each frame's clip is the preview's.
+    app.state.mix = vec![0.0; app.state.mix.len()];
+    app.state.mix[2] = 0.6;
+    app.state.mix[5] = 0.4;
+    app.mark_dirty();
+    app.regenerate_if_needed(true);
+    let held = clip(&app);
+    app.regenerate_if_needed(true);
+    assert_eq!(clip(&app), held, "nothing moved: the same preview");
+    // Let go: the exact clip, the one a studio opened on this mix shows (and exports).
+    app.regenerate_if_needed(false);
+    let released = clip(&app);
+    assert_ne!(released, held, "the exact clip replaces the preview");
+    let mut fresh = open();
+    fresh.state.mix = app.state.mix.clone();
+    fresh.mark_dirty();
+    fresh.regenerate_if_needed(false);
+    assert_eq!(clip(&fresh), released);
+    let worst = (held.iter().zip(&released))
+        .map(|(a, b)| a.distance(*b))
+        .fold(0.0f32, f32::max);
+    assert!(worst < 1e-3, "the preview {worst} m off the exact clip");
+}

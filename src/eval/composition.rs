@@ -1,37 +1,61 @@
 //! Composed clips, scored by recognisers of body parts: for every ordered pair of
 //! classes (A, B), clips whose legs follow A and whose arms follow B
 //! (`Sampler::sample_parts`). A legs recogniser (the recogniser's network on the
-//! legs' joints alone, the root's height and travel with them) and an arms recogniser
-//! (both arms' joints), each trained on real train clips, read them; each accuracy is
-//! compared with the same recogniser's on pure generated clips of the class, and with
-//! the paper's soft 50/50 mix of A and B.
+//! legs' joints alone, the root's height and travel with them) and two arms
+//! recognisers (both arms' joints: relative to the root, as every feature is, and
+//! relative to the joint each arm hangs from in the body's own facing, so that where
+//! the torso carries the shoulders and which way the body faces do not count), each
+//! trained on real train clips, read them; each
+//! accuracy is compared with the same recogniser's on pure generated clips of the
+//! class, and with the paper's soft 50/50 mix of A and B.
 
 use super::long::{LongReference, frame_accelerations};
 use super::recogniser::{Recogniser, RecogniserConfig};
-use super::report::{CompositionScores, TimelineScores};
-use crate::dataset::features;
+use super::report::{CompositionScores, PartScores, TimelineScores};
 use crate::dataset::parts::BodyPart;
+use crate::dataset::{Normalisation, features};
 use crate::sample::{Key, Sampler, Timeline};
 use crate::train::{TrainClip, TrainingSet};
 
 /// Generated clips per ordered pair of classes (and per class for the pure ones).
 const CLIPS: usize = 4;
 
+/// Where a part recogniser reads its joints from.
+#[derive(Debug, Clone, PartialEq)]
+enum Origin {
+    /// The features as they are: positions relative to the root.
+    Root,
+    /// Each joint's position relative to the joint of index `of` (its part's
+    /// attachment, one a selected joint), turned about the vertical so that the line
+    /// from the right hip to the left (`hips`, joint indices) lies along X: the part's
+    /// pose in the body's own facing, whichever way the body faces.
+    Attachment {
+        of: Vec<usize>,
+        hips: Option<(usize, usize)>,
+    },
+}
+
 /// A recogniser of some feature columns: the joints of one group of parts.
 struct PartRecogniser {
     columns: Vec<usize>,
-    set_norm: crate::dataset::Normalisation,
+    origin: Origin,
+    set_norm: Normalisation,
     net: Recogniser,
 }
 
 impl PartRecogniser {
     /// Trained on `set`'s clips (normalised), cut to the `columns`.
-    fn train(set: &TrainingSet, columns: Vec<usize>, config: &RecogniserConfig) -> Option<Self> {
+    fn train(
+        set: &TrainingSet,
+        columns: Vec<usize>,
+        origin: Origin,
+        config: &RecogniserConfig,
+    ) -> Option<Self> {
         let clips = (set.clips.iter())
             .map(|c| TrainClip {
                 class: c.class,
                 frames: c.frames,
-                features: select(&c.features, set.dim(), &columns),
+                features: cut(&c.features, set.dim(), &columns, &origin, &set.info.norm),
                 rotations: Vec::new(),
             })
             .collect();
@@ -47,20 +71,82 @@ impl PartRecogniser {
         .ok()?;
         Some(PartRecogniser {
             columns,
+            origin,
             set_norm: sub.info.norm.clone(),
             net: Recogniser::train(&sub, config, &mut |_, _| {}),
         })
     }
 
-    /// The predicted class of each clip (`n * frames * dim`, the model's normalised
-    /// features).
-    fn predict(&self, clips: &[f32], frames: usize, dim: usize, classes: usize) -> Vec<usize> {
-        let mut cut = select(clips, dim, &self.columns);
+    /// The predicted class of each clip (`n * frames * dim`, the model's features
+    /// normalised by `norm`).
+    fn predict(
+        &self,
+        clips: &[f32],
+        frames: usize,
+        dim: usize,
+        classes: usize,
+        norm: &Normalisation,
+    ) -> Vec<usize> {
+        let mut cut = cut(clips, dim, &self.columns, &self.origin, norm);
         self.set_norm.normalise(&mut cut);
         self.net
             .recognise(&cut, frames, self.columns.len())
             .predictions(classes)
     }
+}
+
+/// The `columns` of every frame of `dim` normalised values (by `norm`): as they are
+/// from the root, or, from an attachment, each joint's raw position less its
+/// attachment's (the columns three a joint).
+fn cut(
+    frames: &[f32],
+    dim: usize,
+    columns: &[usize],
+    origin: &Origin,
+    norm: &Normalisation,
+) -> Vec<f32> {
+    let Origin::Attachment { of, hips } = origin else {
+        return select(frames, dim, columns);
+    };
+    let mut raw = frames.to_vec();
+    norm.denormalise(&mut raw);
+    // Column 3j + axis is joint j's offset from the root (j >= 1); the root's own
+    // columns are height and travel, its position zero.
+    let at = |f: &[f32], j: usize| match j {
+        0 => [0.0; 3],
+        j => [f[3 * j], f[3 * j + 1], f[3 * j + 2]],
+    };
+    let mut out = Vec::with_capacity(raw.len() / dim * columns.len());
+    for f in raw.chunks_exact(dim) {
+        // The turn taking the hips' line over the ground onto X.
+        let (cos, sin) = match hips {
+            Some((left, right)) => {
+                let (l, r) = (at(f, *left), at(f, *right));
+                let (x, z) = (l[0] - r[0], l[2] - r[2]);
+                let length = x.hypot(z);
+                if length > 1e-6 {
+                    (x / length, z / length)
+                } else {
+                    (1.0, 0.0)
+                }
+            }
+            None => (1.0, 0.0),
+        };
+        for (joint, &a) in columns.chunks_exact(3).zip(of) {
+            let (p, o) = (at(f, joint[0] / 3), at(f, a));
+            let v = [p[0] - o[0], p[1] - o[1], p[2] - o[2]];
+            out.extend([v[0] * cos + v[2] * sin, v[1], v[2] * cos - v[0] * sin]);
+        }
+    }
+    out
+}
+
+/// The root's children on the left and on the right (the hips), by name.
+fn hips_of(names: &[String], parents: &[i32]) -> Option<(usize, usize)> {
+    use crate::skeleton::{Side, side_of};
+    let child =
+        |side: Side| (1..names.len()).find(|&j| parents[j] == 0 && side_of(&names[j]) == side);
+    Some((child(Side::Left)?, child(Side::Right)?))
 }
 
 /// The `columns` of every frame of `dim` values.
@@ -71,13 +157,32 @@ fn select(frames: &[f32], dim: usize, columns: &[usize]) -> Vec<f32> {
         .collect()
 }
 
-/// The feature columns of the joints in `parts` (three a joint; the root's three are
-/// its height and travel, and go with the legs).
-fn columns_of(set: &TrainingSet, parts: &[BodyPart]) -> Vec<usize> {
+/// The joints in `parts` (the root's three columns are its height and travel, and go
+/// with the legs).
+fn joints_of(set: &TrainingSet, parts: &[BodyPart]) -> Vec<usize> {
     let of_joint = BodyPart::of_joints(&set.info.joint_names, &set.info.joint_parents);
     (of_joint.iter().enumerate())
         .filter(|(_, p)| parts.contains(p))
-        .flat_map(|(j, _)| 3 * j..3 * j + 3)
+        .map(|(j, _)| j)
+        .collect()
+}
+
+/// The feature columns of `joints`, three a joint.
+fn columns_of(joints: &[usize]) -> Vec<usize> {
+    joints.iter().flat_map(|&j| 3 * j..3 * j + 3).collect()
+}
+
+/// For each of `joints`, its nearest ancestor outside them: the joint its part hangs
+/// from (the chest, for an arm).
+fn attachments_of(parents: &[i32], joints: &[usize]) -> Vec<usize> {
+    (joints.iter())
+        .map(|&j| {
+            let mut a = j;
+            while joints.contains(&a) && parents[a] >= 0 {
+                a = parents[a] as usize;
+            }
+            a
+        })
         .collect()
 }
 
@@ -85,19 +190,26 @@ fn columns_of(set: &TrainingSet, parts: &[BodyPart]) -> Vec<usize> {
 pub(super) struct PartRecognisers {
     legs: PartRecogniser,
     arms: PartRecogniser,
+    arms_attached: PartRecogniser,
 }
 
 impl PartRecognisers {
     /// `None` when the skeleton's joint names show no legs or no arms.
     pub fn train(set: &TrainingSet, config: &RecogniserConfig) -> Option<Self> {
-        let legs = columns_of(set, &[BodyPart::Legs]);
-        let arms = columns_of(set, &[BodyPart::LeftArm, BodyPart::RightArm]);
-        if arms.is_empty() || legs.len() <= 3 {
+        let legs = joints_of(set, &[BodyPart::Legs]);
+        let arms = joints_of(set, &[BodyPart::LeftArm, BodyPart::RightArm]);
+        if arms.is_empty() || legs.len() <= 1 {
             return None;
         }
+        let info = &set.info;
+        let attached = Origin::Attachment {
+            of: attachments_of(&info.joint_parents, &arms),
+            hips: hips_of(&info.joint_names, &info.joint_parents),
+        };
         Some(PartRecognisers {
-            legs: PartRecogniser::train(set, legs, config)?,
-            arms: PartRecogniser::train(set, arms, config)?,
+            legs: PartRecogniser::train(set, columns_of(&legs), Origin::Root, config)?,
+            arms: PartRecogniser::train(set, columns_of(&arms), Origin::Root, config)?,
+            arms_attached: PartRecogniser::train(set, columns_of(&arms), attached, config)?,
         })
     }
 }
@@ -113,43 +225,47 @@ pub(super) fn score(
         return Ok(None);
     }
     let (classes, dim, fps) = (sampler.model.classes, sampler.model.pose_dim, sampler.fps());
+    let norm = &sampler.data.norm;
     let one_hot = |c: usize| {
         let mut m = vec![0.0f32; classes];
         m[c] = 1.0;
         m
     };
     let normalised = |mut features: Vec<f32>| {
-        sampler.data.norm.normalise(&mut features);
+        norm.normalise(&mut features);
         features
     };
     let seed_of =
         |a: usize, b: usize, i: usize| seed ^ 0xc0_0000_0000 ^ ((a * 64 + b) * 64 + i) as u64;
-    let accuracy = |predicted: &[usize], class: usize| {
+    // Each recogniser, and whether it should read B (the arms' class) in a composed
+    // clip of (A, B), or A (the legs').
+    let readers = [
+        (&recognisers.legs, false),
+        (&recognisers.arms, true),
+        (&recognisers.arms_attached, true),
+    ];
+    let accuracy = |r: &PartRecogniser, clips: &[f32], class: usize| {
+        let predicted = r.predict(clips, frames, dim, classes, norm);
         predicted.iter().filter(|&&p| p == class).count() as f64 / predicted.len().max(1) as f64
     };
     // Pure clips of each class: what each part recogniser reads of them.
-    let mut pure_legs = Vec::with_capacity(classes);
-    let mut pure_arms = Vec::with_capacity(classes);
+    let mut pure = vec![Vec::with_capacity(classes); readers.len()];
     for c in 0..classes {
         let mut clips = Vec::new();
         for i in 0..CLIPS {
             let out = sampler.sample_at(&one_hot(c), frames, fps, seed_of(c, c, i));
             clips.extend(normalised(out.map_err(|e| e.to_string())?.features));
         }
-        pure_legs.push(accuracy(
-            &recognisers.legs.predict(&clips, frames, dim, classes),
-            c,
-        ));
-        pure_arms.push(accuracy(
-            &recognisers.arms.predict(&clips, frames, dim, classes),
-            c,
-        ));
+        for (pure, (r, _)) in pure.iter_mut().zip(&readers) {
+            pure.push(accuracy(r, &clips, c));
+        }
     }
-    let (mut legs, mut arms, mut soft_legs, mut soft_arms) = (vec![], vec![], vec![], vec![]);
-    let (mut legs_ratio, mut arms_ratio) = (vec![], vec![]);
+    let mut composed = vec![Vec::new(); readers.len()];
+    let mut soft = vec![Vec::new(); readers.len()];
+    let mut ratio = vec![Vec::new(); readers.len()];
     for a in 0..classes {
         for b in (0..classes).filter(|&b| b != a) {
-            let (mut composed, mut soft) = (Vec::new(), Vec::new());
+            let (mut composed_clips, mut soft_clips) = (Vec::new(), Vec::new());
             let arms_b = [
                 (BodyPart::LeftArm, one_hot(b)),
                 (BodyPart::RightArm, one_hot(b)),
@@ -161,47 +277,33 @@ pub(super) fn score(
                 let s = seed_of(a, b, i);
                 let body = Timeline::constant(one_hot(a));
                 let out = sampler.sample_parts(&body, &arms_b, frames, fps, s);
-                composed.extend(normalised(out.map_err(|e| e.to_string())?.features));
+                composed_clips.extend(normalised(out.map_err(|e| e.to_string())?.features));
                 let out = sampler.sample_at(&half, frames, fps, s);
-                soft.extend(normalised(out.map_err(|e| e.to_string())?.features));
+                soft_clips.extend(normalised(out.map_err(|e| e.to_string())?.features));
             }
-            let l = accuracy(
-                &recognisers.legs.predict(&composed, frames, dim, classes),
-                a,
-            );
-            let r = accuracy(
-                &recognisers.arms.predict(&composed, frames, dim, classes),
-                b,
-            );
-            legs.push(l);
-            arms.push(r);
-            soft_legs.push(accuracy(
-                &recognisers.legs.predict(&soft, frames, dim, classes),
-                a,
-            ));
-            soft_arms.push(accuracy(
-                &recognisers.arms.predict(&soft, frames, dim, classes),
-                b,
-            ));
-            if pure_legs[a] > 0.0 {
-                legs_ratio.push(l / pure_legs[a]);
-            }
-            if pure_arms[b] > 0.0 {
-                arms_ratio.push(r / pure_arms[b]);
+            for (k, &(r, reads_b)) in readers.iter().enumerate() {
+                let class = if reads_b { b } else { a };
+                let read = accuracy(r, &composed_clips, class);
+                composed[k].push(read);
+                soft[k].push(accuracy(r, &soft_clips, class));
+                if pure[k][class] > 0.0 {
+                    ratio[k].push(read / pure[k][class]);
+                }
             }
         }
     }
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    let part = |k: usize| PartScores {
+        pure: mean(&pure[k]),
+        composed: mean(&composed[k]),
+        soft_mix: mean(&soft[k]),
+        ratio: mean(&ratio[k]),
+    };
     Ok(Some(CompositionScores {
         clips_per_pair: CLIPS,
-        legs_pure: mean(&pure_legs),
-        arms_pure: mean(&pure_arms),
-        legs_composed: mean(&legs),
-        arms_composed: mean(&arms),
-        legs_soft_mix: mean(&soft_legs),
-        arms_soft_mix: mean(&soft_arms),
-        legs_ratio: mean(&legs_ratio),
-        arms_ratio: mean(&arms_ratio),
+        legs: part(0),
+        arms: part(1),
+        arms_attached: part(2),
     }))
 }
 
@@ -317,4 +419,76 @@ pub(super) fn timelines(
         },
         real_acceleration_p99: p99,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn attached_joints_are_read_from_the_joint_their_part_hangs_from() {
+        // Root (height, travel), chest at (0, 0.5, 0) from the root, then an arm of
+        // shoulder and hand: every value raw, through a normalisation that moves them.
+        let dim = 4 * 3;
+        let frame = [
+            1.0, 0.1, 0.0, // root: height and travel
+            0.0, 0.5, 0.0, // chest
+            0.2, 0.5, 0.0, // shoulder
+            0.2, 0.1, 0.3, // hand
+        ];
+        let norm = Normalisation {
+            mean: (0..dim).map(|i| i as f32 * 0.1).collect(),
+            std: (0..dim).map(|i| 1.0 + i as f32).collect(),
+        };
+        let mut normalised = frame.to_vec();
+        norm.normalise(&mut normalised);
+        let columns = columns_of(&[2, 3]);
+        let attached = Origin::Attachment {
+            of: vec![1, 1],
+            hips: None,
+        };
+        let cut_frame = cut(&normalised, dim, &columns, &attached, &norm);
+        let want = [0.2, 0.0, 0.0, 0.2, -0.4, 0.3];
+        for (got, want) in cut_frame.iter().zip(want) {
+            assert!((got - want).abs() < 1e-6, "{cut_frame:?}");
+        }
+        // Hips at joints 1 (left) and 2 (right) of a body facing +Z, then the same
+        // body turned a quarter about the vertical: the same part features.
+        let body = [
+            1.0, 0.1, 0.0, // root
+            0.1, -0.1, 0.0, // left hip
+            -0.1, -0.1, 0.0, // right hip
+            0.0, 0.5, 0.0, // chest
+            0.3, 0.4, 0.2, // hand
+        ];
+        let turned: Vec<f32> = (body.chunks(3).enumerate())
+            .flat_map(|(j, v)| match j {
+                0 => v.to_vec(),
+                _ => vec![v[2], v[1], -v[0]],
+            })
+            .collect();
+        let identity = Normalisation {
+            mean: vec![0.0; 15],
+            std: vec![1.0; 15],
+        };
+        let facing = Origin::Attachment {
+            of: vec![3],
+            hips: Some((1, 2)),
+        };
+        let hand = columns_of(&[4]);
+        let a = cut(&body, 15, &hand, &facing, &identity);
+        let b = cut(&turned, 15, &hand, &facing, &identity);
+        for (a, b) in a.iter().zip(&b) {
+            assert!((a - b).abs() < 1e-6, "{a:?} vs {b:?}");
+        }
+        assert!(
+            (a[0] - 0.3).abs() < 1e-6 && (a[2] - 0.2).abs() < 1e-6,
+            "{a:?}"
+        );
+        // An arm of three joints under the chest (1), itself under the root.
+        assert_eq!(attachments_of(&[-1, 0, 1, 2, 3], &[2, 3, 4]), [1, 1, 1]);
+        // From the root, the columns are the features as they are.
+        let from_root = cut(&normalised, dim, &columns, &Origin::Root, &norm);
+        assert_eq!(from_root, normalised[6..12].to_vec());
+    }
 }

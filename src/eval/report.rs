@@ -142,24 +142,34 @@ pub struct TimelineScores {
     pub real_acceleration_p99: f64,
 }
 
-/// Composed clips (see `eval::composition`): accuracies of the legs and the arms
-/// recognisers, each averaged over the ordered pairs of classes (A, B) whose clips have
-/// the legs of A and the arms of B.
+/// Composed clips (see `eval::composition`): accuracies of the part recognisers,
+/// each averaged over the ordered pairs of classes (A, B) whose clips have the legs of
+/// A and the arms of B.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CompositionScores {
     pub clips_per_pair: usize,
-    /// The legs (arms) recogniser on pure generated clips, reading their class.
-    pub legs_pure: f64,
-    pub arms_pure: f64,
-    /// On composed clips: the legs recogniser reading A, the arms recogniser B.
-    pub legs_composed: f64,
-    pub arms_composed: f64,
+    /// The legs recogniser, reading A.
+    pub legs: PartScores,
+    /// The arms recogniser (arm joints relative to the root, as every feature is),
+    /// reading B.
+    pub arms: PartScores,
+    /// The arms recogniser on arm joints relative to the joint each arm hangs from
+    /// (the chest) and turned to the hips' facing, so neither the torso's pose nor
+    /// the body's heading moves them, reading B.
+    pub arms_attached: PartScores,
+}
+
+/// What one part recogniser reads, mean over classes or pairs.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PartScores {
+    /// On pure generated clips, reading their class.
+    pub pure: f64,
+    /// On composed clips, reading its part's class.
+    pub composed: f64,
     /// The same on the paper's soft 50/50 mix of A and B.
-    pub legs_soft_mix: f64,
-    pub arms_soft_mix: f64,
+    pub soft_mix: f64,
     /// Composed accuracy over the pure accuracy of the class, averaged over pairs.
-    pub legs_ratio: f64,
-    pub arms_ratio: f64,
+    pub ratio: f64,
 }
 
 /// `report.json`.
@@ -429,28 +439,32 @@ impl Report {
             s,
             "\n## Composition: the legs of A, the arms of B\n\n\
              For every ordered pair of classes, clips whose legs follow A and whose arms \
-             follow B (`sample --part`), read by a legs recogniser (for A) and an arms \
-             recogniser (for B), each trained on real train clips of its joints alone; \
-             beside them, the same recognisers on pure generated clips of the class and on \
-             the soft 50/50 mix of A and B. Ratio: composed over pure, mean over pairs.\n"
+             follow B (`sample --part`), read by a legs recogniser (for A) and by arms \
+             recognisers (for B), each trained on real train clips of its joints alone: \
+             the arms' joints relative to the root as every feature is (where the torso \
+             of A carries the shoulders counts), and relative to the chest they hang from, \
+             turned to the way the hips face (the arms' own motion). Beside them, the same recognisers on pure generated \
+             clips of the class and on the soft 50/50 mix of A and B. Ratio: composed over \
+             pure, mean over pairs.\n"
         );
         let _ = writeln!(
             s,
-            "| | legs: pure / composed / 50-50 mix | ratio | arms: pure / composed / 50-50 mix | ratio |"
+            "| | legs: pure / composed / 50-50 mix | ratio | arms from the root: pure / composed / 50-50 mix | ratio | arms from the chest: pure / composed / 50-50 mix | ratio |"
         );
-        let _ = writeln!(s, "|---|---|---|---|---|");
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|");
+        let cell = |p: &PartScores| {
+            format!(
+                "{:.2} / {:.2} / {:.2} | {:.2}",
+                p.pure, p.composed, p.soft_mix, p.ratio
+            )
+        };
         for (name, c) in rows {
             let _ = writeln!(
                 s,
-                "| {name} | {:.2} / {:.2} / {:.2} | {:.2} | {:.2} / {:.2} / {:.2} | {:.2} |",
-                c.legs_pure,
-                c.legs_composed,
-                c.legs_soft_mix,
-                c.legs_ratio,
-                c.arms_pure,
-                c.arms_composed,
-                c.arms_soft_mix,
-                c.arms_ratio
+                "| {name} | {} | {} | {} |",
+                cell(&c.legs),
+                cell(&c.arms),
+                cell(&c.arms_attached)
             );
         }
     }

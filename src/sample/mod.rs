@@ -155,6 +155,21 @@ impl Sampler {
         }
     }
 
+    /// A sampler for previews while a slider is dragged: the same model with its LSTM's
+    /// recurrent matrix rounded to half precision, which stays in a 1 MB L2 cache
+    /// where the full one streams from L3 (see `model::inference`). Its 10-second
+    /// clips' poses stay within 0.2 mm of this sampler's on the shipped HDM05 model
+    /// and 1.6 mm on the Bandai one (tests/model_sample.rs); the exact clip follows
+    /// when the drag ends. `None` for a model without the
+    /// dedicated CPU path, or a CPU that cannot read half-precision floats.
+    pub fn preview(&self) -> Option<Sampler> {
+        let fast = self.fast.as_ref()?.preview()?;
+        Some(Sampler {
+            fast: Some(fast),
+            ..self.clone()
+        })
+    }
+
     /// Whether clips can follow a timeline of mixtures: the latent models' can, the
     /// baselines' (pose-space RNN, ACTOR: one class vector a clip) cannot.
     pub fn follows_timelines(&self) -> bool {

@@ -42,6 +42,8 @@ pub struct StudioApp {
     dirty: bool,
     /// The other-seed paths no longer match the clip.
     others_stale: bool,
+    /// The clip shown is a drag's preview: the exact one is made when it ends.
+    previewed: bool,
     screenshot: Option<Screenshot>,
 }
 
@@ -88,6 +90,7 @@ impl StudioApp {
             export_dialog: ExportDialog::default(),
             dirty: true,
             others_stale: true,
+            previewed: false,
             screenshot: screenshot.map(Screenshot::new),
         }
     }
@@ -250,9 +253,10 @@ impl StudioApp {
 
     /// Regenerates the clip when an input changed; the old clip stays on failure.
     ///
-    /// While a slider is held (`pointer_down`), only the clip itself is regenerated;
-    /// the faint other-seed paths of the latent plot follow when it is let go, so a
-    /// drag costs one generation per frame instead of five.
+    /// While a slider is held (`pointer_down`), only the clip itself is regenerated,
+    /// by the model's half-precision preview ([`Model::generate_preview`]); the exact
+    /// clip and the faint other-seed paths of the latent plot follow when it is let
+    /// go, so a drag costs one quick generation per frame instead of five.
     pub fn regenerate_if_needed(&mut self, pointer_down: bool) {
         let frames = self
             .state
@@ -268,6 +272,9 @@ impl StudioApp {
             self.others = model.other_paths(&self.state.mix, frames, &seeds);
             self.others_stale = false;
         }
+        if self.previewed && !pointer_down {
+            self.dirty = true;
+        }
         if !self.dirty {
             return;
         }
@@ -276,7 +283,13 @@ impl StudioApp {
         let parts = self.part_mixes();
         self.state.strip.fit(frames as f32 / model.fps());
         let body = self.state.strip.timeline(&self.state.mix);
-        match model.generate(&body, &parts, frames, self.state.seed) {
+        let preview = pointer_down && model.previews();
+        let made = match preview {
+            true => model.generate_preview(&body, &parts, frames, self.state.seed),
+            false => model.generate(&body, &parts, frames, self.state.seed),
+        };
+        self.previewed = preview && made.is_ok();
+        match made {
             Ok(g) => {
                 self.others_stale = true;
                 if self.state.player.frame(&g.clip) + 1 >= g.clip.frames()
@@ -629,6 +642,7 @@ impl eframe::App for StudioApp {
         // An input changed during this frame: show its clip on the next one.
         if self.dirty
             || self.others_stale
+            || self.previewed
             || self.state.player.playing
             || self.training.is_running()
             || self.training.preview_pending()

@@ -30,6 +30,10 @@ pub struct Model {
     /// The clips the studio's last part mix was made of: dragging one part's slider
     /// makes that part's clip again, not the body's and every other part's.
     clips: Mutex<ClipCache>,
+    /// The model with half-precision LSTM weights, for the clips made while a slider
+    /// is held ([`Sampler::preview`]), with its own kept clips; `None` where the CPU
+    /// cannot run it.
+    preview: Option<(Sampler, Mutex<ClipCache>)>,
 }
 
 /// A clip of a checkpoint being trained, for the Train tab's preview: `mix` where it
@@ -58,6 +62,7 @@ impl Model {
         Ok(Self {
             name,
             path: path.to_path_buf(),
+            preview: sampler.preview().map(|p| (p, Mutex::default())),
             sampler,
             pca,
             clips: Mutex::default(),
@@ -104,6 +109,30 @@ impl Model {
         self.make(body, parts, frames, CLIP_FPS, seed, &mut cache)
     }
 
+    /// Whether [`generate_preview`](Self::generate_preview) makes a quicker clip
+    /// than [`generate`](Self::generate) (else it makes the same one).
+    pub fn previews(&self) -> bool {
+        self.preview.is_some()
+    }
+
+    /// The studio's clip while a slider is held: [`generate`](Self::generate)'s
+    /// request made by the half-precision preview model, in about a third of the time
+    /// where the full LSTM weights overflow the CPU's L2 cache; within a couple of
+    /// millimetres of the exact clip, which the studio makes when the drag ends.
+    pub fn generate_preview(
+        &self,
+        body: &Timeline,
+        parts: &[(BodyPart, Vec<f32>)],
+        frames: usize,
+        seed: u64,
+    ) -> Result<Generated, String> {
+        let Some((sampler, clips)) = &self.preview else {
+            return self.generate(body, parts, frames, seed);
+        };
+        let mut cache = clips.lock().unwrap_or_else(|e| e.into_inner());
+        self.make_with(sampler, body, parts, frames, CLIP_FPS, seed, &mut cache)
+    }
+
     /// Another clip than the studio's (an export's rate, the clips beside it): the
     /// same as [`generate`](Self::generate)'s for the same request, and it leaves
     /// the studio's kept clips as they are.
@@ -127,15 +156,28 @@ impl Model {
         seed: u64,
         cache: &mut ClipCache,
     ) -> Result<Generated, String> {
-        let out = self
-            .sampler
+        self.make_with(&self.sampler, body, parts, frames, fps, seed, cache)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn make_with(
+        &self,
+        sampler: &Sampler,
+        body: &Timeline,
+        parts: &[(BodyPart, Vec<f32>)],
+        frames: usize,
+        fps: f32,
+        seed: u64,
+        cache: &mut ClipCache,
+    ) -> Result<Generated, String> {
+        let out = sampler
             .sample_parts_cached(body, parts, frames, fps, seed, cache)
             .map_err(|e| e.to_string())?;
         let latent_2d = self.pca.project_path(&out.latent);
         Ok(Generated {
-            clip: self.sampler.to_clip(&out),
+            clip: sampler.to_clip(&out),
             latent_2d,
-            rig: self.sampler.rig_motion(&out),
+            rig: sampler.rig_motion(&out),
         })
     }
 

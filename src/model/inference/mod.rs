@@ -104,6 +104,15 @@ pub struct InferenceOutput {
 }
 
 impl InferenceGenerator {
+    /// The same generator with its LSTM's recurrent matrix in half precision, for
+    /// previews (see [`recurrence`]); `None` where the CPU cannot read half floats.
+    pub fn preview(&self) -> Option<Self> {
+        Some(InferenceGenerator {
+            lstm: self.lstm.half_recurrent()?,
+            ..self.clone()
+        })
+    }
+
     /// Copies a generator's weights (any backend; BatchNorm's running statistics are
     /// used, as in inference). `None` for the pose-space baseline.
     pub fn from_generator(generator: &Generator) -> Option<Self> {

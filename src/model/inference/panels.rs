@@ -1,5 +1,6 @@
 //! Matrix-vector products for batch-1 inference: weights in column panels, outputs
-//! in registers, fused multiply-adds where the CPU has them.
+//! in registers, fused multiply-adds where the CPU has them; and the same over
+//! half-precision weights, for previews.
 
 /// Columns of each panel of a [`Panels`] matrix: 8 AVX registers of 8 floats.
 pub const BLOCK: usize = 64;
@@ -96,6 +97,83 @@ pub fn matvec_acc_batch<const FMA: bool, const B: usize>(
     }
 }
 
+/// A [`Panels`] matrix with its weights rounded to IEEE half precision (the bits, as
+/// `u16`): half the bytes, so the generator's recurrent matrix (1 MB at the default
+/// sizes) fits a 1 MB L2 cache that the full matrix overflows. For previews only:
+/// each weight moves by up to 2^-11 of itself.
+#[derive(Debug, Clone)]
+pub struct HalfPanels {
+    rows: usize,
+    cols: usize,
+    data: Vec<u16>,
+}
+
+impl HalfPanels {
+    /// The weights of `full`, rounded to the nearest half.
+    pub fn new(full: &Panels) -> Self {
+        HalfPanels {
+            rows: full.rows,
+            cols: full.cols,
+            data: (full.data.iter())
+                .map(|&w| half::f16::from_f32(w).to_bits())
+                .collect(),
+        }
+    }
+}
+
+/// [`matvec_acc_batch`] over half-precision weights: each chunk of a panel widened
+/// to `f32` once (F16C) into a buffer that stays in L1, then the same loop, so every
+/// output sums its terms in the same order as from the full weights.
+///
+/// # Safety
+/// The CPU must have AVX2, FMA and F16C.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,f16c")]
+pub unsafe fn matvec_acc_batch_half<const B: usize>(
+    out: [&mut [f32]; B],
+    x: [&[f32]; B],
+    w: &HalfPanels,
+) {
+    use std::arch::x86_64::{__m128i, _mm_loadu_si128, _mm256_cvtph_ps, _mm256_storeu_ps};
+    for b in 0..B {
+        debug_assert_eq!((x[b].len(), out[b].len()), (w.rows, w.cols));
+    }
+    let mut wide = [0.0f32; CHUNK * BLOCK];
+    for (p, panel) in w.data.chunks_exact(w.rows * BLOCK).enumerate() {
+        let start = p * BLOCK;
+        let width = BLOCK.min(w.cols - start);
+        let mut acc = [[0.0f32; BLOCK]; B];
+        for b in 0..B {
+            acc[b][..width].copy_from_slice(&out[b][start..start + width]);
+        }
+        for (c, rows) in panel.chunks(CHUNK * BLOCK).enumerate() {
+            for (k, eight) in rows.chunks_exact(8).enumerate() {
+                // SAFETY: eight u16 read from a slice of eight; eight f32 written into
+                // `wide`, whose length is CHUNK * BLOCK >= rows.len().
+                unsafe {
+                    let h = _mm_loadu_si128(eight.as_ptr() as *const __m128i);
+                    _mm256_storeu_ps(wide.as_mut_ptr().add(8 * k), _mm256_cvtph_ps(h));
+                }
+            }
+            for b in 0..B {
+                let mut sum = acc[b];
+                for (&a, row) in x[b][c * CHUNK..]
+                    .iter()
+                    .zip(wide[..rows.len()].chunks_exact(BLOCK))
+                {
+                    for (s, &wv) in sum.iter_mut().zip(row) {
+                        *s = a.mul_add(wv, *s);
+                    }
+                }
+                acc[b] = sum;
+            }
+        }
+        for b in 0..B {
+            out[b][start..start + width].copy_from_slice(&acc[b][..width]);
+        }
+    }
+}
+
 /// a b + c, fused where the CPU has it (without FMA, `mul_add` is a slow libm call).
 #[inline(always)]
 pub fn madd<const FMA: bool>(a: f32, b: f32, c: f32) -> f32 {
@@ -130,6 +208,34 @@ mod tests {
             matvec_acc::<false>(&mut alone, &other, &panels);
             matvec_acc_batch::<false, 2>([&mut first, &mut second], [&x, &other], &panels);
             assert_eq!((first, second), (out, alone), "{rows}x{cols}");
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn half_weights_give_the_full_kernels_sums_of_the_rounded_weights() {
+        if !(crate::model::fastmath::avx2_fma() && std::is_x86_feature_detected!("f16c")) {
+            return;
+        }
+        for (rows, cols) in [(3, 5), (40, 64), (70, 130), (256, 1024)] {
+            let w: Vec<f32> = (0..rows * cols)
+                .map(|k| ((k * 37 % 101) as f32 - 50.0) * 0.0123)
+                .collect();
+            let rounded: Vec<f32> = (w.iter())
+                .map(|&v| half::f16::from_f32(v).to_f32())
+                .collect();
+            assert_ne!(rounded, w, "the rounding changes weights");
+            let half = HalfPanels::new(&Panels::new(&w, rows, cols));
+            let full = Panels::new(&rounded, rows, cols);
+            let x: Vec<f32> = (0..rows).map(|k| (k as f32 * 0.37).sin()).collect();
+            let y: Vec<f32> = (0..rows).map(|k| (k as f32 * 0.11).cos()).collect();
+            let start: Vec<f32> = (0..cols).map(|k| k as f32 * 0.01).collect();
+            let (mut a, mut b) = (start.clone(), start.clone());
+            let (mut c, mut d) = (start.clone(), start);
+            matvec_acc_batch::<true, 2>([&mut a, &mut b], [&x, &y], &full);
+            // SAFETY: the CPU has AVX2, FMA and F16C, checked above.
+            unsafe { matvec_acc_batch_half::<2>([&mut c, &mut d], [&x, &y], &half) };
+            assert_eq!((a, b), (c, d), "{rows}x{cols}");
         }
     }
 }

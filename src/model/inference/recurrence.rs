@@ -13,8 +13,13 @@
 //! the halves meeting once a step, was tried and measured: 31 ms a clip against
 //! 1.6 ms on one thread here, as a spin barrier per step waits whenever the VM's
 //! second vCPU is descheduled. One thread it is; a batch runs its clips in parallel.
+//!
+//! Where 1 MB overflows the L2 cache (this project's host in session 14: 1 MB a
+//! core), the matrix streams from L3 at every step. A preview copy of the weights
+//! keeps the recurrent matrix in half precision (512 KB), for the studio's slider
+//! drags, where a clip is made each frame and the exact one when the drag ends.
 
-use super::panels::{Panels, matvec_acc, matvec_acc_batch};
+use super::panels::{HalfPanels, Panels, matvec_acc, matvec_acc_batch};
 use crate::matmul::{Mat, Parallelism, Src, matmul};
 use crate::model::lstm_cell;
 
@@ -27,7 +32,7 @@ pub struct GateWeights {
     noise: usize,
     noise_rows: Vec<f32>,
     /// [H, 4H] over hidden_{t-1}.
-    recurrent: Panels,
+    recurrent: Recurrent,
     /// K, [K, 4H] the label rows, and the [4H] gate biases.
     classes: usize,
     label: Panels,
@@ -48,11 +53,27 @@ impl GateWeights {
             hidden,
             noise,
             noise_rows: noise_rows.to_vec(),
-            recurrent: Panels::new(recurrent, hidden, 4 * hidden),
+            recurrent: Recurrent::Full(Panels::new(recurrent, hidden, 4 * hidden)),
             classes: label_rows,
             label: Panels::new(label, label_rows, 4 * hidden),
             bias: bias.to_vec(),
         }
+    }
+
+    /// The same weights with the recurrent matrix in half precision, where the CPU
+    /// reads half-precision floats (x86-64 with AVX2, FMA and F16C); `None` elsewhere.
+    pub fn half_recurrent(&self) -> Option<Self> {
+        #[cfg(target_arch = "x86_64")]
+        if crate::model::fastmath::avx2_fma() && std::is_x86_feature_detected!("f16c") {
+            let Recurrent::Full(full) = &self.recurrent else {
+                return Some(self.clone());
+            };
+            return Some(GateWeights {
+                recurrent: Recurrent::Half(HalfPanels::new(full)),
+                ..self.clone()
+            });
+        }
+        None
     }
 
     /// Every step's gates before the recurrent term: xi_t W_noise + y_t W_label + b,
@@ -92,6 +113,34 @@ impl GateWeights {
         let mut gates = self.bias.clone();
         matvec_acc::<FMA>(&mut gates, y, &self.label);
         gates
+    }
+}
+
+/// The recurrent matrix, as trained or rounded to half precision.
+#[derive(Debug, Clone)]
+enum Recurrent {
+    Full(Panels),
+    /// Made only where the CPU has AVX2, FMA and F16C ([`GateWeights::half_recurrent`]).
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+    Half(HalfPanels),
+}
+
+impl Recurrent {
+    /// `out[b] += x[b] W` for B vectors at once.
+    #[inline(always)]
+    fn matvec_acc_batch<const FMA: bool, const B: usize>(
+        &self,
+        out: [&mut [f32]; B],
+        x: [&[f32]; B],
+    ) {
+        match self {
+            Recurrent::Full(w) => matvec_acc_batch::<FMA, B>(out, x, w),
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `Half` is made only where the CPU has AVX2, FMA and F16C.
+            Recurrent::Half(w) => unsafe { super::panels::matvec_acc_batch_half::<B>(out, x, w) },
+            #[cfg(not(target_arch = "x86_64"))]
+            Recurrent::Half(_) => unreachable!("half-precision weights are made on x86-64 alone"),
+        }
     }
 }
 
@@ -173,7 +222,8 @@ fn run_group<const FMA: bool, const B: usize>(
         if t > 0 {
             let step_gates = gates.each_mut().map(|g| &mut g[at.clone()]);
             let inputs = previous.each_ref().map(Vec::as_slice);
-            matvec_acc_batch::<FMA, B>(step_gates, inputs, &lstm.recurrent);
+            lstm.recurrent
+                .matvec_acc_batch::<FMA, B>(step_gates, inputs);
         }
         for b in 0..B {
             let row = &mut out[b][t * hidden..(t + 1) * hidden];
