@@ -121,9 +121,9 @@ impl HalfPanels {
     }
 }
 
-/// [`matvec_acc_batch`] over half-precision weights: each chunk of a panel widened
-/// to `f32` once (F16C) into a buffer that stays in L1, then the same loop, so every
-/// output sums its terms in the same order as from the full weights.
+/// [`matvec_acc_batch`] over half-precision weights, each widened to `f32` (F16C) as
+/// it is loaded, in the same order, so every output sums its terms as it would from
+/// the full weights rounded.
 ///
 /// # Safety
 /// The CPU must have AVX2, FMA and F16C.
@@ -134,11 +134,14 @@ pub unsafe fn matvec_acc_batch_half<const B: usize>(
     x: [&[f32]; B],
     w: &HalfPanels,
 ) {
-    use std::arch::x86_64::{__m128i, _mm_loadu_si128, _mm256_cvtph_ps, _mm256_storeu_ps};
+    use std::arch::x86_64::{
+        __m128i, __m256, _mm_loadu_si128, _mm256_cvtph_ps, _mm256_fmadd_ps, _mm256_loadu_ps,
+        _mm256_set1_ps, _mm256_setzero_ps, _mm256_storeu_ps,
+    };
+    const LANES: usize = BLOCK / 8;
     for b in 0..B {
-        debug_assert_eq!((x[b].len(), out[b].len()), (w.rows, w.cols));
+        assert_eq!((x[b].len(), out[b].len()), (w.rows, w.cols));
     }
-    let mut wide = [0.0f32; CHUNK * BLOCK];
     for (p, panel) in w.data.chunks_exact(w.rows * BLOCK).enumerate() {
         let start = p * BLOCK;
         let width = BLOCK.min(w.cols - start);
@@ -147,25 +150,27 @@ pub unsafe fn matvec_acc_batch_half<const B: usize>(
             acc[b][..width].copy_from_slice(&out[b][start..start + width]);
         }
         for (c, rows) in panel.chunks(CHUNK * BLOCK).enumerate() {
-            for (k, eight) in rows.chunks_exact(8).enumerate() {
-                // SAFETY: eight u16 read from a slice of eight; eight f32 written into
-                // `wide`, whose length is CHUNK * BLOCK >= rows.len().
-                unsafe {
-                    let h = _mm_loadu_si128(eight.as_ptr() as *const __m128i);
-                    _mm256_storeu_ps(wide.as_mut_ptr().add(8 * k), _mm256_cvtph_ps(h));
-                }
-            }
             for b in 0..B {
-                let mut sum = acc[b];
-                for (&a, row) in x[b][c * CHUNK..]
-                    .iter()
-                    .zip(wide[..rows.len()].chunks_exact(BLOCK))
-                {
-                    for (s, &wv) in sum.iter_mut().zip(row) {
-                        *s = a.mul_add(wv, *s);
+                // SAFETY: `acc[b]` holds BLOCK = 8 LANES floats; each row of `rows`
+                // holds BLOCK halves, read eight at a time.
+                unsafe {
+                    // A loop, not `array::from_fn`: a closure would be compiled
+                    // without this function's target features.
+                    let mut sum: [__m256; LANES] = [_mm256_setzero_ps(); LANES];
+                    for (k, s) in sum.iter_mut().enumerate() {
+                        *s = _mm256_loadu_ps(acc[b].as_ptr().add(8 * k));
+                    }
+                    for (&a, row) in x[b][c * CHUNK..].iter().zip(rows.chunks_exact(BLOCK)) {
+                        let a = _mm256_set1_ps(a);
+                        for (k, s) in sum.iter_mut().enumerate() {
+                            let h = _mm_loadu_si128(row.as_ptr().add(8 * k) as *const __m128i);
+                            *s = _mm256_fmadd_ps(a, _mm256_cvtph_ps(h), *s);
+                        }
+                    }
+                    for (k, s) in sum.iter().enumerate() {
+                        _mm256_storeu_ps(acc[b].as_mut_ptr().add(8 * k), *s);
                     }
                 }
-                acc[b] = sum;
             }
         }
         for b in 0..B {
