@@ -5,8 +5,8 @@
 //! burn's generic ops spend more time dispatching them (allocating, broadcasting,
 //! launching a kernel per op) than computing. Here the noise's share of all four gates
 //! at every step is one matrix product up front, and a step is then one sweep over
-//! the recurrent [H, 4H] matrix that stays in L2, with the gates and the cell in
-//! place. The label's part of the LSTM input and of the decoder's first layer is the
+//! the recurrent [H, 4H] matrix (in L2 where L2 holds it; `recurrence` says what
+//! happens where it does not), with the gates and the cell in place. The label's part of the LSTM input and of the decoder's first layer is the
 //! same at every step, so it is folded into a per-clip bias once; BatchNorm's running
 //! statistics are folded into the decoder's first layer, which then decodes all frames
 //! in two matrix products; the head (o_t -> v_t) is one product over all steps too. tests/model_inference.rs checks this path against

@@ -100,12 +100,19 @@ pub fn matvec_acc_batch<const FMA: bool, const B: usize>(
 /// A [`Panels`] matrix with its weights rounded to IEEE half precision (the bits, as
 /// `u16`): half the bytes, so the generator's recurrent matrix (1 MB at the default
 /// sizes) fits a 1 MB L2 cache that the full matrix overflows. For previews only:
-/// each weight moves by up to 2^-11 of itself.
+/// each weight moves by up to 2^-11 of itself (by up to 2^-25 below 2^-14).
 #[derive(Debug, Clone)]
 pub struct HalfPanels {
     rows: usize,
     cols: usize,
     data: Vec<u16>,
+}
+
+impl Panels {
+    /// The largest weight's magnitude.
+    pub fn max_abs(&self) -> f32 {
+        self.data.iter().fold(0.0, |m, w| m.max(w.abs()))
+    }
 }
 
 impl HalfPanels {

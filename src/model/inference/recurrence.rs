@@ -68,6 +68,10 @@ impl GateWeights {
             let Recurrent::Full(full) = &self.recurrent else {
                 return Some(self.clone());
             };
+            // Past half's largest finite value a weight would round to infinity.
+            if full.max_abs() > f32::from(half::f16::MAX) {
+                return None;
+            }
             return Some(GateWeights {
                 recurrent: Recurrent::Half(HalfPanels::new(full)),
                 ..self.clone()
