@@ -86,6 +86,20 @@ impl Rig {
         Ok(())
     }
 
+    /// The world rotations of the joints `needed` marks (each with its ancestors
+    /// marked too) for one feature frame, into `rot`: the same values as
+    /// [`pose`](Self::pose)'s; other joints' entries are left as they are.
+    pub fn world_rotations(&self, frame: &[f32], rot: &mut [Mat3], needed: &[bool]) {
+        let block = |j: usize| {
+            let s = &frame[ROOT_VALUES + 6 * j..ROOT_VALUES + 6 * j + 6];
+            rotation::from_6d([s[0], s[1], s[2], s[3], s[4], s[5]])
+        };
+        rot[0] = block(0);
+        for j in (1..self.len()).filter(|&j| needed[j]) {
+            rot[j] = rot[self.parents[j] as usize] * block(j);
+        }
+    }
+
     /// Every joint's world rotation and position (root at `(0, height, 0)`) for one
     /// feature frame, into `rot` and `pos` (R each).
     pub fn pose(&self, frame: &[f32], rot: &mut [Mat3], pos: &mut [Vec3]) {

@@ -114,12 +114,25 @@ impl Sampler {
             clips.push(clip.rotations.expect("a rotation model's clip"));
         }
         let dim = rig.dim();
+        // Of the part clips' world rotations, `compose_frame` reads the root's (the
+        // heading) and each part's first joint's; those and their ancestors are made.
+        let mut needed: Vec<bool> = (0..rig.len())
+            .map(|j| match (j, source[j]) {
+                (0, _) => true,
+                (_, Some(k)) => source[rig.parents[j] as usize] != Some(k),
+                _ => false,
+            })
+            .collect();
+        for j in (1..rig.len()).rev() {
+            if needed[j] {
+                needed[rig.parents[j] as usize] = true;
+            }
+        }
         let mut theirs = vec![vec![Mat3::IDENTITY; rig.len()]; clips.len()];
-        let mut scratch = vec![Vec3::ZERO; rig.len()];
         let mut world = vec![Mat3::IDENTITY; rig.len()];
         for (f, ours) in rotations.chunks_exact_mut(dim).enumerate() {
             for (world, clip) in theirs.iter_mut().zip(&clips) {
-                rig.pose(&clip[f * dim..(f + 1) * dim], world, &mut scratch);
+                rig.world_rotations(&clip[f * dim..(f + 1) * dim], world, &needed);
             }
             let frame_of = |k: usize| &clips[k][f * dim..(f + 1) * dim];
             compose_frame(rig, ours, &source, &theirs, frame_of, &mut world);
