@@ -6,6 +6,18 @@
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 
+/// Runs `run` holding the lock on burn's RNG. burn keeps one RNG per backend, global
+/// to the process: module initialisers draw from it (even those whose weights a
+/// checkpoint then overwrites) and so does ACTOR's dropout, whose training seeds it
+/// (`train::with_burn_seed`) and draws inside this lock. Any draw made elsewhere
+/// while such a run holds it would take numbers from that run's stream, so every
+/// code path that draws from burn's RNG holds it too.
+pub fn with_burn_rng<T>(run: impl FnOnce() -> T) -> T {
+    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _guard = LOCK.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    run()
+}
+
 /// The seeded RNG behind every random draw (portable and reproducible).
 pub type SeededRng = Xoshiro256PlusPlus;
 

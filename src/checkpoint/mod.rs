@@ -301,7 +301,9 @@ impl Checkpoint {
     /// The generator on `device` (what a sampler needs).
     pub fn generator(&self, device: &Device) -> Result<Generator, ModelError> {
         self.expect_gan()?;
-        let generator = self.load("generator", self.header.model.init_generator(device))?;
+        // Initialisers draw from burn's RNG: under its lock (see `rng::with_burn_rng`).
+        let fresh = crate::rng::with_burn_rng(|| self.header.model.init_generator(device));
+        let generator = self.load("generator", fresh)?;
         Ok(generator.with_fk(self.pose_fk()?))
     }
 
@@ -315,7 +317,8 @@ impl Checkpoint {
         if !self.header.model.actor {
             return Err(error(&self.path, "holds the paper's GAN, not ACTOR"));
         }
-        let actor = self.load(ACTOR, self.header.model.init_actor(device))?;
+        let fresh = crate::rng::with_burn_rng(|| self.header.model.init_actor(device));
+        let actor = self.load(ACTOR, fresh)?;
         Ok(actor.with_fk(self.pose_fk()?))
     }
 
@@ -332,7 +335,7 @@ impl Checkpoint {
     /// All four networks on `device`.
     pub fn networks(&self, device: &Device) -> Result<Networks, ModelError> {
         self.expect_gan()?;
-        let fresh = self.header.model.init(device);
+        let fresh = crate::rng::with_burn_rng(|| self.header.model.init(device));
         Ok(Networks {
             generator: self
                 .load(NETWORKS[0], fresh.generator)?

@@ -97,19 +97,22 @@ impl Recogniser {
         progress: &mut dyn FnMut(usize, f32),
     ) -> Self {
         let device = training_device();
-        device.seed(config.seed);
         let classes = set.classes();
         let velocity_scale = 1.0 / set.velocity_rms().max(1e-6);
-        let mut net = Classifier {
-            velocity_scale,
-            net: SequenceNetConfig {
-                d_input: 2 * set.dim(),
-                hidden: config.hidden,
-                head_hidden: config.head_hidden,
-                d_output: classes,
+        // Initialised from burn's RNG, seeded: under its lock (`rng::with_burn_rng`).
+        let mut net = crate::rng::with_burn_rng(|| {
+            device.seed(config.seed);
+            Classifier {
+                velocity_scale,
+                net: SequenceNetConfig {
+                    d_input: 2 * set.dim(),
+                    hidden: config.hidden,
+                    head_hidden: config.head_hidden,
+                    d_output: classes,
+                }
+                .init(&device),
             }
-            .init(&device),
-        };
+        });
         let mut optim: ModuleOptimizer = AdamConfig::new().init();
         let mut rng = seeded_rng(config.seed);
         for step in 1..=config.steps {

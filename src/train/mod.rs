@@ -208,13 +208,14 @@ fn step_rng(seed: u64, step: u64) -> SeededRng {
 
 /// Runs `run` with burn's RNG seeded with `seed`. burn's seed is global to the
 /// backend, and parameters draw from it when they initialise (as dropout does when it
-/// runs): a lock is held from seeding to the last draw so that trainers on several
-/// threads at once still draw from their own seed.
+/// runs): burn's RNG lock ([`crate::rng::with_burn_rng`]) is held from seeding to the
+/// last draw so that trainers on several threads at once, and checkpoints loaded
+/// beside them, leave each run its own seed's numbers.
 fn with_burn_seed<T>(device: &Device, seed: u64, run: impl FnOnce() -> T) -> T {
-    static INIT: std::sync::Mutex<()> = std::sync::Mutex::new(());
-    let _guard = INIT.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
-    device.seed(seed);
-    run()
+    crate::rng::with_burn_rng(|| {
+        device.seed(seed);
+        run()
+    })
 }
 
 /// A module made by `init` from burn's RNG seeded with `seed`, on `device`. It is made
