@@ -93,16 +93,18 @@ fn bench(c: &mut Criterion) {
     });
     // Dragging the right arm's slider: the body's and the legs' clips come from the
     // cache, the arm's is made again (its mix moves between two values).
+    let dragged = |drag: usize| {
+        let mut arm = one(5);
+        arm[6] = (drag % 2) as f32 * 0.1;
+        [(BodyPart::Legs, one(3)), (BodyPart::RightArm, arm)]
+    };
     let mut cache = ClipCache::default();
     let mut drag = 0usize;
     group.bench_function("compose/drag_one_part_300_frames_2_parts_3_keys", |b| {
         b.iter(|| {
             drag += 1;
-            let mut arm = one(5);
-            arm[6] = (drag % 2) as f32 * 0.1;
-            let parts = [(BodyPart::Legs, one(3)), (BodyPart::RightArm, arm)];
             sampler
-                .sample_parts_cached(&timeline, &parts, 300, 30.0, 7, &mut cache)
+                .sample_parts_cached(&timeline, &dragged(drag), 300, 30.0, 7, &mut cache)
                 .unwrap()
         })
     });
@@ -116,11 +118,8 @@ fn bench(c: &mut Criterion) {
             |b| {
                 b.iter(|| {
                     drag += 1;
-                    let mut arm = one(5);
-                    arm[6] = (drag % 2) as f32 * 0.1;
-                    let parts = [(BodyPart::Legs, one(3)), (BodyPart::RightArm, arm)];
                     preview
-                        .sample_parts_cached(&timeline, &parts, 300, 30.0, 7, &mut cache)
+                        .sample_parts_cached(&timeline, &dragged(drag), 300, 30.0, 7, &mut cache)
                         .unwrap()
                 })
             },

@@ -106,7 +106,15 @@ impl Model {
     ) -> Result<Generated, String> {
         // (A cache left by a panic elsewhere holds whole clips or none: still good.)
         let mut cache = self.clips.lock().unwrap_or_else(|e| e.into_inner());
-        self.make(body, parts, frames, CLIP_FPS, seed, &mut cache)
+        self.make(
+            &self.sampler,
+            body,
+            parts,
+            frames,
+            CLIP_FPS,
+            seed,
+            &mut cache,
+        )
     }
 
     /// Whether [`generate_preview`](Self::generate_preview) makes a quicker clip
@@ -116,9 +124,10 @@ impl Model {
     }
 
     /// The studio's clip while a slider is held: [`generate`](Self::generate)'s
-    /// request made by the half-precision preview model, in about a third of the time
-    /// where the full LSTM weights overflow the CPU's L2 cache; within a couple of
-    /// millimetres of the exact clip, which the studio makes when the drag ends.
+    /// request made by the half-precision preview model, quicker where the full LSTM
+    /// weights overflow the CPU's L2 cache (a drag 0.73-0.85x as long, BENCHMARKS.md);
+    /// within a couple of millimetres of the exact clip, which the studio makes when
+    /// the drag ends.
     pub fn generate_preview(
         &self,
         body: &Timeline,
@@ -130,7 +139,7 @@ impl Model {
             return self.generate(body, parts, frames, seed);
         };
         let mut cache = clips.lock().unwrap_or_else(|e| e.into_inner());
-        self.make_with(sampler, body, parts, frames, CLIP_FPS, seed, &mut cache)
+        self.make(sampler, body, parts, frames, CLIP_FPS, seed, &mut cache)
     }
 
     /// Another clip than the studio's (an export's rate, the clips beside it): the
@@ -144,23 +153,12 @@ impl Model {
         fps: f32,
         seed: u64,
     ) -> Result<Generated, String> {
-        self.make(body, parts, frames, fps, seed, &mut ClipCache::default())
-    }
-
-    fn make(
-        &self,
-        body: &Timeline,
-        parts: &[(BodyPart, Vec<f32>)],
-        frames: usize,
-        fps: f32,
-        seed: u64,
-        cache: &mut ClipCache,
-    ) -> Result<Generated, String> {
-        self.make_with(&self.sampler, body, parts, frames, fps, seed, cache)
+        let cache = &mut ClipCache::default();
+        self.make(&self.sampler, body, parts, frames, fps, seed, cache)
     }
 
     #[allow(clippy::too_many_arguments)]
-    fn make_with(
+    fn make(
         &self,
         sampler: &Sampler,
         body: &Timeline,

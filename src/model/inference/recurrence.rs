@@ -14,7 +14,7 @@
 //! 1.6 ms on one thread here, as a spin barrier per step waits whenever the VM's
 //! second vCPU is descheduled. One thread it is; a batch runs its clips in parallel.
 //!
-//! Where 1 MB overflows the L2 cache (this project's host in session 14: 1 MB a
+//! Where 1 MB overflows the L2 cache (some of this project's hosts have 1 MB a
 //! core), the matrix streams from L3 at every step. A preview copy of the weights
 //! keeps the recurrent matrix in half precision (512 KB), for the studio's slider
 //! drags, where a clip is made each frame and the exact one when the drag ends.
