@@ -108,11 +108,30 @@ impl Rig {
             rotation::from_6d([s[0], s[1], s[2], s[3], s[4], s[5]])
         };
         rot[0] = block(0);
+        for j in 1..self.len() {
+            rot[j] = rot[self.parents[j] as usize] * block(j);
+        }
+        self.positions(frame, rot, pos);
+    }
+
+    /// Every joint's position (root at `(0, height, 0)`) for one feature frame whose
+    /// joints' world rotations are `rot`, into `pos` (R each).
+    pub fn positions(&self, frame: &[f32], rot: &[Mat3], pos: &mut [Vec3]) {
         pos[0] = Vec3::new(0.0, frame[0], 0.0);
         for j in 1..self.len() {
             let p = self.parents[j] as usize;
             pos[j] = pos[p] + rot[p] * Vec3::from_array(self.offsets[j]);
-            rot[j] = rot[p] * block(j);
+        }
+    }
+
+    /// One frame's position features ([`position_dim`](Self::position_dim) values,
+    /// `features::encode`'s layout) from its rotation features and its joints'
+    /// positions, into `out`.
+    pub fn write_position_features(&self, frame: &[f32], pos: &[Vec3], out: &mut [f32]) {
+        out[..ROOT_VALUES].copy_from_slice(&frame[..ROOT_VALUES]);
+        for (k, &j) in self.subset[1..].iter().enumerate() {
+            let at = ROOT_VALUES + 3 * k;
+            out[at..at + 3].copy_from_slice(&(pos[j] - pos[0]).to_array());
         }
     }
 
@@ -122,13 +141,14 @@ impl Rig {
         let (dim, n) = (self.dim(), self.len());
         let mut rot = vec![Mat3::IDENTITY; n];
         let mut pos = vec![Vec3::ZERO; n];
-        let mut out = Vec::with_capacity(features.len() / dim * self.position_dim());
-        for frame in features.chunks_exact(dim) {
+        let position_dim = self.position_dim();
+        let mut out = vec![0.0; features.len() / dim * position_dim];
+        for (frame, out) in features
+            .chunks_exact(dim)
+            .zip(out.chunks_exact_mut(position_dim))
+        {
             self.pose(frame, &mut rot, &mut pos);
-            out.extend_from_slice(&frame[..ROOT_VALUES]);
-            for &j in &self.subset[1..] {
-                out.extend((pos[j] - pos[0]).to_array());
-            }
+            self.write_position_features(frame, &pos, out);
         }
         out
     }

@@ -23,7 +23,7 @@
 
 use glam::{Mat3, Quat};
 
-use super::{Sampler, Timeline};
+use super::{Decoded, Sampler, Timeline};
 use crate::dataset::rig::ROOT_VALUES;
 use crate::model::InferenceGenerator;
 use crate::rotation;
@@ -32,16 +32,22 @@ impl Sampler {
     /// Decodes `latent` (frames x L, one frame every 1 / `fps` seconds from 0) under
     /// the timeline's mixtures, crossfading over its transitions: normalised poses,
     /// and a rotation decoder's rotation features, as
-    /// [`InferenceGenerator::decode_frames`] returns them.
+    /// [`InferenceGenerator::decode_frames`] returns them (no poses, an empty
+    /// vector, where `what` asks for the rotations alone).
     pub(super) fn decode_crossfaded(
         &self,
         fast: &InferenceGenerator,
         timeline: &Timeline,
         latent: &[f32],
         fps: f32,
+        what: Decoded,
     ) -> (Vec<f32>, Option<Vec<f32>>) {
+        let decode = |y: &[f32], latent: &[f32]| match what {
+            Decoded::Poses => fast.decode_frames(y, latent),
+            Decoded::Rotations => (Vec::new(), fast.decode_rotation_frames(y, latent)),
+        };
         if let [key] = timeline.keys.as_slice() {
-            return fast.decode_frames(&key.mix, latent);
+            return decode(&key.mix, latent);
         }
         let l = self.model.latent;
         let frames = latent.len() / l;
@@ -49,7 +55,7 @@ impl Sampler {
             .map(|i| timeline.fade_at(i as f64 / fps as f64))
             .collect();
         let from: Vec<f32> = fades.iter().flat_map(|f| f.from.iter().copied()).collect();
-        let (mut poses, mut rotations) = fast.decode_frames(&from, latent);
+        let (mut poses, mut rotations) = decode(&from, latent);
         let fading: Vec<(usize, &[f32], f32)> = (fades.iter().enumerate())
             .filter_map(|(i, f)| f.to.map(|(to, w)| (i, to, w)))
             .collect();
@@ -63,7 +69,7 @@ impl Sampler {
         let to_latent: Vec<f32> = (fading.iter())
             .flat_map(|&(i, _, _)| latent[i * l..(i + 1) * l].iter().copied())
             .collect();
-        let (to_poses, to_rotations) = fast.decode_frames(&to, &to_latent);
+        let (to_poses, to_rotations) = decode(&to, &to_latent);
         let pose_dim = poses.len() / frames;
         for (n, &(i, _, w)) in fading.iter().enumerate() {
             let pose = &mut poses[i * pose_dim..(i + 1) * pose_dim];
@@ -72,9 +78,11 @@ impl Sampler {
                     let dim = info.rig.dim();
                     let frame = &mut rotations[i * dim..(i + 1) * dim];
                     slerp_frame(frame, &to_rotations[n * dim..(n + 1) * dim], w);
-                    let mut positions = info.rig.position_features(frame);
-                    self.data.norm.normalise(&mut positions);
-                    pose.copy_from_slice(&positions);
+                    if what == Decoded::Poses {
+                        let mut positions = info.rig.position_features(frame);
+                        self.data.norm.normalise(&mut positions);
+                        pose.copy_from_slice(&positions);
+                    }
                 }
                 _ => {
                     let target = &to_poses[n * pose_dim..(n + 1) * pose_dim];

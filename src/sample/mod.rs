@@ -78,6 +78,16 @@ pub struct SampleOutput {
     pub seed: u64,
 }
 
+/// What a clip's frames are decoded into.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Decoded {
+    /// Poses (position features), with a rotation decoder's rotation features.
+    Poses,
+    /// A rotation decoder's rotation features alone: a part mix poses the rotations
+    /// it takes from its clips itself, so their own poses would be thrown away.
+    Rotations,
+}
+
 /// One request of a batch.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SampleRequest {

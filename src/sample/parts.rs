@@ -15,9 +15,12 @@
 //! clip bends over or sways its chest; this way the arm moves as it does in its own
 //! clip, turned to face where the body faces.
 
-use glam::{Mat3, Quat, Vec3};
+use std::sync::Arc;
 
-use super::{SampleOutput, Sampler, Timeline};
+use glam::{Mat3, Quat, Vec3};
+use rayon::prelude::*;
+
+use super::{Decoded, SampleOutput, Sampler, Timeline};
 use crate::dataset::parts::BodyPart;
 use crate::dataset::rig::{ROOT_VALUES, Rig};
 use crate::model::ModelError;
@@ -28,7 +31,7 @@ use crate::rotation;
 /// clip need be made again. One cache serves one sampler: the clips are its weights'.
 #[derive(Debug, Clone, Default)]
 pub struct ClipCache {
-    clips: Vec<(ClipRequest, SampleOutput)>,
+    clips: Vec<(ClipRequest, Arc<SampleOutput>)>,
 }
 
 /// What one clip of a part mix is made from.
@@ -97,10 +100,9 @@ impl Sampler {
         for (_, mix) in parts {
             timelines.push(Timeline::constant(self.normalise_mix(mix)?));
         }
-        let mut clips = self.clips_of(timelines, frames, fps, seed, cache)?;
-        let part_clips = clips.split_off(1);
-        let body = clips.remove(0);
-        let mut rotations = body.rotations.clone().expect("a rotation model's clip");
+        let made = self.clips_of(timelines, frames, fps, seed, cache)?;
+        let (body, part_clips) = (&made[0], &made[1..]);
+        let mut rotations = rotations_of(body).to_vec();
         let mut own = Vec::with_capacity(parts.len());
         let joint_parts = BodyPart::of_joints(&rig.names, &rig.parents);
         // Each joint's source: its part's clip, or the body's (`None`).
@@ -110,8 +112,8 @@ impl Sampler {
             for j in (0..rig.len()).filter(|&j| joint_parts[j] == *part) {
                 source[j] = Some(clips.len());
             }
-            own.push((*part, clip.mix));
-            clips.push(clip.rotations.expect("a rotation model's clip"));
+            own.push((*part, clip.mix.clone()));
+            clips.push(rotations_of(clip));
         }
         let dim = rig.dim();
         // Of the part clips' world rotations, `compose_frame` reads the root's (the
@@ -128,20 +130,41 @@ impl Sampler {
                 needed[rig.parents[j] as usize] = true;
             }
         }
-        let mut theirs = vec![vec![Mat3::IDENTITY; rig.len()]; clips.len()];
-        let mut world = vec![Mat3::IDENTITY; rig.len()];
-        for (f, ours) in rotations.chunks_exact_mut(dim).enumerate() {
-            for (world, clip) in theirs.iter_mut().zip(&clips) {
-                rig.world_rotations(&clip[f * dim..(f + 1) * dim], world, &needed);
-            }
-            let frame_of = |k: usize| &clips[k][f * dim..(f + 1) * dim];
-            compose_frame(rig, ours, &source, &theirs, frame_of, &mut world);
-        }
+        // Frames are put together and posed independently: a share of them a core.
+        let position_dim = rig.position_dim();
+        let mut features = vec![0.0; frames * position_dim];
+        let share = frames.div_ceil(rayon::current_num_threads()).max(1);
+        (rotations.par_chunks_mut(share * dim))
+            .zip(features.par_chunks_mut(share * position_dim))
+            .enumerate()
+            .for_each(|(c, (ours, positions))| {
+                let mut theirs = vec![vec![Mat3::IDENTITY; rig.len()]; clips.len()];
+                let mut world = vec![Mat3::IDENTITY; rig.len()];
+                let mut pos = vec![Vec3::ZERO; rig.len()];
+                let pairs =
+                    (ours.chunks_exact_mut(dim)).zip(positions.chunks_exact_mut(position_dim));
+                for (i, (ours, positions)) in pairs.enumerate() {
+                    let f = (c * share + i) * dim;
+                    for (world, clip) in theirs.iter_mut().zip(&clips) {
+                        rig.world_rotations(&clip[f..f + dim], world, &needed);
+                    }
+                    let frame_of = |k: usize| &clips[k][f..f + dim];
+                    compose_frame(rig, ours, &source, &theirs, frame_of, &mut world);
+                    // `world` is every joint's world rotation now: the pose's.
+                    rig.positions(ours, &world, &mut pos);
+                    rig.write_position_features(ours, &pos, positions);
+                }
+            });
         Ok(SampleOutput {
-            features: rig.position_features(&rotations),
+            frames: body.frames,
+            fps: body.fps,
+            features,
+            latent: body.latent.clone(),
             rotations: Some(rotations),
+            mix: body.mix.clone(),
             parts: own,
-            ..body
+            timeline: body.timeline.clone(),
+            seed: body.seed,
         })
     }
 }
@@ -156,7 +179,7 @@ impl Sampler {
         fps: f32,
         seed: u64,
         cache: &mut ClipCache,
-    ) -> Result<Vec<SampleOutput>, ModelError> {
+    ) -> Result<Vec<Arc<SampleOutput>>, ModelError> {
         let requests: Vec<ClipRequest> = (timelines.into_iter())
             .map(|timeline| ClipRequest {
                 timeline,
@@ -171,22 +194,29 @@ impl Sampler {
             .map(|r| r.timeline.clone())
             .collect();
         let mut made = match self.fast {
-            // Their LSTMs stepped together.
-            Some(_) if !missing.is_empty() => self.latent_clips(&missing, frames, fps, seed)?,
+            // Their LSTMs stepped together; their own poses are not needed.
+            Some(_) if !missing.is_empty() => {
+                self.latent_clips(&missing, frames, fps, seed, Decoded::Rotations)?
+            }
             _ => (missing.iter())
                 .map(|t| self.sample_timeline(t, frames, fps, seed))
                 .collect::<Result<_, _>>()?,
         }
         .into_iter();
-        let clips: Vec<SampleOutput> = (requests.iter())
+        let clips: Vec<Arc<SampleOutput>> = (requests.iter())
             .map(|r| match cached(r) {
-                Some((_, clip)) => clip.clone(),
-                None => made.next().expect("a clip made for each one missing"),
+                Some((_, clip)) => Arc::clone(clip),
+                None => Arc::new(made.next().expect("a clip made for each one missing")),
             })
             .collect();
         cache.clips = requests.into_iter().zip(clips.iter().cloned()).collect();
         Ok(clips)
     }
+}
+
+/// A clip's rotation features: every clip of a part mix has them.
+fn rotations_of(clip: &SampleOutput) -> &[f32] {
+    clip.rotations.as_deref().expect("a rotation model's clip")
 }
 
 /// One frame of a part mix, in place over the body's rotation features `ours`: each

@@ -7,7 +7,7 @@
 //! each frame of the transition under both keys' mixtures, and the two poses are
 //! crossfaded (`crossfade`).
 
-use super::{SampleOutput, Sampler, interpolate, latent_paths_on_every_core};
+use super::{Decoded, SampleOutput, Sampler, interpolate, latent_paths_on_every_core};
 use crate::model::ModelError;
 
 /// The default transition between two keys, seconds.
@@ -154,7 +154,9 @@ impl Sampler {
                     .into(),
             ));
         }
-        Ok(self.latent_clips(&[timeline], frames, fps, seed)?.remove(0))
+        Ok(self
+            .latent_clips(&[timeline], frames, fps, seed, Decoded::Poses)?
+            .remove(0))
     }
 
     /// The timeline with its mixtures normalised, once checked against a clip of
@@ -185,13 +187,15 @@ impl Sampler {
     /// weights read once for all, see [`latent_paths_on_every_core`]), then each
     /// clip is decoded on a core of its own, crossfaded over its transitions
     /// (`crossfade`). A clip is the same bit for bit as [`sample_at`](Self::sample_at)'s
-    /// (one key) or `sample_timeline`'s alone.
+    /// (one key) or `sample_timeline`'s alone; with [`Decoded::Rotations`] its
+    /// `features` are left empty.
     pub(super) fn latent_clips(
         &self,
         timelines: &[Timeline],
         frames: usize,
         fps: f32,
         seed: u64,
+        what: Decoded,
     ) -> Result<Vec<SampleOutput>, ModelError> {
         use rayon::prelude::*;
         let fast = self.fast.as_ref().expect("a latent model");
@@ -219,7 +223,7 @@ impl Sampler {
         let times: Vec<f64> = (0..frames).map(|i| i as f64 * step).collect();
         let clip = |(timeline, path): (&Timeline, &Vec<f32>)| {
             let latent = interpolate(path, self.model.latent, &times);
-            let decoded = self.decode_crossfaded(fast, timeline, &latent, fps);
+            let decoded = self.decode_crossfaded(fast, timeline, &latent, fps, what);
             let (features, rotations) = self.at_rate(decoded, step);
             SampleOutput {
                 frames,

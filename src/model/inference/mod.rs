@@ -349,6 +349,21 @@ impl InferenceGenerator {
     /// y [K] or [T, K], latents [T, L] -> poses [T, D], and a rotation decoder's
     /// rotation features [T, 3 + 6R] (see [`InferenceOutput::rotations`])
     pub fn decode_frames(&self, y: &[f32], latents: &[f32]) -> (Vec<f32>, Option<Vec<f32>>) {
+        self.kinematics(self.decoded(y, latents))
+    }
+
+    /// [`decode_frames`](Self::decode_frames)' rotation features alone, without the
+    /// forward kinematics to positions: what a part mix takes from each of its clips
+    /// (it poses the mixed rotations itself). `None` for a position decoder.
+    ///
+    /// y [K] or [T, K], latents [T, L] -> [T, 3 + 6R]
+    pub fn decode_rotation_frames(&self, y: &[f32], latents: &[f32]) -> Option<Vec<f32>> {
+        let fk = self.fk.as_ref()?;
+        Some(fk.rotation_features(&self.decoded(y, latents)))
+    }
+
+    /// The decoder's output frames (normalised), on the fastest code the CPU runs.
+    fn decoded(&self, y: &[f32], latents: &[f32]) -> Vec<f32> {
         assert_eq!(latents.len() % self.latent, 0, "latents are [T, L]");
         let frames = latents.len() / self.latent;
         assert!(
@@ -358,9 +373,9 @@ impl InferenceGenerator {
         #[cfg(target_arch = "x86_64")]
         if crate::model::fastmath::avx2_fma() {
             // SAFETY: the CPU has both features, checked just above.
-            return self.kinematics(unsafe { self.decode_avx2(y, latents) });
+            return unsafe { self.decode_avx2(y, latents) };
         }
-        self.kinematics(self.decode::<false>(y, latents))
+        self.decode::<false>(y, latents)
     }
 
     /// The decoder's output frames as poses: as they are, or through forward
@@ -404,14 +419,21 @@ impl InferenceGenerator {
             }
             act
         };
-        // Batch-1 calls run one per rayon task already: no threads inside.
+        // Clips made side by side run one a rayon task already: no threads inside. One
+        // made on a thread of its own (a slider's drag) has the pool to itself. The
+        // sums come out the same either way: gemm splits the output among threads,
+        // never a sum, and its depth blocks depend on the depth alone.
+        let parallelism = match rayon::current_thread_index() {
+            Some(_) => Parallelism::None,
+            None => Parallelism::Rayon(0),
+        };
         matmul(
             Mat::rows(&mut act, width),
             Src::rows(latents, l),
             Src::rows(&self.decoder_latent, width),
             (frames, l, width),
             true,
-            Parallelism::None,
+            parallelism,
         );
         for a in &mut act {
             *a = a.max(0.0);
@@ -423,7 +445,7 @@ impl InferenceGenerator {
             Src::rows(&self.decoder_out, d),
             (frames, width, d),
             true,
-            Parallelism::None,
+            parallelism,
         );
         poses
     }
