@@ -241,16 +241,3 @@ fn a_drag_preview_stays_within_a_few_millimetres_of_the_exact_clip() {
         }
     }
 }
-
-#[test]
-fn a_clip_made_alone_on_every_core_is_the_same_as_made_beside_others() {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/hdm05.ckpt");
-    let s = Sampler::from_checkpoint(&path).unwrap();
-    let mix = s.parse_mix(&s.classes()[2].clone()).unwrap();
-    // Made on this thread, outside rayon's pool, a clip's decoder products are split
-    // over the pool's threads; made on one of them (as a batch's clips are), they run
-    // there alone. 10 s at 30 fps: large enough for gemm to split.
-    let alone = s.sample_at(&mix, 300, 30.0, 3).unwrap();
-    let (beside, _) = rayon::join(|| s.sample_at(&mix, 300, 30.0, 3).unwrap(), || ());
-    assert_eq!(alone, beside);
-}

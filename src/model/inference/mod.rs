@@ -419,21 +419,16 @@ impl InferenceGenerator {
             }
             act
         };
-        // Clips made side by side run one a rayon task already: no threads inside. One
-        // made on a thread of its own (a slider's drag) has the pool to itself. The
-        // sums come out the same either way: gemm splits the output among threads,
-        // never a sum, and its depth blocks depend on the depth alone.
-        let parallelism = match rayon::current_thread_index() {
-            Some(_) => Parallelism::None,
-            None => Parallelism::Rayon(0),
-        };
+        // Batch-1 calls run one per rayon task already: no threads inside. (A lone
+        // clip's products split over the pool made the studio's 6-second clip 1.4x
+        // as long, BENCHMARKS.md, session 15.)
         matmul(
             Mat::rows(&mut act, width),
             Src::rows(latents, l),
             Src::rows(&self.decoder_latent, width),
             (frames, l, width),
             true,
-            parallelism,
+            Parallelism::None,
         );
         for a in &mut act {
             *a = a.max(0.0);
@@ -445,7 +440,7 @@ impl InferenceGenerator {
             Src::rows(&self.decoder_out, d),
             (frames, width, d),
             true,
-            parallelism,
+            Parallelism::None,
         );
         poses
     }
