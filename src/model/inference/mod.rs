@@ -420,8 +420,8 @@ impl InferenceGenerator {
             act
         };
         // Batch-1 calls run one per rayon task already: no threads inside. (A lone
-        // clip's products split over the pool made the studio's 6-second clip 1.4x
-        // as long, BENCHMARKS.md, session 15.)
+        // clip's products split over the pool made a 6-second clip 1.3-1.4x as long:
+        // `slider_move` in BENCHMARKS.md, session 15.)
         matmul(
             Mat::rows(&mut act, width),
             Src::rows(latents, l),
