@@ -169,6 +169,24 @@ fn body_parts_take_their_rotations_from_their_own_mixture() {
     }
     // Put together by forward kinematics: the positions are the rig's.
     assert_eq!(mixed.features, rig.position_features(&m));
+    // A part's clip is decoded at the joints the mix reads alone: a short clip's
+    // products, narrow and of few frames, sum as the whole clip's do.
+    let short = |mix: &[f32]| sampler.sample_at(mix, 40, 30.0, 4).unwrap();
+    let (w, v) = (rotations(&short(&walk)), rotations(&short(&wave)));
+    let m = rotations(
+        &(sampler.sample_parts(&Timeline::constant(walk.clone()), &parts, 40, 30.0, 4)).unwrap(),
+    );
+    for f in 0..40 {
+        for (j, part) in of_joint.iter().enumerate().filter(|&(j, _)| j != shoulder) {
+            let block = f * dim + ROOT_VALUES + 6 * j..f * dim + ROOT_VALUES + 6 * j + 6;
+            let source = if *part == BodyPart::RightArm { &v } else { &w };
+            assert_eq!(
+                m[block.clone()],
+                source[block],
+                "40 frames: frame {f}, joint {j}"
+            );
+        }
+    }
     // The clip JSON says which part did what.
     let clip = sampler.to_clip(&mixed);
     assert_eq!(clip.extra["parts"]["right_arm"]["wave-right-hand"], 1.0);

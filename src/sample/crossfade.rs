@@ -40,11 +40,14 @@ impl Sampler {
         timeline: &Timeline,
         latent: &[f32],
         fps: f32,
-        what: Decoded,
+        what: &Decoded,
     ) -> (Vec<f32>, Option<Vec<f32>>) {
         let decode = |y: &[f32], latent: &[f32]| match what {
             Decoded::Poses => fast.decode_frames(y, latent),
-            Decoded::Rotations => (Vec::new(), fast.decode_rotation_frames(y, latent)),
+            Decoded::Rotations(columns) => (
+                Vec::new(),
+                fast.decode_rotation_frames(y, latent, columns.as_deref()),
+            ),
         };
         if let [key] = timeline.keys.as_slice() {
             return decode(&key.mix, latent);
@@ -78,7 +81,7 @@ impl Sampler {
                     let dim = info.rig.dim();
                     let frame = &mut rotations[i * dim..(i + 1) * dim];
                     slerp_frame(frame, &to_rotations[n * dim..(n + 1) * dim], w);
-                    if what == Decoded::Poses {
+                    if *what == Decoded::Poses {
                         let mut positions = info.rig.position_features(frame);
                         self.data.norm.normalise(&mut positions);
                         pose.copy_from_slice(&positions);

@@ -79,13 +79,14 @@ pub struct SampleOutput {
 }
 
 /// What a clip's frames are decoded into.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 enum Decoded {
     /// Poses (position features), with a rotation decoder's rotation features.
     Poses,
     /// A rotation decoder's rotation features alone: a part mix poses the rotations
-    /// it takes from its clips itself, so their own poses would be thrown away.
-    Rotations,
+    /// it takes from its clips itself, so their own poses would be thrown away. With
+    /// column ranges, only those columns (the joints the mix reads from the clip).
+    Rotations(Option<Vec<std::ops::Range<usize>>>),
 }
 
 /// One request of a batch.

@@ -15,6 +15,7 @@
 //! clip bends over or sways its chest; this way the arm moves as it does in its own
 //! clip, turned to face where the body faces.
 
+use std::ops::Range;
 use std::sync::Arc;
 
 use glam::{Mat3, Quat, Vec3};
@@ -38,6 +39,8 @@ pub struct ClipCache {
 #[derive(Debug, Clone, PartialEq)]
 struct ClipRequest {
     timeline: Timeline,
+    /// The columns decoded.
+    decoded: Decoded,
     frames: usize,
     fps: f32,
     seed: u64,
@@ -96,26 +99,14 @@ impl Sampler {
             }
         }
         let rig = &info.rig;
-        let mut timelines = vec![self.checked(body, frames, fps)?];
-        for (_, mix) in parts {
-            timelines.push(Timeline::constant(self.normalise_mix(mix)?));
-        }
-        let made = self.clips_of(timelines, frames, fps, seed, cache)?;
-        let (body, part_clips) = (&made[0], &made[1..]);
-        let mut rotations = rotations_of(body).to_vec();
-        let mut own = Vec::with_capacity(parts.len());
         let joint_parts = BodyPart::of_joints(&rig.names, &rig.parents);
         // Each joint's source: its part's clip, or the body's (`None`).
         let mut source: Vec<Option<usize>> = vec![None; rig.len()];
-        let mut clips = Vec::with_capacity(parts.len());
-        for ((part, _), clip) in parts.iter().zip(part_clips) {
+        for (k, (part, _)) in parts.iter().enumerate() {
             for j in (0..rig.len()).filter(|&j| joint_parts[j] == *part) {
-                source[j] = Some(clips.len());
+                source[j] = Some(k);
             }
-            own.push((*part, clip.mix.clone()));
-            clips.push(rotations_of(clip));
         }
-        let dim = rig.dim();
         // Of the part clips' world rotations, `compose_frame` reads the root's (the
         // heading) and each part's first joint's; those and their ancestors are made.
         let mut needed: Vec<bool> = (0..rig.len())
@@ -130,6 +121,24 @@ impl Sampler {
                 needed[rig.parents[j] as usize] = true;
             }
         }
+        // The body's clip is decoded whole; a part's, at the joints read from it: its
+        // own and those whose world rotations are made (with the root's values).
+        let mut requests = vec![(self.checked(body, frames, fps)?, Decoded::Rotations(None))];
+        for (k, (_, mix)) in parts.iter().enumerate() {
+            let read: Vec<bool> = (0..rig.len())
+                .map(|j| needed[j] || source[j] == Some(k))
+                .collect();
+            let columns = Decoded::Rotations(Some(joint_columns(&read)));
+            requests.push((Timeline::constant(self.normalise_mix(mix)?), columns));
+        }
+        let made = self.clips_of(requests, frames, fps, seed, cache)?;
+        let (body, part_clips) = (&made[0], &made[1..]);
+        let mut rotations = rotations_of(body).to_vec();
+        let own: Vec<(BodyPart, Vec<f32>)> = (parts.iter().zip(part_clips))
+            .map(|((part, _), clip)| (*part, clip.mix.clone()))
+            .collect();
+        let clips: Vec<&[f32]> = part_clips.iter().map(|c| rotations_of(c)).collect();
+        let dim = rig.dim();
         // Frames are put together and posed independently: a share of them a core.
         let position_dim = rig.position_dim();
         let mut features = vec![0.0; frames * position_dim];
@@ -170,36 +179,35 @@ impl Sampler {
 }
 
 impl Sampler {
-    /// One clip for each of the `timelines` (checked), from `cache` where it has the
-    /// clip, made otherwise; `cache` then holds these clips.
+    /// One clip for each of the `timelines` (checked), decoded as each asks, from
+    /// `cache` where it has the clip, made otherwise; `cache` then holds these clips.
     fn clips_of(
         &self,
-        timelines: Vec<Timeline>,
+        timelines: Vec<(Timeline, Decoded)>,
         frames: usize,
         fps: f32,
         seed: u64,
         cache: &mut ClipCache,
     ) -> Result<Vec<Arc<SampleOutput>>, ModelError> {
         let requests: Vec<ClipRequest> = (timelines.into_iter())
-            .map(|timeline| ClipRequest {
+            .map(|(timeline, decoded)| ClipRequest {
                 timeline,
+                decoded,
                 frames,
                 fps,
                 seed,
             })
             .collect();
         let cached = |r: &ClipRequest| cache.clips.iter().find(|(c, _)| c == r);
-        let missing: Vec<Timeline> = (requests.iter())
+        let missing: Vec<(Timeline, Decoded)> = (requests.iter())
             .filter(|r| cached(r).is_none())
-            .map(|r| r.timeline.clone())
+            .map(|r| (r.timeline.clone(), r.decoded.clone()))
             .collect();
         let mut made = match self.fast {
             // Their LSTMs stepped together; their own poses are not needed.
-            Some(_) if !missing.is_empty() => {
-                self.latent_clips(&missing, frames, fps, seed, Decoded::Rotations)?
-            }
+            Some(_) if !missing.is_empty() => self.latent_clips(&missing, frames, fps, seed)?,
             _ => (missing.iter())
-                .map(|t| self.sample_timeline(t, frames, fps, seed))
+                .map(|(t, _)| self.sample_timeline(t, frames, fps, seed))
                 .collect::<Result<_, _>>()?,
         }
         .into_iter();
@@ -212,6 +220,23 @@ impl Sampler {
         cache.clips = requests.into_iter().zip(clips.iter().cloned()).collect();
         Ok(clips)
     }
+}
+
+/// The rotation feature columns of the joints `read` marks, with the root's values,
+/// as contiguous ranges (in a rig's hierarchy order a part's joints are one).
+fn joint_columns(read: &[bool]) -> Vec<Range<usize>> {
+    let mut ranges = vec![Range {
+        start: 0,
+        end: ROOT_VALUES,
+    }];
+    for j in (0..read.len()).filter(|&j| read[j]) {
+        let block = ROOT_VALUES + 6 * j..ROOT_VALUES + 6 * j + 6;
+        match ranges.last_mut() {
+            Some(last) if last.end == block.start => last.end = block.end,
+            _ => ranges.push(block),
+        }
+    }
+    ranges
 }
 
 /// A clip's rotation features: every clip of a part mix has them.
@@ -274,6 +299,17 @@ fn heading(r: Mat3) -> Quat {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_columns_of_the_joints_read_are_the_root_values_and_their_blocks_merged() {
+        let read = [true, false, true, true, false, true];
+        let r = ROOT_VALUES;
+        assert_eq!(
+            joint_columns(&read),
+            vec![0..r + 6, r + 12..r + 24, r + 30..r + 36]
+        );
+        assert_eq!(joint_columns(&[true]), vec![0..r + 6]);
+    }
 
     #[test]
     fn the_heading_is_the_turn_about_the_vertical_alone() {

@@ -155,7 +155,7 @@ impl Sampler {
             ));
         }
         Ok(self
-            .latent_clips(&[timeline], frames, fps, seed, Decoded::Poses)?
+            .latent_clips(&[(timeline, Decoded::Poses)], frames, fps, seed)?
             .remove(0))
     }
 
@@ -187,15 +187,14 @@ impl Sampler {
     /// weights read once for all, see [`latent_paths_on_every_core`]), then each
     /// clip is decoded on a core of its own, crossfaded over its transitions
     /// (`crossfade`). A clip is the same bit for bit as [`sample_at`](Self::sample_at)'s
-    /// (one key) or `sample_timeline`'s alone; with [`Decoded::Rotations`] its
-    /// `features` are left empty.
+    /// (one key) or `sample_timeline`'s alone, decoded as each asks; with
+    /// [`Decoded::Rotations`] its `features` are left empty.
     pub(super) fn latent_clips(
         &self,
-        timelines: &[Timeline],
+        clips: &[(Timeline, Decoded)],
         frames: usize,
         fps: f32,
         seed: u64,
-        what: Decoded,
     ) -> Result<Vec<SampleOutput>, ModelError> {
         use rayon::prelude::*;
         let fast = self.fast.as_ref().expect("a latent model");
@@ -209,8 +208,8 @@ impl Sampler {
                 _ => times.flat_map(|t| timeline.mix_at(t)).collect(),
             }
         };
-        let model_labels: Vec<Vec<f32>> = (timelines.iter())
-            .map(|t| labels(t, &mut (0..span).map(|k| k as f64 / model_fps)))
+        let model_labels: Vec<Vec<f32>> = (clips.iter())
+            .map(|(t, _)| labels(t, &mut (0..span).map(|k| k as f64 / model_fps)))
             .collect();
         let (h0, noise) = self.draws(seed, span);
         let inputs: Vec<_> = (model_labels.iter())
@@ -221,7 +220,7 @@ impl Sampler {
         // mixture (both keys' during a transition).
         let step = model_fps / fps as f64;
         let times: Vec<f64> = (0..frames).map(|i| i as f64 * step).collect();
-        let clip = |(timeline, path): (&Timeline, &Vec<f32>)| {
+        let clip = |((timeline, what), path): (&(Timeline, Decoded), &Vec<f32>)| {
             let latent = interpolate(path, self.model.latent, &times);
             let decoded = self.decode_crossfaded(fast, timeline, &latent, fps, what);
             let (features, rotations) = self.at_rate(decoded, step);
@@ -237,10 +236,10 @@ impl Sampler {
                 seed,
             }
         };
-        if timelines.len() == 1 {
-            return Ok(vec![clip((&timelines[0], &paths[0]))]);
+        if clips.len() == 1 {
+            return Ok(vec![clip((&clips[0], &paths[0]))]);
         }
-        Ok(timelines.par_iter().zip(&paths).map(clip).collect())
+        Ok(clips.par_iter().zip(&paths).map(clip).collect())
     }
 }
 

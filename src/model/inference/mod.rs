@@ -12,6 +12,8 @@
 //! in two matrix products; the head (o_t -> v_t) is one product over all steps too. tests/model_inference.rs checks this path against
 //! [`Generator::forward_bounded`] on the shipped model.
 
+use std::ops::Range;
+
 use burn::prelude::*;
 
 mod panels;
@@ -22,6 +24,10 @@ use super::generator::Generator;
 use crate::matmul::{Mat, Parallelism, Src, matmul};
 use panels::{Panels, matvec_acc};
 use recurrence::GateWeights;
+
+/// The depth of the decoder's output sums one gemm call takes at most: gemm sums a
+/// depth of up to 512 in one block on every path it takes, whatever the shape.
+const DEPTH_BLOCK: usize = 512;
 
 /// Matrix row-major [rows, cols] with its bias [cols]: y = x W + b.
 #[derive(Debug, Clone)]
@@ -231,7 +237,7 @@ impl InferenceGenerator {
         bound: Option<f32>,
     ) -> InferenceOutput {
         let latents = (self.latent_paths_with::<FMA>(&[(y, h0, noise)], bound)).remove(0);
-        let (poses, rotations) = self.kinematics(self.decode::<FMA>(y, &latents));
+        let (poses, rotations) = self.kinematics(self.decode::<FMA>(y, &latents, None));
         InferenceOutput {
             poses,
             rotations,
@@ -349,21 +355,29 @@ impl InferenceGenerator {
     /// y [K] or [T, K], latents [T, L] -> poses [T, D], and a rotation decoder's
     /// rotation features [T, 3 + 6R] (see [`InferenceOutput::rotations`])
     pub fn decode_frames(&self, y: &[f32], latents: &[f32]) -> (Vec<f32>, Option<Vec<f32>>) {
-        self.kinematics(self.decoded(y, latents))
+        self.kinematics(self.decoded(y, latents, None))
     }
 
     /// [`decode_frames`](Self::decode_frames)' rotation features alone, without the
     /// forward kinematics to positions: what a part mix takes from each of its clips
-    /// (it poses the mixed rotations itself). `None` for a position decoder.
+    /// (it poses the mixed rotations itself). With `columns`, only those feature
+    /// columns are decoded (the same values as a whole decode's), the others left at
+    /// their bias: a part's clip needs its own joints and the chain to the root.
+    /// `None` for a position decoder.
     ///
     /// y [K] or [T, K], latents [T, L] -> [T, 3 + 6R]
-    pub fn decode_rotation_frames(&self, y: &[f32], latents: &[f32]) -> Option<Vec<f32>> {
+    pub fn decode_rotation_frames(
+        &self,
+        y: &[f32],
+        latents: &[f32],
+        columns: Option<&[Range<usize>]>,
+    ) -> Option<Vec<f32>> {
         let fk = self.fk.as_ref()?;
-        Some(fk.rotation_features(&self.decoded(y, latents)))
+        Some(fk.rotation_features(&self.decoded(y, latents, columns)))
     }
 
     /// The decoder's output frames (normalised), on the fastest code the CPU runs.
-    fn decoded(&self, y: &[f32], latents: &[f32]) -> Vec<f32> {
+    fn decoded(&self, y: &[f32], latents: &[f32], columns: Option<&[Range<usize>]>) -> Vec<f32> {
         assert_eq!(latents.len() % self.latent, 0, "latents are [T, L]");
         let frames = latents.len() / self.latent;
         assert!(
@@ -373,9 +387,9 @@ impl InferenceGenerator {
         #[cfg(target_arch = "x86_64")]
         if crate::model::fastmath::avx2_fma() {
             // SAFETY: the CPU has both features, checked just above.
-            return unsafe { self.decode_avx2(y, latents) };
+            return unsafe { self.decode_avx2(y, latents, columns) };
         }
-        self.decode::<false>(y, latents)
+        self.decode::<false>(y, latents, columns)
     }
 
     /// The decoder's output frames as poses: as they are, or through forward
@@ -390,8 +404,13 @@ impl InferenceGenerator {
     /// [`decode_frames`](Self::decode_frames) compiled for AVX2 and FMA.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    unsafe fn decode_avx2(&self, y: &[f32], latents: &[f32]) -> Vec<f32> {
-        self.decode::<true>(y, latents)
+    unsafe fn decode_avx2(
+        &self,
+        y: &[f32],
+        latents: &[f32],
+        columns: Option<&[Range<usize>]>,
+    ) -> Vec<f32> {
+        self.decode::<true>(y, latents, columns)
     }
 
     /// The label's share of the decoder's first layer, with its bias: y [K] -> [DH].
@@ -405,7 +424,12 @@ impl InferenceGenerator {
     /// The frame decoder's layers on every latent frame: latents [T, L] -> [T, D] (the
     /// rotation features, normalised, of a rotation decoder).
     #[inline(always)]
-    fn decode<const FMA: bool>(&self, y: &[f32], latents: &[f32]) -> Vec<f32> {
+    fn decode<const FMA: bool>(
+        &self,
+        y: &[f32],
+        latents: &[f32],
+        columns: Option<&[Range<usize>]>,
+    ) -> Vec<f32> {
         let (l, width, d) = (self.latent, self.decoder_hidden, self.decoder_dim);
         let frames = latents.len() / l;
         let mut act = if y.len() == self.classes {
@@ -434,14 +458,26 @@ impl InferenceGenerator {
             *a = a.max(0.0);
         }
         let mut poses = self.decoder_out_bias.repeat(frames);
-        matmul(
-            Mat::rows(&mut poses, d),
-            Src::rows(&act, width),
-            Src::rows(&self.decoder_out, d),
-            (frames, width, d),
-            true,
-            Parallelism::None,
-        );
+        // The sums run over the width in blocks of DEPTH_BLOCK, cut here rather than
+        // by gemm: gemm picks its own blocks by the product's shape (a narrow product
+        // of a short clip takes another path than a wide one), and a column decoded
+        // alone must be summed as in the whole product, bit for bit.
+        let whole = [Range { start: 0, end: d }];
+        for range in columns.unwrap_or(&whole) {
+            let mut depth = 0;
+            while depth < width {
+                let block = DEPTH_BLOCK.min(width - depth);
+                matmul(
+                    Mat::strided(&mut poses[range.start..], d),
+                    Src::strided(&act[depth..], width),
+                    Src::strided(&self.decoder_out[depth * d + range.start..], d),
+                    (frames, block, range.len()),
+                    true,
+                    Parallelism::None,
+                );
+                depth += block;
+            }
+        }
         poses
     }
 }
