@@ -393,9 +393,9 @@ impl Sampler {
 
     /// One clip of `frames` frames at `fps` frames per second, whatever the model's own
     /// rate: the generator runs at its rate over the clip's span, and each output frame
-    /// is decoded from the latent path at its time, interpolated linearly between the
-    /// model's frames (a pose-space model, whose path is its poses, interpolates
-    /// poses). No frame is repeated; the root's travel per frame is rescaled to the new
+    /// is decoded from the latent path at its time, on a cubic through the model's
+    /// frames (see [`interpolate`]; a pose-space model, whose path is its poses,
+    /// interpolates poses). No frame is repeated; the root's travel per frame is rescaled to the new
     /// rate. At the model's own rate this is [`sample`](Self::sample); at a whole
     /// multiple of it every k-th frame is decoded from the model's own latent (the
     /// same pose to within float rounding: the decoder's products run over another
@@ -432,11 +432,11 @@ impl Sampler {
         }
         let base = self.sample_batch_normalised(&[request], span)?.remove(0);
         let latent_dim = base.latent.len() / span;
-        let latent = interpolate(&base.latent, latent_dim, &times);
+        let latent = interpolate(&base.latent, latent_dim, &times, Some(LATENT_BOUND as f32));
         let decoded = match &self.fast {
             Some(fast) => fast.decode_frames(&base.mix, &latent),
             None => (
-                interpolate(&base.features, self.model.pose_dim, &times),
+                interpolate(&base.features, self.model.pose_dim, &times, None),
                 None,
             ),
         };
@@ -606,20 +606,41 @@ fn latent_paths_on_every_core(
         .collect()
 }
 
-/// Rows of `dim` values at fractional row positions `times`, linearly between the
-/// rows either side (the last row past the end).
-fn interpolate(rows: &[f32], dim: usize, times: &[f64]) -> Vec<f32> {
+/// Rows of `dim` values at fractional row positions `times` on the Catmull-Rom cubic
+/// through the rows (the end rows repeated past the ends; the last row past the end),
+/// each value clamped to `bound` where one is given. A row position that is a whole
+/// number gives that row as it is.
+///
+/// Why a cubic: between the model's frames a straight line has a constant velocity
+/// that jumps at every frame, so at twice the model's rate every other frame took
+/// all the acceleration (twice the motion's own) and the frames between none: the
+/// clip moved in jolts at the model's rate, and its peak accelerations read double.
+/// The cubic keeps the velocity continuous and gives a smooth motion's acceleration
+/// at every frame. It can overshoot the rows by a little, hence the clamp for a latent
+/// path, which must stay in the box its decoder was trained on.
+fn interpolate(rows: &[f32], dim: usize, times: &[f64], bound: Option<f32>) -> Vec<f32> {
     let last = rows.len() / dim - 1;
+    let row = |k: usize| &rows[k.min(last) * dim..][..dim];
     let mut out = Vec::with_capacity(times.len() * dim);
     for &t in times {
-        let below = (t.floor() as usize).min(last);
-        let above = (below + 1).min(last);
-        let w = (t - below as f64).clamp(0.0, 1.0) as f32;
-        let (a, b) = (&rows[below * dim..][..dim], &rows[above * dim..][..dim]);
-        if w == 0.0 {
-            out.extend_from_slice(a);
-        } else {
-            out.extend(a.iter().zip(b).map(|(x, y)| x + w * (y - x)));
+        let at = (t.floor().max(0.0) as usize).min(last);
+        let u = (t - at as f64).clamp(0.0, 1.0);
+        if u == 0.0 || at == last {
+            out.extend_from_slice(row(at));
+            continue;
+        }
+        let (u2, u3) = (u * u, u * u * u);
+        let w = [
+            (-u3 + 2.0 * u2 - u) / 2.0,
+            (3.0 * u3 - 5.0 * u2 + 2.0) / 2.0,
+            (-3.0 * u3 + 4.0 * u2 + u) / 2.0,
+            (u3 - u2) / 2.0,
+        ]
+        .map(|w| w as f32);
+        let p = [row(at.saturating_sub(1)), row(at), row(at + 1), row(at + 2)];
+        for i in 0..dim {
+            let v = w[0] * p[0][i] + w[1] * p[1][i] + w[2] * p[2][i] + w[3] * p[3][i];
+            out.push(bound.map_or(v, |b| v.clamp(-b, b)));
         }
     }
     out
@@ -630,4 +651,59 @@ fn to_vec(tensor: Tensor<3>) -> Vec<f32> {
         .into_data()
         .try_into_vec::<f32>()
         .expect("the generator outputs f32")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::interpolate;
+
+    /// Second differences at `fps` of rows of one value.
+    fn accelerations(rows: &[f32], fps: f64) -> Vec<f64> {
+        (rows.windows(3))
+            .map(|w| (w[2] - 2.0 * w[1] + w[0]) as f64 * fps * fps)
+            .collect()
+    }
+
+    #[test]
+    fn a_smooth_path_at_twice_its_rate_has_its_own_acceleration_at_every_frame() {
+        // sin(2 pi f t) at 15 fps, read at 30 fps: its acceleration is
+        // -(2 pi f)^2 sin(...) at every frame. A straight line between the rows put
+        // twice that on every other frame and none between.
+        let (f, model_fps) = (1.0, 15.0);
+        let omega = 2.0 * std::f64::consts::PI * f;
+        let rows: Vec<f32> = (0..46)
+            .map(|k| (omega * k as f64 / model_fps).sin() as f32)
+            .collect();
+        let times: Vec<f64> = (0..90).map(|i| i as f64 / 2.0).collect();
+        let out = interpolate(&rows, 1, &times, None);
+        // The rows themselves where a time is a whole row.
+        for k in 0..45 {
+            assert_eq!(out[2 * k], rows[k]);
+        }
+        let acc = accelerations(&out, 30.0);
+        let peak = omega * omega;
+        for (i, a) in acc.iter().enumerate().skip(2).take(84) {
+            let t = (i + 1) as f64 / 30.0;
+            let want = -peak * (omega * t).sin();
+            assert!(
+                (a - want).abs() < 0.05 * peak,
+                "frame {}: acceleration {a:.3}, the motion's {want:.3}",
+                i + 1
+            );
+        }
+    }
+
+    #[test]
+    fn an_interpolated_latent_stays_in_its_box() {
+        // A path that runs into the box's wall and back overshoots on a cubic.
+        let rows = [0.0f32, 0.9, 1.0, 1.0, 0.2, -1.0, -1.0];
+        let times: Vec<f64> = (0..28).map(|i| i as f64 / 4.0).collect();
+        let free = interpolate(&rows, 1, &times, None);
+        assert!(
+            free.iter().any(|v| v.abs() > 1.0),
+            "the test must overshoot"
+        );
+        let held = interpolate(&rows, 1, &times, Some(1.0));
+        assert!(held.iter().all(|v| v.abs() <= 1.0));
+    }
 }

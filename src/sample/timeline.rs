@@ -7,7 +7,9 @@
 //! each frame of the transition under both keys' mixtures, and the two poses are
 //! crossfaded (`crossfade`).
 
-use super::{Decoded, SampleOutput, Sampler, interpolate, latent_paths_on_every_core};
+use super::{
+    Decoded, LATENT_BOUND, SampleOutput, Sampler, interpolate, latent_paths_on_every_core,
+};
 use crate::model::ModelError;
 
 /// The default transition between two keys, seconds.
@@ -221,7 +223,7 @@ impl Sampler {
         let step = model_fps / fps as f64;
         let times: Vec<f64> = (0..frames).map(|i| i as f64 * step).collect();
         let clip = |((timeline, what), path): (&(Timeline, Decoded), &Vec<f32>)| {
-            let latent = interpolate(path, self.model.latent, &times);
+            let latent = interpolate(path, self.model.latent, &times, Some(LATENT_BOUND as f32));
             let decoded = self.decode_crossfaded(fast, timeline, &latent, fps, what);
             let (features, rotations) = self.at_rate(decoded, step);
             SampleOutput {
