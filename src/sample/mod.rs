@@ -637,9 +637,9 @@ fn interpolate(rows: &[f32], dim: usize, times: &[f64], bound: Option<f32>) -> V
             (u3 - u2) / 2.0,
         ]
         .map(|w| w as f32);
-        let p = [row(at.saturating_sub(1)), row(at), row(at + 1), row(at + 2)];
-        for i in 0..dim {
-            let v = w[0] * p[0][i] + w[1] * p[1][i] + w[2] * p[2][i] + w[3] * p[3][i];
+        let (p0, p1, p2, p3) = (row(at.saturating_sub(1)), row(at), row(at + 1), row(at + 2));
+        for (((a, b), c), d) in p0.iter().zip(p1).zip(p2).zip(p3) {
+            let v = w[0] * a + w[1] * b + w[2] * c + w[3] * d;
             out.push(bound.map_or(v, |b| v.clamp(-b, b)));
         }
     }
