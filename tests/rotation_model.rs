@@ -429,3 +429,59 @@ fn a_timeline_runs_on_from_one_key_to_the_next_without_a_cut() {
     let e = bad(vec![key(1.0, &walk)], 0.5);
     assert!(e.contains("starts at 0"), "{e}");
 }
+
+#[test]
+fn the_shipped_models_forearms_shins_and_neck_do_not_spin_about_their_bones() {
+    // An end joint (only a leaf below it) turns its bone and nothing else: what it
+    // turns beyond the bone's swing is twist about the bone, which moves no joint the
+    // player shows and spins a skinned mesh in the exported file. Ten-second clips of
+    // every class at 30 fps, on the shipped HDM05 model, whose forearms spun half a
+    // turn between two frames.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/hdm05.ckpt");
+    let sampler = Sampler::from_checkpoint(&path).unwrap();
+    let rig = &sampler.data.rotations.as_ref().unwrap().rig;
+    let ends = ["lradius", "rradius", "ltibia", "rtibia", "upperneck"];
+    let rotation = |r: &[f32], f: usize, j: usize| {
+        let s = &r[f * rig.dim() + 3 + 6 * j..][..6];
+        glam::Quat::from_mat3(&motion_studio::rotation::from_6d(s.try_into().unwrap()))
+    };
+    let mut worst = (0.0f32, String::new());
+    for class in 0..sampler.model.classes {
+        let mut mix = vec![0.0; sampler.model.classes];
+        mix[class] = 1.0;
+        for seed in 1..=2 {
+            let out = sampler.sample_at(&mix, 300, 30.0, seed).unwrap();
+            let r = out.rotations.as_ref().unwrap();
+            for name in ends {
+                let j = rig.names.iter().position(|n| n == name).unwrap();
+                let child = (0..rig.len())
+                    .find(|&c| rig.parents[c] == j as i32)
+                    .unwrap();
+                let bone = Vec3::from(rig.offsets[child]).normalize();
+                for f in 0..out.frames - 1 {
+                    let (a, b) = (rotation(r, f, j), rotation(r, f + 1, j));
+                    let turn = a.angle_between(b).to_degrees();
+                    let swing = (a * bone).angle_between(b * bone).to_degrees();
+                    if turn - swing > worst.0 {
+                        worst = (
+                            turn - swing,
+                            format!("{name}, class {class}, seed {seed}, frame {f}"),
+                        );
+                    }
+                }
+            }
+        }
+    }
+    eprintln!(
+        "the most an end joint turns beyond its bone's swing in a frame: {:.2} degrees ({})",
+        worst.0, worst.1
+    );
+    // The decoder's own twist spun a forearm 176 degrees in a frame; what is left is
+    // the swing's own, a few degrees where the bone swings far.
+    assert!(
+        worst.0 < 10.0,
+        "{} turns {:.1} degrees beyond its bone's swing",
+        worst.1,
+        worst.0
+    );
+}

@@ -8,9 +8,11 @@
 //! against burn's ops and its gradients against finite differences.
 
 use burn::prelude::*;
+use glam::{Quat, Vec3};
 
 use crate::dataset::Normalisation;
 use crate::dataset::rig::{ROOT_VALUES, Rig};
+use crate::rotation::{from_6d, to_6d};
 
 /// The rig and the two normalisations between which the decoder's output is turned.
 #[derive(Debug, Clone)]
@@ -22,6 +24,10 @@ pub struct PoseFk {
     pub position: Normalisation,
     /// Whether each rig joint has children (a leaf's world rotation is never needed).
     has_children: Vec<bool>,
+    /// The end joints (see [`output_rotations`](Self::output_rotations)): each with
+    /// its bone's direction in its own frame, the data's mean rotation of the joint
+    /// and where that rotation points the bone.
+    ends: Vec<(usize, Vec3, Quat, Vec3)>,
 }
 
 impl PoseFk {
@@ -41,11 +47,21 @@ impl PoseFk {
         for &p in &rig.parents[1..] {
             has_children[p as usize] = true;
         }
+        let ends = end_joints(&rig, &has_children)
+            .into_iter()
+            .map(|(j, bone)| {
+                let block = ROOT_VALUES + 6 * j..ROOT_VALUES + 6 * j + 6;
+                let mean: [f32; 6] = rotation.mean[block].try_into().expect("6 values");
+                let mean = Quat::from_mat3(&from_6d(mean)).normalize();
+                (j, bone, mean, mean * bone)
+            })
+            .collect();
         Ok(Self {
             rig,
             rotation,
             position,
             has_children,
+            ends,
         })
     }
 
@@ -65,6 +81,33 @@ impl PoseFk {
             for j in (0..self.rig.len()).filter(|&j| !self.has_children[j]) {
                 let block = ROOT_VALUES + 6 * j..ROOT_VALUES + 6 * j + 6;
                 frame[block.clone()].copy_from_slice(&self.rotation.mean[block]);
+            }
+        }
+        raw
+    }
+
+    /// The rotation features a GAN's clip carries out to exports and compositions:
+    /// those of [`rotation_features`](Self::rotation_features), with each end joint's
+    /// twist about its bone set from the bone's direction. An end joint (a forearm, a
+    /// shin, the upper neck) has only leaves below it, along one bone, so its twist
+    /// about that bone moves no kept joint, and a decoder trained on positions alone
+    /// has nothing to train it (ACTOR's, which learns the data's rotations, keeps its
+    /// own): its twist there is noise, and it spun forearms half a turn between two
+    /// frames (most of HDM05's turns over 60 degrees a frame were forearms), which a
+    /// skinned mesh shows and the player's positions do not. Here the joint takes the
+    /// data's mean rotation swung along the shortest arc to where the decoder points
+    /// the bone: every position stays as it was, and a hinge (HDM05's elbows and
+    /// knees, one axis in the data) comes out as the data has it.
+    ///
+    /// `frames * (3 + 6R)` normalised rotation features -> the same, un-normalised.
+    pub fn output_rotations(&self, normalised: &[f32]) -> Vec<f32> {
+        let mut raw = self.rotation_features(normalised);
+        for frame in raw.chunks_exact_mut(self.rig.dim()) {
+            for &(j, bone, mean, mean_bone) in &self.ends {
+                let block = &mut frame[ROOT_VALUES + 6 * j..][..6];
+                let decoded = Quat::from_mat3(&from_6d(block[..].try_into().expect("6 values")));
+                let swing = Quat::from_rotation_arc(mean_bone, (decoded * bone).normalize());
+                block.copy_from_slice(&to_6d(swing * mean));
             }
         }
         raw
@@ -198,4 +241,96 @@ fn cross(a: Tensor<2>, b: Tensor<2>) -> Tensor<2> {
         ],
         1,
     )
+}
+
+/// Rig joints but the root with children, all of them leaves whose rest offsets lie
+/// along one direction: their twist about it moves no kept joint. Each with that direction
+/// (unit, in the joint's frame).
+fn end_joints(rig: &Rig, has_children: &[bool]) -> Vec<(usize, Vec3)> {
+    (0..rig.len())
+        .filter(|&j| j > 0 && has_children[j])
+        .filter_map(|j| {
+            let children: Vec<usize> = (0..rig.len())
+                .filter(|&c| rig.parents[c] == j as i32)
+                .collect();
+            if children.iter().any(|&c| has_children[c]) {
+                return None;
+            }
+            let bone = Vec3::from(rig.offsets[children[0]]).try_normalize()?;
+            let along = |c: &usize| {
+                (Vec3::from(rig.offsets[*c]).try_normalize())
+                    .is_some_and(|d| d.dot(bone) > 1.0 - 1e-6)
+            };
+            children.iter().all(along).then_some((j, bone))
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Root, elbow 0.3 m up, hand (a leaf) 0.25 m further along the forearm, the
+    /// hand's position kept; the elbow's mean rotation a 30-degree bend about x.
+    fn arm() -> PoseFk {
+        let rig = Rig {
+            names: ["root", "elbow", "hand"].map(String::from).to_vec(),
+            parents: vec![-1, 0, 1],
+            offsets: vec![[0.0; 3], [0.0, 0.3, 0.0], [0.0, 0.25, 0.0]],
+            subset: vec![0, 2],
+        };
+        let mut mean = vec![0.0; rig.dim()];
+        for j in 0..3 {
+            let q = if j == 1 {
+                Quat::from_rotation_x(0.5)
+            } else {
+                Quat::IDENTITY
+            };
+            mean[ROOT_VALUES + 6 * j..][..6].copy_from_slice(&to_6d(q));
+        }
+        let rotation = Normalisation {
+            std: vec![1.0; mean.len()],
+            mean,
+        };
+        let position = Normalisation {
+            mean: vec![0.0; rig.position_dim()],
+            std: vec![1.0; rig.position_dim()],
+        };
+        PoseFk::new(rig, rotation, position).unwrap()
+    }
+
+    #[test]
+    fn an_end_joints_twist_goes_and_its_hinge_and_every_position_stay() {
+        let fk = arm();
+        let dim = fk.rig.dim();
+        for (bend, twist) in [(1.2f32, 2.9f32), (-0.4, -1.7), (0.5, 0.0)] {
+            let mut frame = fk.rotation.mean.clone();
+            let elbow = Quat::from_rotation_x(bend) * Quat::from_rotation_y(twist);
+            frame[ROOT_VALUES + 6..][..6].copy_from_slice(&to_6d(elbow));
+            let mut normalised = frame.clone();
+            fk.rotation.normalise(&mut normalised);
+            let out = fk.output_rotations(&normalised);
+            let got = from_6d(out[ROOT_VALUES + 6..][..6].try_into().unwrap());
+            // The bend about x is the data's hinge; the twist about the bone is gone.
+            let want = glam::Mat3::from_quat(Quat::from_rotation_x(bend));
+            let off = (got - want)
+                .abs()
+                .to_cols_array()
+                .into_iter()
+                .fold(0.0, f32::max);
+            assert!(
+                off < 1e-5,
+                "bend {bend}, twist {twist}: {off} off the hinge"
+            );
+            let before = fk.rig.position_features(&frame);
+            let after = fk.rig.position_features(&out);
+            for (a, b) in before.iter().zip(&after) {
+                assert!(
+                    (a - b).abs() < 1e-6,
+                    "a position moved: {before:?} {after:?}"
+                );
+            }
+            assert_eq!(out.len(), dim);
+        }
+    }
 }

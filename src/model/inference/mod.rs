@@ -373,7 +373,7 @@ impl InferenceGenerator {
         columns: Option<&[Range<usize>]>,
     ) -> Option<Vec<f32>> {
         let fk = self.fk.as_ref()?;
-        Some(fk.rotation_features(&self.decoded(y, latents, columns)))
+        Some(fk.output_rotations(&self.decoded(y, latents, columns)))
     }
 
     /// The decoder's output frames (normalised), on the fastest code the CPU runs.
@@ -396,7 +396,7 @@ impl InferenceGenerator {
     /// kinematics (with the rotation features kept beside them).
     fn kinematics(&self, decoded: Vec<f32>) -> (Vec<f32>, Option<Vec<f32>>) {
         match &self.fk {
-            Some(fk) => (fk.positions(&decoded), Some(fk.rotation_features(&decoded))),
+            Some(fk) => (fk.positions(&decoded), Some(fk.output_rotations(&decoded))),
             None => (decoded, None),
         }
     }
