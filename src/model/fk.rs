@@ -116,9 +116,14 @@ impl PoseFk {
     /// [`forward`](Self::forward) on plain `f32`: `frames * (3 + 6R)` normalised
     /// rotation features -> `frames * 3J` normalised position features.
     pub fn positions(&self, normalised: &[f32]) -> Vec<f32> {
-        let mut positions = self
-            .rig
-            .position_features(&self.rotation_features(normalised));
+        self.positions_of(&self.rotation_features(normalised))
+    }
+
+    /// `frames * (3 + 6R)` un-normalised rotation features (as
+    /// [`output_rotations`](Self::output_rotations) gives them) -> `frames * 3J`
+    /// normalised position features.
+    pub fn positions_of(&self, rotations: &[f32]) -> Vec<f32> {
+        let mut positions = self.rig.position_features(rotations);
         self.position.normalise(&mut positions);
         positions
     }

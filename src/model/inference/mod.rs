@@ -396,7 +396,12 @@ impl InferenceGenerator {
     /// kinematics (with the rotation features kept beside them).
     fn kinematics(&self, decoded: Vec<f32>) -> (Vec<f32>, Option<Vec<f32>>) {
         match &self.fk {
-            Some(fk) => (fk.positions(&decoded), Some(fk.output_rotations(&decoded))),
+            // Posed from the rotations the clip carries, so that its positions are
+            // its exports' to the bit.
+            Some(fk) => {
+                let rotations = fk.output_rotations(&decoded);
+                (fk.positions_of(&rotations), Some(rotations))
+            }
             None => (decoded, None),
         }
     }
