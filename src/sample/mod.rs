@@ -395,8 +395,8 @@ impl Sampler {
     /// rate: the generator runs at its rate over the clip's span, and each output frame
     /// is decoded from the latent path at its time, on a cubic through the model's
     /// frames (see [`interpolate`]; a pose-space model, whose path is its poses,
-    /// interpolates poses). No frame is repeated; the root's travel per frame is rescaled to the new
-    /// rate. At the model's own rate this is [`sample`](Self::sample); at a whole
+    /// interpolates poses). No frame is repeated; the root's travel per frame is
+    /// rescaled to the new rate. At the model's own rate this is [`sample`](Self::sample); at a whole
     /// multiple of it every k-th frame is decoded from the model's own latent (the
     /// same pose to within float rounding: the decoder's products run over another
     /// number of rows).
@@ -614,8 +614,7 @@ fn latent_paths_on_every_core(
 /// Why a cubic: between the model's frames a straight line has a constant velocity
 /// that jumps at every frame, so at twice the model's rate every other frame took
 /// all the acceleration (twice the motion's own) and the frames between none: the
-/// clip moved in jolts at the model's rate, and its peak accelerations read double.
-/// The cubic keeps the velocity continuous and gives a smooth motion's acceleration
+/// clip moved in jolts at the model's rate. The cubic keeps the velocity continuous and gives a smooth motion's acceleration
 /// at every frame. It can overshoot the rows by a little, hence the clamp for a latent
 /// path, which must stay in the box its decoder was trained on.
 fn interpolate(rows: &[f32], dim: usize, times: &[f64], bound: Option<f32>) -> Vec<f32> {
