@@ -24,10 +24,19 @@ pub struct PoseFk {
     pub position: Normalisation,
     /// Whether each rig joint has children (a leaf's world rotation is never needed).
     has_children: Vec<bool>,
-    /// The end joints (see [`output_rotations`](Self::output_rotations)): each with
-    /// its bone's direction in its own frame, the data's mean rotation of the joint
-    /// and where that rotation points the bone.
-    ends: Vec<(usize, Vec3, Quat, Vec3)>,
+    /// The end joints (see [`output_rotations`](Self::output_rotations)).
+    ends: Vec<EndJoint>,
+}
+
+/// A joint whose children are leaves along one bone.
+#[derive(Debug, Clone)]
+struct EndJoint {
+    joint: usize,
+    /// The bone's direction in the joint's frame (unit).
+    bone: Vec3,
+    /// The data's mean rotation of the joint, and where it points the bone.
+    mean: Quat,
+    mean_bone: Vec3,
 }
 
 impl PoseFk {
@@ -49,11 +58,16 @@ impl PoseFk {
         }
         let ends = end_joints(&rig, &has_children)
             .into_iter()
-            .map(|(j, bone)| {
-                let block = ROOT_VALUES + 6 * j..ROOT_VALUES + 6 * j + 6;
+            .map(|(joint, bone)| {
+                let block = ROOT_VALUES + 6 * joint..ROOT_VALUES + 6 * joint + 6;
                 let mean: [f32; 6] = rotation.mean[block].try_into().expect("6 values");
                 let mean = Quat::from_mat3(&from_6d(mean)).normalize();
-                (j, bone, mean, mean * bone)
+                EndJoint {
+                    joint,
+                    bone,
+                    mean,
+                    mean_bone: mean * bone,
+                }
             })
             .collect();
         Ok(Self {
@@ -103,11 +117,12 @@ impl PoseFk {
     pub fn output_rotations(&self, normalised: &[f32]) -> Vec<f32> {
         let mut raw = self.rotation_features(normalised);
         for frame in raw.chunks_exact_mut(self.rig.dim()) {
-            for &(j, bone, mean, mean_bone) in &self.ends {
-                let block = &mut frame[ROOT_VALUES + 6 * j..][..6];
+            for end in &self.ends {
+                let block = &mut frame[ROOT_VALUES + 6 * end.joint..][..6];
                 let decoded = Quat::from_mat3(&from_6d(block[..].try_into().expect("6 values")));
-                let swing = Quat::from_rotation_arc(mean_bone, (decoded * bone).normalize());
-                block.copy_from_slice(&to_6d(swing * mean));
+                let points = (decoded * end.bone).normalize();
+                let swing = Quat::from_rotation_arc(end.mean_bone, points);
+                block.copy_from_slice(&to_6d(swing * end.mean));
             }
         }
         raw
@@ -249,8 +264,8 @@ fn cross(a: Tensor<2>, b: Tensor<2>) -> Tensor<2> {
 }
 
 /// Rig joints but the root with children, all of them leaves whose rest offsets lie
-/// along one direction: their twist about it moves no kept joint. Each with that direction
-/// (unit, in the joint's frame).
+/// along one direction: their twist about it moves no kept joint. Each with that
+/// direction (unit, in the joint's frame).
 fn end_joints(rig: &Rig, has_children: &[bool]) -> Vec<(usize, Vec3)> {
     (0..rig.len())
         .filter(|&j| j > 0 && has_children[j])
@@ -276,7 +291,7 @@ mod tests {
     use super::*;
 
     /// Root, elbow 0.3 m up, hand (a leaf) 0.25 m further along the forearm, the
-    /// hand's position kept; the elbow's mean rotation a 30-degree bend about x.
+    /// hand's position kept; the elbow's mean rotation a bend of 0.5 rad about x.
     fn arm() -> PoseFk {
         let rig = Rig {
             names: ["root", "elbow", "hand"].map(String::from).to_vec(),
