@@ -35,34 +35,53 @@ fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
 
 #[test]
 fn the_fused_path_gives_burns_numbers_on_the_shipped_model() {
-    fused_path_gives_burns_numbers("assets/hdm05.ckpt", true, None);
+    fused_path_gives_burns_numbers("assets/hdm05.ckpt", true, None, None);
 }
 
 #[test]
 fn the_fused_path_gives_burns_numbers_with_another_leak() {
-    fused_path_gives_burns_numbers("assets/hdm05.ckpt", true, Some(0.1));
+    fused_path_gives_burns_numbers("assets/hdm05.ckpt", true, Some(0.1), None);
+}
+
+#[test]
+fn the_fused_path_gives_burns_numbers_without_smoothing_and_with_more() {
+    fused_path_gives_burns_numbers("assets/hdm05.ckpt", true, None, Some(0.0));
+    fused_path_gives_burns_numbers("assets/hdm05.ckpt", true, None, Some(0.8));
 }
 
 #[test]
 fn the_fused_path_gives_burns_numbers_on_the_position_decoder() {
-    fused_path_gives_burns_numbers("assets/baselines/hdm05-positions.ckpt", false, None);
+    fused_path_gives_burns_numbers("assets/baselines/hdm05-positions.ckpt", false, None, None);
 }
 
-/// `leak`: the model's own latent path (the shipped one's leaky since session 9), or
-/// this `latent_leak` in its place.
-fn fused_path_gives_burns_numbers(name: &str, rotations: bool, leak: Option<f64>) {
+/// `leak`, `smoothing`: the model's own latent path (the shipped one's leaky since
+/// session 9, smoothed since session 17), or this `latent_leak` or
+/// `latent_smoothing` in its place.
+fn fused_path_gives_burns_numbers(
+    name: &str,
+    rotations: bool,
+    leak: Option<f64>,
+    smoothing: Option<f64>,
+) {
     let (mut generator, device) = shipped(name);
     if let Some(leak) = leak {
         generator.latent_leak = leak;
     }
+    if let Some(smoothing) = smoothing {
+        generator.latent_smoothing = smoothing;
+    }
     assert_eq!(generator.decoder.fk.is_some(), rotations, "{name}");
     let fast = InferenceGenerator::from_generator(&generator).expect("a latent model");
-    let (classes, latent, noise) = (11, generator.latent, generator.noise);
+    let (classes, latent, noise) = (
+        generator.decoder.fc1.weight.dims()[0] - generator.latent,
+        generator.latent,
+        generator.noise,
+    );
     let mut one_hot = vec![0.0; classes];
     one_hot[3] = 1.0;
     let mut half = vec![0.0; classes];
     half[0] = 0.5;
-    half[7] = 0.5;
+    half[classes - 2] = 0.5;
     let even = vec![1.0 / classes as f32; classes];
     for (case, (mix, frames, bound)) in [
         (&one_hot, 8, Some(LATENT_BOUND)),

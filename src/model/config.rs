@@ -81,6 +81,17 @@ pub struct ModelConfig {
     /// moving within a spread that does not grow.
     #[config(default = 0.0)]
     pub latent_leak: f64,
+    /// The pole a of a low-pass the sampler runs the latent path through before
+    /// decoding it: two passes of s_t = a s_{t-1} + (1 - a) h_t, from s_1 = h_1 (0, the
+    /// default, is none). Not in the paper, and not in training: a sampling setting
+    /// kept with the model because it was chosen for it, on its validation split
+    /// (README, "The model"). The LSTM's steps carry the fresh noise of every step,
+    /// so the decoded clip shakes at the model's frame rate (10-second clips of the
+    /// shipped models: 1.4-1.8x and 2.8-3.4x real clips' acceleration); the filter
+    /// is causal, so a longer clip still starts with a shorter one's frames, and its
+    /// output is a weighted mean of the path, so it stays in the decoder's box.
+    #[config(default = 0.0)]
+    pub latent_smoothing: f64,
     /// true: the frame decoder outputs each joint's rotation (6-D, Zhou et al. 2019)
     /// and the root's height and travel, and forward kinematics on the data's rigid
     /// skeleton (`model::fk`) turns them into the position features everything else
@@ -155,6 +166,12 @@ impl ModelConfig {
                 self.latent_leak
             ));
         }
+        if !(0.0..1.0).contains(&self.latent_smoothing) {
+            return Err(format!(
+                "latent_smoothing must be in [0, 1), got {}",
+                self.latent_smoothing
+            ));
+        }
         if self.rotations && self.rotation_dim == 0 {
             return Err("the rotation decoder needs the data's rotation feature size".into());
         }
@@ -193,6 +210,7 @@ impl ModelConfig {
             pose_space: self.pose_space,
             v_clip: self.v_clip,
             latent_leak: self.latent_leak,
+            latent_smoothing: self.latent_smoothing,
         }
         .init(device)
     }

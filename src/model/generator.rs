@@ -32,6 +32,8 @@ pub struct GeneratorConfig {
     pub v_clip: f64,
     /// lambda of h_{t+1} = (1 - lambda) h_t + v_t (0: eq. 3).
     pub latent_leak: f64,
+    /// The pole of sampling's low-pass on the latent path (0: none).
+    pub latent_smoothing: f64,
 }
 
 /// GSDC: [h_t, y] -> Linear -> BatchNorm -> ReLU -> Linear -> x_t, shared by all frames;
@@ -83,6 +85,14 @@ impl FrameDecoder {
     }
 }
 
+/// Passes of sampling's one-pole low-pass on the latent path (see
+/// [`ModelConfig::latent_smoothing`](super::ModelConfig)). One pass lets a share 1 - a
+/// of every jump in the path's velocity through at once: its gain falls as 1 / f, and
+/// acceleration, which weighs a frequency by f^2, hardly falls. Two passes fall as
+/// 1 / f^2; three or four at the same lag traded acceleration for speed no better on
+/// the validation splits (README, "The model").
+pub const SMOOTHING_PASSES: usize = 2;
+
 /// The generator. Stage 1 trains only `decoder`; stage 2 trains `lstm` and `head` with
 /// the decoder frozen.
 #[derive(Module, Debug)]
@@ -106,6 +116,9 @@ pub struct Generator {
     /// lambda of h_{t+1} = (1 - lambda) h_t + v_t (see
     /// [`ModelConfig::latent_leak`](super::ModelConfig)).
     pub latent_leak: f64,
+    /// The pole a of sampling's low-pass on the latent path (see
+    /// [`ModelConfig::latent_smoothing`](super::ModelConfig)); training never applies it.
+    pub latent_smoothing: f64,
 }
 
 /// What one generator pass returns.
@@ -156,6 +169,7 @@ impl GeneratorConfig {
             pose_space: self.pose_space,
             v_clip: self.v_clip,
             latent_leak: self.latent_leak,
+            latent_smoothing: self.latent_smoothing,
         }
     }
 }
@@ -175,14 +189,16 @@ impl Generator {
     /// noise: [B, T-1, Z] (N(0, I)) -> poses [B, T, D], latents [B, T, L],
     /// velocities [B, T-1, L]
     pub fn forward(&self, y: Tensor<2>, h0: Tensor<2>, noise: Tensor<3>) -> GeneratorOutput {
-        self.forward_bounded(y, h0, noise, None)
+        self.run(y, h0, noise, None, false)
     }
 
-    /// [`forward`](Self::forward), with the residual latent path held inside
-    /// [-bound, bound]^L step by step, h_{t+1} = clamp(h_t + v_t), when `bound` is
-    /// given; `velocities` are then the steps taken, h_{t+1} - h_t. Sampling uses it:
-    /// beyond the training window nothing keeps the path in the box the decoder
-    /// knows, and outside it the decoder extrapolates linearly (figures grow limbs).
+    /// What sampling computes: [`forward`](Self::forward) with the residual latent
+    /// path held inside [-bound, bound]^L step by step, h_{t+1} = clamp(h_t + v_t),
+    /// when `bound` is given (beyond the training window nothing keeps the path in the
+    /// box the decoder knows, and outside it the decoder extrapolates linearly:
+    /// figures grow limbs), then through the low-pass of
+    /// [`ModelConfig::latent_smoothing`](super::ModelConfig) before decoding.
+    /// `latents` are the path decoded and `velocities` its steps.
     pub fn forward_bounded(
         &self,
         y: Tensor<2>,
@@ -190,15 +206,56 @@ impl Generator {
         noise: Tensor<3>,
         bound: Option<f64>,
     ) -> GeneratorOutput {
+        self.run(y, h0, noise, bound, true)
+    }
+
+    /// [`forward`](Self::forward) and [`forward_bounded`](Self::forward_bounded):
+    /// the path inside `bound`, through the low-pass when `smooth`, decoded.
+    fn run(
+        &self,
+        y: Tensor<2>,
+        h0: Tensor<2>,
+        noise: Tensor<3>,
+        bound: Option<f64>,
+        smooth: bool,
+    ) -> GeneratorOutput {
         if self.pose_space {
             return self.forward_pose_space(y, h0, noise);
         }
         let (latents, velocities) = self.latent_path(y.clone(), h0, noise, bound);
+        let (latents, velocities) = if smooth && self.latent_smoothing > 0.0 {
+            let smoothed = self.smoothed(latents);
+            let steps = velocities.dims()[1];
+            let v = smoothed.clone().narrow(1, 1, steps) - smoothed.clone().narrow(1, 0, steps);
+            (smoothed, v)
+        } else {
+            (latents, velocities)
+        };
         GeneratorOutput {
             poses: self.decode(latents.clone(), y),
             latents,
             velocities,
         }
+    }
+
+    /// The latent path through sampling's low-pass: two passes of
+    /// s_t = a s_{t-1} + (1 - a) h_t from s_1 = h_1 (see
+    /// [`ModelConfig::latent_smoothing`](super::ModelConfig)).
+    ///
+    /// latents: [B, T, L] -> [B, T, L]
+    fn smoothed(&self, mut latents: Tensor<3>) -> Tensor<3> {
+        let a = self.latent_smoothing;
+        let frames = latents.dims()[1];
+        for _ in 0..SMOOTHING_PASSES {
+            let mut state = latents.clone().narrow(1, 0, 1);
+            let mut rows = vec![state.clone()];
+            for t in 1..frames {
+                state = state.mul_scalar(a) + latents.clone().narrow(1, t, 1).mul_scalar(1.0 - a);
+                rows.push(state.clone());
+            }
+            latents = Tensor::cat(rows, 1);
+        }
+        latents
     }
 
     /// G run for T = noise steps + 1 frames, cut to the `window` frames from `starts[b]`

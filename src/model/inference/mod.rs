@@ -80,6 +80,8 @@ pub struct InferenceGenerator {
     v_clip: f32,
     /// 1 - lambda of the leaky residual path (1 for eq. 3).
     keep: f32,
+    /// Sampling's low-pass on the path: its pole a and 1 - a (a = 0: none).
+    smoothing: (f32, f32),
     /// The LSTM's weights, gathered for the recurrence (see [`GateWeights`]).
     lstm: GateWeights,
     /// o_t -> v_t (or h_{t+1}): [H, L] row-major, and its bias.
@@ -173,6 +175,10 @@ impl InferenceGenerator {
             residual: generator.residual,
             v_clip: generator.v_clip as f32,
             keep: (1.0 - generator.latent_leak) as f32,
+            smoothing: (
+                generator.latent_smoothing as f32,
+                (1.0 - generator.latent_smoothing) as f32,
+            ),
             lstm,
             head: head.weight,
             head_bias: head.bias,
@@ -310,7 +316,8 @@ impl InferenceGenerator {
 
     /// The latent path h_1..h_T from h0 [L] and the LSTM's outputs o_1..o_{T-1}
     /// [T-1, H]: each step's v_t from the head, added to the path (eq. 3) or taken as
-    /// the next latent, inside the box `bound`.
+    /// the next latent, inside the box `bound`; then through the sampler's low-pass
+    /// (as [`Generator::forward_bounded`]).
     fn path(&self, hidden: &[f32], h0: &[f32], bound: Option<f32>) -> Vec<f32> {
         let l = self.latent;
         let steps = hidden.len() / self.hidden;
@@ -346,7 +353,28 @@ impl InferenceGenerator {
                 latents.push(next);
             }
         }
+        self.smooth(&mut latents);
         latents
+    }
+
+    /// Two passes of s_t = a s_{t-1} + (1 - a) h_t from s_1 = h_1, in place on a path
+    /// [T, L]: what [`Generator::forward_bounded`] does to it, in the same float
+    /// operations.
+    fn smooth(&self, latents: &mut [f32]) {
+        let (a, b) = self.smoothing;
+        if a == 0.0 || latents.is_empty() {
+            return;
+        }
+        let l = self.latent;
+        for _ in 0..crate::model::generator::SMOOTHING_PASSES {
+            for t in 1..latents.len() / l {
+                let (before, row) = latents.split_at_mut(t * l);
+                let state = &before[(t - 1) * l..];
+                for (h, s) in row[..l].iter_mut().zip(state) {
+                    *h = s * a + *h * b;
+                }
+            }
+        }
     }
 
     /// The frame decoder alone, on any latent frames (points between the path's
