@@ -83,6 +83,11 @@ enum Command {
         /// torso, head, left_arm, right_arm. `--part right_arm:wave-right-hand`.
         #[arg(long = "part", value_name = "PART:MIX")]
         parts: Vec<String>,
+        /// The pole of the low-pass the latent path runs through, 0 (none) to under 1
+        /// (smoother and slower) [default: the model's own, 0.55 for the shipped
+        /// models].
+        #[arg(long, value_name = "POLE")]
+        smoothing: Option<f64>,
         /// .json, .bvh, .glb, .npy, .csv, .gif or .png, by the extension.
         #[arg(long)]
         out: PathBuf,
@@ -219,6 +224,7 @@ fn run(cli: Cli) -> Result<()> {
             fps,
             seed,
             parts,
+            smoothing,
             out,
         } => {
             let request = SampleArgs {
@@ -226,6 +232,7 @@ fn run(cli: Cli) -> Result<()> {
                 keys,
                 transition,
                 parts,
+                smoothing,
             };
             sample(&model, &request, frames, fps, seed, &out)?
         }
@@ -410,6 +417,8 @@ struct SampleArgs {
     keys: Vec<String>,
     transition: f32,
     parts: Vec<String>,
+    /// `--smoothing`: the latent low-pass's pole in place of the model's.
+    smoothing: Option<f64>,
 }
 
 impl SampleArgs {
@@ -472,7 +481,10 @@ fn sample(
     out: &Path,
 ) -> Result<()> {
     export::Format::of(out)?;
-    let sampler = Sampler::from_checkpoint(model)?;
+    let mut sampler = Sampler::from_checkpoint(model)?;
+    if let Some(a) = request.smoothing {
+        sampler = sampler.with_latent_smoothing(a)?;
+    }
     let timeline = request.timeline(&sampler)?;
     let parts = request.parts(&sampler)?;
     let generated = sampler.sample_parts(&timeline, &parts, frames, fps, seed)?;

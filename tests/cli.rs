@@ -433,3 +433,86 @@ fn the_validation_split_holds_out_training_clips_and_no_test_clip() {
         stderr(&again)
     );
 }
+
+#[test]
+fn sample_smoothing_overrides_the_models_low_pass_or_says_what_is_valid() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/hdm05.ckpt");
+    let sample = |out: &Path, smoothing: Option<&str>| {
+        let mut args = vec![
+            "sample",
+            "--model",
+            model.to_str().unwrap(),
+            "--mix",
+            "jogLeftCircle",
+            "--frames",
+            "120",
+            "--seed",
+            "3",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        if let Some(a) = smoothing {
+            args.extend(["--smoothing", a]);
+        }
+        run(&args)
+    };
+    // Mean squared second difference of the clip's latent path.
+    let roughness = |clip: &motion_studio::clip::Clip| {
+        let rows: Vec<Vec<f64>> = serde_json::from_value(clip.extra["latent"].clone()).unwrap();
+        let sum: f64 = (1..rows.len() - 1)
+            .map(|t| {
+                (0..rows[t].len())
+                    .map(|k| (rows[t + 1][k] - 2.0 * rows[t][k] + rows[t - 1][k]).powi(2))
+                    .sum::<f64>()
+            })
+            .sum();
+        sum / (rows.len() - 2) as f64
+    };
+    let (shipped, raw) = (dir.path().join("shipped.json"), dir.path().join("raw.json"));
+    assert!(sample(&shipped, None).status.success());
+    let o = sample(&raw, Some("0"));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let shipped = motion_studio::clip::Clip::read(&shipped).unwrap();
+    let raw = motion_studio::clip::Clip::read(&raw).unwrap();
+    assert_eq!(shipped.extra["latent_smoothing"], 0.55);
+    assert_eq!(raw.extra["latent_smoothing"], 0.0);
+    let (smooth, rough) = (roughness(&shipped), roughness(&raw));
+    assert!(smooth < 0.5 * rough, "{smooth} against {rough}");
+
+    for (a, says) in [
+        ("1", "latent_smoothing must be in [0, 1), got 1"),
+        ("-0.1", "latent_smoothing must be in [0, 1)"),
+    ] {
+        let out = dir.path().join("refused.json");
+        let o = run(&[
+            "sample",
+            "--model",
+            model.to_str().unwrap(),
+            "--mix",
+            "squat",
+            &format!("--smoothing={a}"),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(!o.status.success());
+        assert!(stderr(&o).contains(says), "{}", stderr(&o));
+        assert!(!out.exists(), "nothing written");
+    }
+    let actor = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/baselines/hdm05-actor.ckpt");
+    let out = dir.path().join("actor.json");
+    let o = run(&[
+        "sample",
+        "--model",
+        actor.to_str().unwrap(),
+        "--mix",
+        "squat",
+        "--smoothing",
+        "0.5",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("no latent path"), "{}", stderr(&o));
+    assert!(!out.exists());
+}

@@ -181,6 +181,29 @@ impl Sampler {
         })
     }
 
+    /// The same model with its latent path through the low-pass of pole `a` (0: none;
+    /// see [`ModelConfig::latent_smoothing`]) instead of the checkpoint's. An error
+    /// for the baselines, which have no latent path, or `a` outside [0, 1).
+    pub fn with_latent_smoothing(&self, a: f64) -> Result<Sampler, ModelError> {
+        let (Source::Gan(generator), Some(fast)) = (&self.source, &self.fast) else {
+            return Err(ModelError::Sample(
+                "the model has no latent path to smooth (a pose-space or ACTOR baseline)".into(),
+            ));
+        };
+        let mut model = self.model.clone();
+        model.latent_smoothing = a;
+        model.validate().map_err(ModelError::Sample)?;
+        let mut generator = generator.clone();
+        generator.latent_smoothing = a;
+        Ok(Sampler {
+            source: Source::Gan(generator),
+            fast: Some(fast.with_latent_smoothing(a)),
+            model,
+            data: self.data.clone(),
+            device: self.device.clone(),
+        })
+    }
+
     /// Whether clips can follow a timeline of mixtures: the latent models' can, the
     /// baselines' (pose-space RNN, ACTOR: one class vector a clip) cannot.
     pub fn follows_timelines(&self) -> bool {
@@ -533,6 +556,12 @@ impl Sampler {
         }
         clip.extra
             .insert("seed".into(), serde_json::json!(out.seed));
+        if self.fast.is_some() {
+            clip.extra.insert(
+                "latent_smoothing".into(),
+                serde_json::json!(self.model.latent_smoothing),
+            );
+        }
         clip
     }
 

@@ -121,6 +121,15 @@ impl InferenceGenerator {
         })
     }
 
+    /// The same generator with sampling's low-pass at pole `a` (see
+    /// [`ModelConfig::latent_smoothing`](crate::model::ModelConfig)).
+    pub fn with_latent_smoothing(&self, a: f64) -> Self {
+        InferenceGenerator {
+            smoothing: (a as f32, (1.0 - a) as f32),
+            ..self.clone()
+        }
+    }
+
     /// Copies a generator's weights (any backend; BatchNorm's running statistics are
     /// used, as in inference). `None` for the pose-space baseline.
     pub fn from_generator(generator: &Generator) -> Option<Self> {
