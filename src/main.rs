@@ -483,7 +483,7 @@ fn sample(
     export::Format::of(out)?;
     let mut sampler = Sampler::from_checkpoint(model)?;
     if let Some(a) = request.smoothing {
-        sampler = sampler.with_latent_smoothing(a)?;
+        sampler.set_latent_smoothing(a)?;
     }
     let timeline = request.timeline(&sampler)?;
     let parts = request.parts(&sampler)?;

@@ -895,3 +895,28 @@ fn a_held_slider_shows_the_preview_and_letting_go_the_exact_clip() {
         .fold(0.0f32, f32::max);
     assert!(worst < 1e-3, "the preview {worst} m off the exact clip");
 }
+
+#[test]
+fn the_smoothing_slider_remakes_the_clip_and_the_models_value_restores_it() {
+    let mut h = harness();
+    let own = h.state().model.as_ref().unwrap().smoothing().unwrap().1;
+    let before = positions(&h);
+    // Click the middle of the slider: the pole jumps to about half its range.
+    h.get_by_role_and_label(egui::accesskit::Role::Slider, "smoothing")
+        .click();
+    h.run_steps(2);
+    let (a, _) = h.state().model.as_ref().unwrap().smoothing().unwrap();
+    assert!(a > 0.2 && a < 0.7 && a != own, "{a}");
+    assert_ne!(positions(&h), before, "the clip follows the smoothing");
+    h.get_by_label("model's").click();
+    h.run_steps(2);
+    assert_eq!(
+        h.state().model.as_ref().unwrap().smoothing().unwrap().0,
+        own
+    );
+    assert_eq!(
+        positions(&h),
+        before,
+        "the model's own value gives its clip back"
+    );
+}

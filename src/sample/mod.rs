@@ -181,11 +181,12 @@ impl Sampler {
         })
     }
 
-    /// The same model with its latent path through the low-pass of pole `a` (0: none;
-    /// see [`ModelConfig::latent_smoothing`]) instead of the checkpoint's. An error
-    /// for the baselines, which have no latent path, or `a` outside [0, 1).
-    pub fn with_latent_smoothing(&self, a: f64) -> Result<Sampler, ModelError> {
-        let (Source::Gan(generator), Some(fast)) = (&self.source, &self.fast) else {
+    /// Runs the latent path through the low-pass of pole `a` (0: none; see
+    /// [`ModelConfig::latent_smoothing`]) from now on, instead of the checkpoint's.
+    /// An error, and nothing changed, for the baselines, which have no latent path,
+    /// or for `a` outside [0, 1).
+    pub fn set_latent_smoothing(&mut self, a: f64) -> Result<(), ModelError> {
+        let (Source::Gan(generator), Some(fast)) = (&mut self.source, &mut self.fast) else {
             return Err(ModelError::Sample(
                 "the model has no latent path to smooth (a pose-space or ACTOR baseline)".into(),
             ));
@@ -193,15 +194,10 @@ impl Sampler {
         let mut model = self.model.clone();
         model.latent_smoothing = a;
         model.validate().map_err(ModelError::Sample)?;
-        let mut generator = generator.clone();
+        self.model = model;
         generator.latent_smoothing = a;
-        Ok(Sampler {
-            source: Source::Gan(generator),
-            fast: Some(fast.with_latent_smoothing(a)),
-            model,
-            data: self.data.clone(),
-            device: self.device.clone(),
-        })
+        fast.set_latent_smoothing(a);
+        Ok(())
     }
 
     /// Whether clips can follow a timeline of mixtures: the latent models' can, the

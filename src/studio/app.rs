@@ -514,6 +514,36 @@ impl StudioApp {
             }
             ui.checkbox(&mut self.state.length_in_seconds, "in seconds");
         });
+        self.smoothing_control(ui);
+    }
+
+    /// The latent path's low-pass (a model with one): a slider, and the checkpoint's
+    /// own value a click away.
+    fn smoothing_control(&mut self, ui: &mut egui::Ui) {
+        let Some(model) = &mut self.model else { return };
+        let Some((mut a, own)) = model.smoothing() else {
+            return;
+        };
+        let before = a;
+        ui.horizontal(|ui| {
+            let slider = egui::Slider::new(&mut a, 0.0..=0.9).fixed_decimals(2);
+            ui.add(slider.text("smoothing")).on_hover_text(
+                "The low-pass on the latent path: 0 is none; higher is smoother and slower",
+            );
+            let reset = egui::Button::new("model's");
+            if ui.add_enabled(a != own, reset).clicked() {
+                a = own;
+            }
+        });
+        if a != before {
+            match model.set_smoothing(a) {
+                Ok(()) => {
+                    self.dirty = true;
+                    self.others_stale = true;
+                }
+                Err(e) => self.error = Some(e),
+            }
+        }
     }
 }
 

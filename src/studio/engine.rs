@@ -34,6 +34,9 @@ pub struct Model {
     /// is held ([`Sampler::preview`]), with its own kept clips; `None` where the CPU
     /// cannot run it.
     preview: Option<(Sampler, Mutex<ClipCache>)>,
+    /// The checkpoint's `latent_smoothing`, which [`set_smoothing`](Self::set_smoothing)
+    /// may have replaced.
+    own_smoothing: f64,
 }
 
 /// A clip of a checkpoint being trained, for the Train tab's preview: `mix` where it
@@ -62,6 +65,7 @@ impl Model {
         Ok(Self {
             name,
             path: path.to_path_buf(),
+            own_smoothing: sampler.model.latent_smoothing,
             preview: sampler.preview().map(|p| (p, Mutex::default())),
             sampler,
             pca,
@@ -87,6 +91,28 @@ impl Model {
     pub fn trained_on(&self) -> Option<PathBuf> {
         let source = PathBuf::from(self.sampler.data.source.as_ref()?);
         source.is_dir().then_some(source)
+    }
+
+    /// The pole of the low-pass its clips' latent paths run through (see
+    /// [`ModelConfig::latent_smoothing`](crate::model::ModelConfig)), and the
+    /// checkpoint's own; `None` for a baseline without a latent path.
+    pub fn smoothing(&self) -> Option<(f64, f64)> {
+        (self.sampler.follows_timelines())
+            .then_some((self.sampler.model.latent_smoothing, self.own_smoothing))
+    }
+
+    /// Makes the clips from here on with the low-pass at pole `a`; the clips kept for
+    /// drags are dropped, as they were made with the old one.
+    pub fn set_smoothing(&mut self, a: f64) -> Result<(), String> {
+        self.sampler
+            .set_latent_smoothing(a)
+            .map_err(|e| e.to_string())?;
+        if let Some((preview, clips)) = &mut self.preview {
+            preview.set_latent_smoothing(a).map_err(|e| e.to_string())?;
+            *clips = Mutex::default();
+        }
+        self.clips = Mutex::default();
+        Ok(())
     }
 
     /// Whether its parts can follow mixtures of their own (a model of joint rotations).

@@ -121,13 +121,10 @@ impl InferenceGenerator {
         })
     }
 
-    /// The same generator with sampling's low-pass at pole `a` (see
+    /// Sets sampling's low-pass to pole `a` (see
     /// [`ModelConfig::latent_smoothing`](crate::model::ModelConfig)).
-    pub fn with_latent_smoothing(&self, a: f64) -> Self {
-        InferenceGenerator {
-            smoothing: (a as f32, (1.0 - a) as f32),
-            ..self.clone()
-        }
+    pub fn set_latent_smoothing(&mut self, a: f64) {
+        self.smoothing = (a as f32, (1.0 - a) as f32);
     }
 
     /// Copies a generator's weights (any backend; BatchNorm's running statistics are
