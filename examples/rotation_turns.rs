@@ -2,7 +2,8 @@
 //! turns fast (a column under 0.3 long, or the two columns within 18 degrees of
 //! parallel), and how far each joint's local rotation turns from one frame to the
 //! next (quantiles, degrees), over 10-second clips at 30 fps of every class, seeds 1-4.
-//! A limb that flips between two frames shows as a turn near 180 degrees.
+//! A limb that flips between two frames shows as a turn near 180 degrees; the turns
+//! over 60 degrees a frame are counted.
 //!
 //! Run: `cargo run --release --example rotation_turns -- assets/hdm05.ckpt`.
 
@@ -56,10 +57,11 @@ fn main() -> anyhow::Result<()> {
     }
     turns.sort_by(f32::total_cmp);
     let quantile = |q: f64| turns[((turns.len() - 1) as f64 * q) as usize];
+    let flips = turns.iter().filter(|&&t| t > 60.0).count();
     println!(
         "{path}: {count} joint-frames; a column under 0.3 long in {:.3}%, columns within 18 \
          degrees of parallel in {:.3}%; turn per frame p50 {:.1}, p99 {:.1}, p99.9 {:.1}, \
-         max {:.1} degrees",
+         max {:.1} degrees; {flips} turns over 60 degrees",
         100.0 * short as f64 / count as f64,
         100.0 * parallel as f64 / count as f64,
         quantile(0.5),
