@@ -70,8 +70,8 @@ fn the_shipped_models_ten_second_clips_shake_less_and_still_move() {
         }
         let (acc_ratio, speed_ratio) = (acc[0] / acc[1], speed[0] / speed[1]);
         eprintln!("{name}: acceleration x{acc_ratio:.2}, speed x{speed_ratio:.2}");
-        // Measured (session 17, every class, seeds 1-2): see the README's long-clip
-        // table. An unfiltered or frozen clip fails one bound or the other.
+        // Measured (session 17): HDM05 acceleration x0.70, speed x0.84; Bandai x0.41,
+        // x0.60. An unfiltered clip fails the first bound, a frozen one the second.
         assert!(acc_ratio < 0.8, "{name}: acceleration x{acc_ratio:.2}");
         assert!(speed_ratio > 0.5, "{name}: speed x{speed_ratio:.2}");
     }

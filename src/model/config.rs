@@ -86,8 +86,9 @@ pub struct ModelConfig {
     /// default, is none). Not in the paper, and not in training: a sampling setting
     /// kept with the model because it was chosen for it, on its validation split
     /// (README, "The model"). The LSTM's steps carry the fresh noise of every step,
-    /// so the decoded clip shakes at the model's frame rate (10-second clips of the
-    /// shipped models: 1.4-1.8x and 2.8-3.4x real clips' acceleration); the filter
+    /// so the decoded clip shakes at the model's frame rate (the shipped models'
+    /// 10-second clips without it: 1.4-1.7x and 2.9-3.9x real clips' acceleration,
+    /// with it 0.9-1.2x and 1.0-1.5x, at some speed's cost); the filter
     /// is causal, so a longer clip still starts with a shorter one's frames, and its
     /// output is a weighted mean of the path, so it stays in the decoder's box.
     #[config(default = 0.0)]
