@@ -5,10 +5,9 @@
 
 use std::path::{Path, PathBuf};
 
-use glam::Vec3;
 use motion_studio::checkpoint::Checkpoint;
 use motion_studio::device::inference_device;
-use motion_studio::eval::long::frame_accelerations;
+use motion_studio::eval::long::{PerSecond, add_motion};
 use motion_studio::sample::{CLIP_FPS, LATENT_BOUND, MIN_FRAMES, Sampler};
 
 const SHIPPED: [&str; 2] = ["assets/hdm05.ckpt", "assets/bandai2.ckpt"];
@@ -29,25 +28,24 @@ fn smoothed_and_raw(name: &str) -> (Sampler, Sampler) {
     (smoothed, raw)
 }
 
-/// Mean root-relative joint speed (m/s) and acceleration (m/s^2) of a clip.
+/// Mean root-relative joint speed (m/s) and acceleration (m/s^2) of a clip, as
+/// `eval`'s long-clip table measures them.
 fn motion(sampler: &Sampler, class: usize, seed: u64) -> (f64, f64) {
     let mut mix = vec![0.0; sampler.model.classes];
     mix[class] = 1.0;
-    let frames = (10.0 * CLIP_FPS) as usize;
+    let seconds = 10;
+    let frames = seconds * CLIP_FPS as usize;
     let out = sampler.sample_at(&mix, frames, CLIP_FPS, seed).unwrap();
     let clip = sampler.to_clip(&out);
-    let joints = clip.joints.len();
-    let positions: &[Vec3] = &clip.positions;
-    let mut speed = 0.0;
-    for t in 0..frames - 1 {
-        for j in 1..joints {
-            let at = |t: usize| positions[t * joints + j] - positions[t * joints];
-            speed += (at(t + 1) - at(t)).length() as f64 * CLIP_FPS as f64;
-        }
-    }
-    let speed = speed / ((frames - 1) * (joints - 1)) as f64;
-    let acc = frame_accelerations(positions, joints, CLIP_FPS);
-    (speed, acc.iter().sum::<f64>() / acc.len() as f64)
+    let (mut speed, mut acc) = (PerSecond::new(seconds), PerSecond::new(seconds));
+    add_motion(
+        &clip.positions,
+        clip.joints.len(),
+        CLIP_FPS,
+        &mut speed,
+        &mut acc,
+    );
+    (speed.overall().unwrap(), acc.overall().unwrap())
 }
 
 #[test]
