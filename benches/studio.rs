@@ -3,7 +3,8 @@
 //! plot, with the default model sizes and the rotation decoder; and a 10-second clip
 //! of the shipped HDM05 model composed of two parts' mixtures over a timeline of
 //! three keys, made whole and made again as one part's slider is dragged (the other
-//! clips cached), exactly and as the studio previews it while the slider is held.
+//! clips cached), exactly, without the latent low-pass, and as the studio previews it
+//! while the slider is held.
 //! Then what one frame
 //! of the Generate tab costs on the CPU while a clip plays: the player's scene alone
 //! (trails, ghosts and contacts off, then on, then with three more clips beside it),
@@ -98,31 +99,33 @@ fn bench(c: &mut Criterion) {
         arm[6] = (drag % 2) as f32 * 0.1;
         [(BodyPart::Legs, one(3)), (BodyPart::RightArm, arm)]
     };
-    let mut cache = ClipCache::default();
-    let mut drag = 0usize;
-    group.bench_function("compose/drag_one_part_300_frames_2_parts_3_keys", |b| {
-        b.iter(|| {
-            drag += 1;
-            sampler
-                .sample_parts_cached(&timeline, &dragged(drag), 300, 30.0, 7, &mut cache)
-                .unwrap()
-        })
-    });
+    let mut drag_bench = |name: &str, sampler: &Sampler| {
+        let mut cache = ClipCache::default();
+        let mut drag = 0usize;
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                drag += 1;
+                sampler
+                    .sample_parts_cached(&timeline, &dragged(drag), 300, 30.0, 7, &mut cache)
+                    .unwrap()
+            })
+        });
+    };
+    drag_bench("compose/drag_one_part_300_frames_2_parts_3_keys", &sampler);
+    // The same drag without the latent low-pass (`latent_smoothing` 0): what the
+    // filter costs a drag, measured beside it.
+    let mut unsmoothed = Sampler::from_checkpoint(&shipped).unwrap();
+    unsmoothed.set_latent_smoothing(0.0).unwrap();
+    drag_bench(
+        "compose/drag_one_part_300_frames_2_parts_3_keys_unsmoothed",
+        &unsmoothed,
+    );
     // The same drag as the studio makes it while the slider is held: by the model
     // with half-precision LSTM weights (`Sampler::preview`), its own kept clips.
     if let Some(preview) = sampler.preview() {
-        let mut cache = ClipCache::default();
-        let mut drag = 0usize;
-        group.bench_function(
+        drag_bench(
             "compose/drag_one_part_300_frames_2_parts_3_keys_preview",
-            |b| {
-                b.iter(|| {
-                    drag += 1;
-                    preview
-                        .sample_parts_cached(&timeline, &dragged(drag), 300, 30.0, 7, &mut cache)
-                        .unwrap()
-                })
-            },
+            &preview,
         );
     }
     // One frame of the view while the clip plays.
