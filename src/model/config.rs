@@ -85,11 +85,11 @@ pub struct ModelConfig {
     /// decoding it: two passes of s_t = a s_{t-1} + (1 - a) h_t, from s_1 = h_1 (0, the
     /// default, is none). Not in the paper, and not in training: a sampling setting
     /// kept with the model because it was chosen for it, on its validation split
-    /// (README, "The model"). The LSTM's steps carry the fresh noise of every step,
-    /// so the decoded clip shakes at the model's frame rate (the shipped models'
-    /// 10-second clips without it: 1.4-1.7x and 2.9-3.9x real clips' acceleration,
-    /// with it 0.9-1.2x and 1.0-1.5x, at some speed's cost); the filter
-    /// is causal, so a longer clip still starts with a shorter one's frames, and its
+    /// (README, "The model"). The decoded clip shakes at the model's frame rate,
+    /// the LSTM's own motion (scaling its noise down made it shake more): the shipped
+    /// models' 10-second clips without the filter reach 1.4-1.7x and 2.9-3.9x real
+    /// clips' acceleration, with it 0.9-1.2x and 1.0-1.5x, at some speed's cost. The
+    /// filter is causal, so a longer clip still starts with a shorter one's frames, and its
     /// output is a weighted mean of the path, so it stays in the decoder's box.
     #[config(default = 0.0)]
     pub latent_smoothing: f64,
