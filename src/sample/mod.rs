@@ -449,15 +449,25 @@ impl Sampler {
             (out.features, out.rotations) = self.at_rate((out.features, out.rotations), step);
             return Ok(out);
         }
-        let base = self.sample_batch_normalised(&[request], span)?.remove(0);
-        let latent_dim = base.latent.len() / span;
-        let latent = interpolate(&base.latent, latent_dim, &times, Some(LATENT_BOUND as f32));
-        let decoded = match &self.fast {
-            Some(fast) => fast.decode_frames(&base.mix, &latent),
-            None => (
-                interpolate(&base.features, self.model.pose_dim, &times, None),
-                None,
-            ),
+        let bound = Some(LATENT_BOUND as f32);
+        let (latent, decoded, mix) = match &self.fast {
+            Some(fast) => {
+                // Only the points between the model's frames are decoded: decoding and
+                // posing the model's own frames as well, to throw them away, made a
+                // 64-frame clip at 30 fps 1.2x as long (BENCHMARKS.md, session 19).
+                let mix = self.normalise_mix(mix)?;
+                let path = self.latent_paths(&[request], span)?.remove(0);
+                let latent = interpolate(&path, self.model.latent, &times, bound);
+                let decoded = fast.decode_frames(&mix, &latent);
+                (latent, decoded, mix)
+            }
+            None => {
+                let base = self.sample_batch_normalised(&[request], span)?.remove(0);
+                let latent_dim = base.latent.len() / span;
+                let latent = interpolate(&base.latent, latent_dim, &times, bound);
+                let poses = interpolate(&base.features, self.model.pose_dim, &times, None);
+                (latent, (poses, None), base.mix)
+            }
         };
         let (features, rotations) = self.at_rate(decoded, step);
         Ok(SampleOutput {
@@ -466,7 +476,7 @@ impl Sampler {
             features,
             latent,
             rotations,
-            mix: base.mix,
+            mix,
             parts: Vec::new(),
             timeline: None,
             seed,
