@@ -4,6 +4,11 @@
 //! HDM05's features are 51 now), and sampling a 64-frame clip at batch 1 from the shipped model
 //! (`assets/hdm05.ckpt`), on the dedicated CPU path and on burn's, on the CPU backend.
 //!
+//! `stage2/stage2_iteration_b32_shipped_hdm05` is the shipped model's iteration: the
+//! settings of `assets/hdm05.toml` (the rotation decoder and its forward kinematics,
+//! a 96-frame rollout cut to 32-frame windows, the smoothness terms) on HDM05's train
+//! clips, read from `$MOTION_STUDIO_DATA` or `../shared/data`.
+//!
 //! `cargo bench --bench model`; `MODEL_BENCH_PAPER=1` adds the authors' BiLSTM and
 //! head sizes (256 per direction, 1024) for comparison with the defaults;
 //! `MODEL_BENCH_DEVICES=cpu,wgpu` (any `train --device` names) adds the iteration on
@@ -11,16 +16,18 @@
 //! `benches/reference/run.sh` runs this beside the PyTorch reference (BENCHMARKS.md).
 
 use std::hint::black_box;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use burn::module::Module;
 use burn::prelude::*;
 use criterion::{Criterion, SamplingMode, criterion_group, criterion_main};
 use motion_studio::checkpoint::Checkpoint;
+use motion_studio::dataset::Dataset;
 use motion_studio::device::{inference_device, training_device};
 use motion_studio::model::{InferenceGenerator, ModelConfig, TrainConfig};
 use motion_studio::rng::{seeded_rng, standard_normal, uniform};
 use motion_studio::sample::{LATENT_BOUND, Sampler};
+use motion_studio::train::run_config::RunConfig;
 use motion_studio::train::{TrainClip, Trainer, TrainingSet};
 
 const CLASSES: usize = 11;
@@ -57,6 +64,35 @@ fn stage2(c: &mut Criterion, name: &str, model: ModelConfig, data: &TrainingSet)
     stage2_on(c, name, model, TrainConfig::new(), data, training_device());
 }
 
+/// The shipped HDM05 model's stage-2 iteration: `assets/hdm05.toml` on HDM05's train
+/// clips, the model's sizes fitted to them as `train` fits them.
+fn stage2_shipped(c: &mut Criterion) {
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let config = RunConfig::read(&repo.join("assets/hdm05.toml")).expect("the shipped config");
+    let root = std::env::var_os("MOTION_STUDIO_DATA")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| repo.join("../shared/data"))
+        .join("hdm05");
+    let ds = Dataset::load(&root, &config.data)
+        .expect("HDM05 under $MOTION_STUDIO_DATA or ../shared/data");
+    let set = TrainingSet::from_dataset(&ds, config.train.window).expect("a training set");
+    let model = config
+        .model_config(set.classes(), set.dim())
+        .expect("valid sizes");
+    let model = RunConfig::fit_to_set(model, &set);
+    let device = training_device();
+    let trainer = Trainer::new(model.clone(), config.train.clone(), &device).unwrap();
+    let mut trainer = trainer.on_data(&set.info).expect("the rig");
+    let mut rng = seeded_rng(0);
+    trainer.stage1_iteration(&set, &mut rng).unwrap();
+    let mut group = c.benchmark_group("stage2");
+    group.sampling_mode(SamplingMode::Flat);
+    group.bench_function("stage2_iteration_b32_shipped_hdm05", |b| {
+        b.iter(|| black_box(trainer.stage2_iteration(&set, &mut rng).unwrap()))
+    });
+    group.finish();
+}
+
 fn stage2_on(
     c: &mut Criterion,
     name: &str,
@@ -85,6 +121,7 @@ fn benches(c: &mut Criterion) {
     let data = hdm05_shaped_set();
     let model = ModelConfig::new(CLASSES, DIM);
     stage2(c, "stage2_iteration_b32_t32", model.clone(), &data);
+    stage2_shipped(c);
     if std::env::var_os("MODEL_BENCH_PAPER").is_some() {
         let paper = model
             .clone()

@@ -8,6 +8,7 @@
 use crate::dataset::DataConfig;
 use crate::device::DeviceSet;
 use crate::model::{ModelConfig, TrainConfig};
+use crate::train::TrainingSet;
 use serde::{Serialize, de::DeserializeOwned};
 use std::path::Path;
 
@@ -129,6 +130,21 @@ impl RunConfig {
         given.remove("pose_dim");
         given.remove("rotation_dim");
         overlay(&defaults, Some(&toml::Value::Table(given)), "model")
+    }
+
+    /// What the model's sizes take from the training set itself, set on `model`: the
+    /// rotation decoder's feature size from the set's rig, and a `velocity_scale` of 0
+    /// replaced by the one measured on the set (so the same data give the same value,
+    /// and `--resume` finds it again).
+    pub fn fit_to_set(mut model: ModelConfig, set: &TrainingSet) -> ModelConfig {
+        if model.rotations {
+            let rig = (set.info.rotations.as_ref()).map(|r| &r.rig);
+            model.rotation_dim = rig.map_or(0, |r| r.dim());
+        }
+        if model.velocity_scale == 0.0 {
+            model.velocity_scale = 1.0 / set.velocity_rms().max(1e-6);
+        }
+        model
     }
 
     /// The whole configuration as TOML, for the run folder (what made this model).

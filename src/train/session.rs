@@ -167,7 +167,7 @@ pub fn run(
     let mut set = TrainingSet::from_dataset(&ds, config.train.window).map_err(|e| e.to_string())?;
     set.info.source = Some(request.data.display().to_string());
     set.info.test_take = Some(config.data.test_take.clone());
-    let mut model = config.model_config(set.classes(), set.dim())?;
+    let model = config.model_config(set.classes(), set.dim())?;
     if model.actor && config.train.stage1_steps > 0 {
         return Err("ACTOR trains in one stage: set [train] stage1_steps = 0".into());
     }
@@ -179,14 +179,7 @@ pub fn run(
         }
         _ => (set, None),
     };
-    if model.rotations {
-        let rig = (set.info.rotations.as_ref()).map(|r| &r.rig);
-        model.rotation_dim = rig.map_or(0, |r| r.dim());
-    }
-    if model.velocity_scale == 0.0 {
-        // Measured, so the same data give the same value and --resume finds it again.
-        model.velocity_scale = 1.0 / set.velocity_rms().max(1e-6);
-    }
+    let model = RunConfig::fit_to_set(model, &set);
 
     let checkpoint = request.out.join(CHECKPOINT_FILE);
     // A fresh run would overwrite the model already there at its first checkpoint.
