@@ -56,7 +56,10 @@ def rust_median_s(*parts):
 rows = [
     ("stage-2 iteration b32 T32", ("stage2", "stage2_iteration_b32_t32"), "stage2_iteration_s"),
     ("sample 64 frames b1", ("sample_64_frames_b1",), "sample_64_b1_s"),
+    ("stage-2 shipped b32", ("stage2", "stage2_iteration_b32_shipped_hdm05"), "stage2_shipped_s"),
+    ("sample 64 at 30 fps b1", ("sample_64_frames_at_30fps_b1",), "sample_64_at_30fps_b1_s"),
 ]
+rows = [row for row in rows if row[2] in torch_res]  # the items bench.py ran (--items)
 head = torch_res["headline_lstm"]
 others = [k for k in torch_res["by_lstm"] if k != head]
 print(f"threads {torch_res['threads']}, torch {torch_res['torch_version']}, "
