@@ -17,7 +17,8 @@
     batch 1 (33 model frames, leak, low-pass, the cubic, decoder + FK on the 64
     frames, output_rotations, travel rescaled), as `sample_64_frames_at_30fps_b1`
     -> `sample_64_at_30fps_b1_s`; `sample_64_at_30fps_b1_with_span_decode_s` also
-    decodes the 33 model frames, which Rust's sample_at does and throws away.
+    decodes the 33 model frames, which Rust's sample_at did and threw away until
+    session 19.
 
 Prints one JSON object on stdout; progress goes to stderr.
 

@@ -1224,8 +1224,8 @@ class Sampler:
         root's travel in both feature sets scaled by step (at_rate).
 
         decode_span: also decode the span's own frames (poses and rotations), which
-        Rust's sample_at computes (sample_batch_normalised -> generate) and throws
-        away. -> features [frames, D], latent [frames, L], rotations [frames, 3 + 6R]
+        Rust's sample_at computed (sample_batch_normalised -> generate) and threw
+        away until session 19. -> features [frames, D], latent [frames, L], rotations [frames, 3 + 6R]
         (None for a position decoder)."""
         if fps == self.fps:
             features, latent = self.sample(mix, frames, seed)
