@@ -1351,6 +1351,11 @@ def generation_flops(
 # ------------------------------------------------------------------------ self-test
 
 
+def _unchanged(before: list[torch.Tensor], module: nn.Module) -> bool:
+    """Whether `module`'s parameters still equal the copies `before` (self-tests)."""
+    return all(torch.equal(a, b) for a, b in zip(before, module.parameters()))
+
+
 def _self_test() -> None:
     # A check, not a timing: one thread leaves the other core to whatever else runs.
     torch.set_num_threads(1)
@@ -1388,12 +1393,8 @@ def _self_test() -> None:
         dec_before = [p.clone() for p in nets.generator.decoder.parameters()]
         d_before = [p.clone() for p in nets.discriminator.parameters()]
         losses = trainer.stage2_iteration(data, gen)
-        assert all(
-            torch.equal(a, b) for a, b in zip(dec_before, nets.generator.decoder.parameters())
-        ), "the decoder must stay frozen"
-        assert not all(
-            torch.equal(a, b) for a, b in zip(d_before, nets.discriminator.parameters())
-        ), "D must train"
+        assert _unchanged(dec_before, nets.generator.decoder), "the decoder must stay frozen"
+        assert not _unchanged(d_before, nets.discriminator), "D must train"
         assert count_params(nets.discriminator, trainable_only=True) == want["discriminator"]
         print(impl, "stage-2 losses:", {k: round(v, 4) for k, v in losses.items()})
         sampler = Sampler(nets.generator, data.norm_mean, data.norm_std)
@@ -1504,16 +1505,12 @@ def _self_test_shipped() -> None:
         g_before = [p.clone() for p in nets.generator.lstm.parameters()]
         d_before = [p.clone() for p in nets.discriminator.parameters()]
         losses = trainer.stage2_iteration(data, gen)
-        assert all(
-            torch.equal(a, b) for a, b in zip(dec_before, nets.generator.decoder.parameters())
-        ), "the decoder must stay frozen"
+        assert _unchanged(dec_before, nets.generator.decoder), "the decoder must stay frozen"
         for name, before, module in (
             ("D", d_before, nets.discriminator),
             ("G's LSTM", g_before, nets.generator.lstm),
         ):
-            assert not all(torch.equal(a, b) for a, b in zip(before, module.parameters())), (
-                f"{name} must train"
-            )
+            assert not _unchanged(before, module), f"{name} must train"
         assert "pose_accel" in losses and "rotation_norm" in s1
         print(impl, "shipped stage-2 losses:", {k: round(v, 4) for k, v in losses.items()})
         sampler = Sampler(nets.generator, fk.pos_mean, fk.pos_std, fps=header["data"]["fps"])
