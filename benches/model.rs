@@ -81,7 +81,7 @@ fn stage2_shipped(c: &mut Criterion) {
         .expect("valid sizes");
     let model = RunConfig::fit_to_set(model, &set);
     let device = training_device();
-    let trainer = Trainer::new(model.clone(), config.train.clone(), &device).unwrap();
+    let trainer = Trainer::new(model, config.train.clone(), &device).unwrap();
     let mut trainer = trainer.on_data(&set.info).expect("the rig");
     let mut rng = seeded_rng(0);
     trainer.stage1_iteration(&set, &mut rng).unwrap();

@@ -61,21 +61,24 @@ def _mix(classes: int) -> list[float]:
     return mix
 
 
+def _time_stage2(cfg, tcfg, data, impl: str, fk, label: str, args):
+    """Fresh networks (seed 0), one stage-1 iteration, then the stage-2 iteration
+    timed: (median, every time)."""
+    torch.manual_seed(0)
+    trainer = mg.Trainer(cfg, tcfg, mg.Networks(cfg, impl, fk))
+    gen = torch.Generator().manual_seed(0)
+    trainer.stage1_iteration(data, gen)
+    print(f"[{impl}] {label}: {args.warmup} warm-up + {args.iters}", file=sys.stderr)
+    return _median_time(lambda: trainer.stage2_iteration(data, gen), args.warmup, args.iters)
+
+
 def bench_impl(impl: str, args) -> dict:
     cfg, tcfg = mg.ModelConfig(), mg.TrainConfig()
     data = mg.hdm05_shaped_set(cfg.classes, cfg.pose_dim)
     out = {}
 
     if "stage2" in args.items:
-        torch.manual_seed(0)
-        nets = mg.Networks(cfg, impl)
-        trainer = mg.Trainer(cfg, tcfg, nets)
-        gen = torch.Generator().manual_seed(0)
-        trainer.stage1_iteration(data, gen)
-        print(f"[{impl}] stage-2 iteration: {args.warmup} warm-up + {args.iters}", file=sys.stderr)
-        s2, s2_all = _median_time(
-            lambda: trainer.stage2_iteration(data, gen), args.warmup, args.iters
-        )
+        s2, s2_all = _time_stage2(cfg, tcfg, data, impl, None, "stage-2 iteration", args)
         out.update(stage2_iteration_s=s2, stage2_iteration_min_s=min(s2_all))
 
     if "sample" in args.items:
@@ -100,19 +103,8 @@ def bench_impl(impl: str, args) -> dict:
 
     if "stage2_shipped" in args.items:
         sdata = mg.hdm05_shaped_set(scfg.classes, scfg.pose_dim)
-        torch.manual_seed(0)
-        nets = mg.Networks(scfg, impl, fk)
-        trainer = mg.Trainer(scfg, stcfg, nets)
-        gen = torch.Generator().manual_seed(0)
-        trainer.stage1_iteration(sdata, gen)
-        print(
-            f"[{impl}] shipped stage-2 iteration (rollout {stcfg.rollout}, window "
-            f"{stcfg.window}): {args.warmup} warm-up + {args.iters}",
-            file=sys.stderr,
-        )
-        s2s, s2s_all = _median_time(
-            lambda: trainer.stage2_iteration(sdata, gen), args.warmup, args.iters
-        )
+        label = f"shipped stage-2 iteration (rollout {stcfg.rollout}, window {stcfg.window})"
+        s2s, s2s_all = _time_stage2(scfg, stcfg, sdata, impl, fk, label, args)
         out.update(stage2_shipped_s=s2s, stage2_shipped_min_s=min(s2s_all))
 
     if "sample_at_30fps" in args.items:

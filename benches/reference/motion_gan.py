@@ -1107,22 +1107,32 @@ def interpolate(rows: torch.Tensor, times: list[float], bound: float | None) -> 
     last = rows.shape[0] - 1
     out = []
     for t in times:
-        at = min(int(math.floor(max(t, 0.0))), last)
-        u = min(max(t - at, 0.0), 1.0)
-        if u == 0.0 or at == last:
-            out.append(rows[at])
+        taps = catmull_rom_taps(t, last)
+        if len(taps) == 1:
+            out.append(rows[taps[0][0]])
             continue
-        u2, u3 = u * u, u * u * u
-        w = [
-            (-u3 + 2.0 * u2 - u) / 2.0,
-            (3.0 * u3 - 5.0 * u2 + 2.0) / 2.0,
-            (-3.0 * u3 + 4.0 * u2 + u) / 2.0,
-            (u3 - u2) / 2.0,
-        ]
-        p = [rows[min(max(k, 0), last)] for k in (at - 1, at, at + 1, at + 2)]
-        v = sum(torch.tensor(wk, dtype=torch.float32) * pk for wk, pk in zip(w, p))
+        v = sum(torch.tensor(w, dtype=torch.float32) * rows[k] for k, w in taps)
         out.append(v if bound is None else v.clamp(-bound, bound))
     return torch.stack(out)
+
+
+def catmull_rom_taps(t: float, last: int) -> list[tuple[int, float]]:
+    """interpolate()'s (row, weight) pairs for fractional row position t over rows
+    0..=last: the row itself where t is a whole row (or past the last), else the four
+    Catmull-Rom taps around it, end rows repeated past the ends (float64 weights)."""
+    at = min(int(math.floor(max(t, 0.0))), last)
+    u = min(max(t - at, 0.0), 1.0)
+    if u == 0.0 or at == last:
+        return [(at, 1.0)]
+    u2, u3 = u * u, u * u * u
+    weights = (
+        (-u3 + 2.0 * u2 - u) / 2.0,
+        (3.0 * u3 - 5.0 * u2 + 2.0) / 2.0,
+        (-3.0 * u3 + 4.0 * u2 + u) / 2.0,
+        (u3 - u2) / 2.0,
+    )
+    rows = (at - 1, at, at + 1, at + 2)
+    return [(min(max(k, 0), last), w) for k, w in zip(rows, weights)]
 
 
 class Sampler:
@@ -1176,24 +1186,11 @@ class Sampler:
         rows repeated past the ends. Weights in float64 as Rust's, then f32."""
         key = ("interp", self.fps, frames, fps, span)
         if key not in _CACHE:
-            step, last = self.fps / fps, span - 1
+            step = self.fps / fps
             w = torch.zeros(frames, span, dtype=torch.float64)
             for i in range(frames):
-                t = i * step
-                at = min(int(math.floor(max(t, 0.0))), last)
-                u = min(max(t - at, 0.0), 1.0)
-                if u == 0.0 or at == last:
-                    w[i, at] = 1.0
-                    continue
-                u2, u3 = u * u, u * u * u
-                taps = (
-                    (-u3 + 2.0 * u2 - u) / 2.0,
-                    (3.0 * u3 - 5.0 * u2 + 2.0) / 2.0,
-                    (-3.0 * u3 + 4.0 * u2 + u) / 2.0,
-                    (u3 - u2) / 2.0,
-                )
-                for k, tap in zip((at - 1, at, at + 1, at + 2), taps):
-                    w[i, min(max(k, 0), last)] += tap
+                for k, tap in catmull_rom_taps(i * step, span - 1):
+                    w[i, k] += tap
             _CACHE[key] = w.float()
         return _CACHE[key]
 
