@@ -198,32 +198,20 @@ fn a_leaky_latent_forgets_its_past_at_the_rate_asked() {
 }
 
 /// Stage 2's long rollouts show C and D windows cut from longer clips: each must be
-/// exactly that stretch of the whole clip, in every representation, and, trained
-/// through the sampler's low-pass, of the clip the sampler makes (the filter runs
-/// over the whole path, so a window from frame 33 is not the filter started there).
+/// exactly that stretch of the whole clip, in every representation.
 #[test]
 fn rollout_windows_are_the_stretches_of_the_whole_clip() {
     let device = inference_device();
-    let cases = [
-        (true, false, false),
-        (false, false, false),
-        (false, true, false),
-        (true, false, true),
-    ];
-    for (residual, pose_space, smooth) in cases {
+    for (residual, pose_space) in [(true, false), (false, false), (false, true)] {
         let cfg = tiny_model()
             .with_residual(residual)
-            .with_pose_space(pose_space)
-            .with_latent_smoothing(if smooth { 0.55 } else { 0.0 });
+            .with_pose_space(pose_space);
         let generator = cfg.init_generator(&device);
         let (frames, window) = (40, 7);
         let (y, h0, xi) = inputs(3, frames, cfg.latent, cfg.noise, 12);
-        let whole = match smooth {
-            true => generator.forward_bounded(y.clone(), h0.clone(), xi.clone(), None),
-            false => generator.forward(y.clone(), h0.clone(), xi.clone()),
-        };
+        let whole = generator.forward(y.clone(), h0.clone(), xi.clone());
         let starts = [0, 33, 14];
-        let cut = generator.forward_windows(y, h0, xi, &starts, window, smooth);
+        let cut = generator.forward_windows(y, h0, xi, &starts, window);
         let pairs = [
             (whole.poses, cut.poses, window),
             (whole.latents, cut.latents, window),
@@ -240,7 +228,7 @@ fn rollout_windows_are_the_stretches_of_the_whole_clip() {
                         let c = part[(b * len + t) * width + k];
                         assert!(
                             (a - c).abs() < 1e-5,
-                            "residual {residual}, pose space {pose_space}, smooth {smooth}: clip {b}, frame {t}"
+                            "residual {residual}, pose space {pose_space}: clip {b}, frame {t}"
                         );
                     }
                 }

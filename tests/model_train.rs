@@ -203,35 +203,6 @@ fn a_rollout_run_is_reproducible_and_trains_on_cut_windows() {
     assert!(mixed[1].get("mix_cycle").is_some());
 }
 
-/// Trained through the sampler's low-pass, stage 2 sees other clips than without it,
-/// in a rollout and in windows alone; with no low-pass set the flag changes nothing.
-#[test]
-fn training_through_the_low_pass_trains_on_the_filtered_clips() {
-    let data = synthetic_set(3);
-    let run = |smoothing: f64, through: bool, rollout: usize| {
-        let model = tiny_model().with_latent_smoothing(smoothing);
-        let config = tiny_train()
-            .with_rollout(rollout)
-            .with_train_through_smoothing(through);
-        let mut trainer = Trainer::new(model, config, &training_device()).unwrap();
-        let mut rng = seeded_rng(4);
-        trainer.stage1_iteration(&data, &mut rng).unwrap();
-        let mut all = vec![trainer.stage2_iteration(&data, &mut rng).unwrap()];
-        all.push(trainer.stage2_iteration(&data, &mut rng).unwrap());
-        all
-    };
-    for rollout in [0, 40] {
-        let filtered = run(0.55, true, rollout);
-        assert_eq!(filtered, run(0.55, true, rollout), "reproducible");
-        assert_ne!(
-            filtered,
-            run(0.55, false, rollout),
-            "rollout {rollout}: no change"
-        );
-        assert_eq!(run(0.0, true, rollout), run(0.0, false, rollout));
-    }
-}
-
 #[test]
 fn a_nan_loss_is_an_error_not_a_silent_continue() {
     let device = training_device();

@@ -83,8 +83,7 @@ pub struct ModelConfig {
     pub latent_leak: f64,
     /// The pole a of a low-pass the sampler runs the latent path through before
     /// decoding it: two passes of s_t = a s_{t-1} + (1 - a) h_t, from s_1 = h_1 (0, the
-    /// default, is none). Not in the paper, and not in training unless
-    /// `TrainConfig::train_through_smoothing` says so: a sampling setting
+    /// default, is none). Not in the paper, and not in training: a sampling setting
     /// kept with the model because it was chosen for it, on its validation split
     /// (README, "The model"). The decoded clip shakes at the model's frame rate,
     /// the LSTM's own motion (scaling its noise down made it shake more): the shipped
@@ -313,12 +312,6 @@ pub struct TrainConfig {
     /// smoothness and box terms see.
     #[config(default = 0)]
     pub rollout: usize,
-    /// Stage 2 shows C and D, and every loss, G's clips through the low-pass the
-    /// sampler runs ([`ModelConfig::latent_smoothing`]), so G learns the motion the
-    /// sampler will show, not one the filter then slows. Not in the paper; off by
-    /// default (the filter then stays a sampling setting alone).
-    #[config(default = false)]
-    pub train_through_smoothing: bool,
     /// Critic steps per decoder step in stage 1.
     #[config(default = 5)]
     pub critic_steps: usize,

@@ -117,8 +117,7 @@ pub struct Generator {
     /// [`ModelConfig::latent_leak`](super::ModelConfig)).
     pub latent_leak: f64,
     /// The pole a of sampling's low-pass on the latent path (see
-    /// [`ModelConfig::latent_smoothing`](super::ModelConfig)); training applies it only
-    /// with `TrainConfig::train_through_smoothing`.
+    /// [`ModelConfig::latent_smoothing`](super::ModelConfig)); training never applies it.
     pub latent_smoothing: f64,
 }
 
@@ -225,7 +224,10 @@ impl Generator {
         }
         let (latents, velocities) = self.latent_path(y.clone(), h0, noise, bound);
         let (latents, velocities) = if smooth && self.latent_smoothing > 0.0 {
-            self.smoothed_with_steps(latents, velocities.dims()[1])
+            let smoothed = self.smoothed(latents);
+            let steps = velocities.dims()[1];
+            let v = smoothed.clone().narrow(1, 1, steps) - smoothed.clone().narrow(1, 0, steps);
+            (smoothed, v)
         } else {
             (latents, velocities)
         };
@@ -234,15 +236,6 @@ impl Generator {
             latents,
             velocities,
         }
-    }
-
-    /// [`smoothed`](Self::smoothed) and the smoothed path's `steps` steps.
-    ///
-    /// latents: [B, T, L] -> [B, T, L], [B, steps, L]
-    fn smoothed_with_steps(&self, latents: Tensor<3>, steps: usize) -> (Tensor<3>, Tensor<3>) {
-        let smoothed = self.smoothed(latents);
-        let v = smoothed.clone().narrow(1, 1, steps) - smoothed.clone().narrow(1, 0, steps);
-        (smoothed, v)
     }
 
     /// The latent path through sampling's low-pass: two passes of
@@ -268,8 +261,7 @@ impl Generator {
     /// G run for T = noise steps + 1 frames, cut to the `window` frames from `starts[b]`
     /// of each clip b: what stage 2's long rollouts show C and D (see
     /// `TrainConfig::rollout`). The latent path is cut before decoding, so the decoder
-    /// runs on the windows alone; with `smooth`, the whole path goes through sampling's
-    /// low-pass first, as the sampler runs it (`TrainConfig::train_through_smoothing`).
+    /// runs on the windows alone.
     ///
     /// y: [B, K], h0: [B, L], noise: [B, T-1, Z], starts: B offsets with
     /// start + window <= T -> poses [B, window, D], latents [B, window, L],
@@ -281,7 +273,6 @@ impl Generator {
         noise: Tensor<3>,
         starts: &[usize],
         window: usize,
-        smooth: bool,
     ) -> GeneratorOutput {
         let cut = |t: Tensor<3>, len: usize| {
             let clips = starts
@@ -300,11 +291,6 @@ impl Generator {
             };
         }
         let (latents, velocities) = self.latent_path(y.clone(), h0, noise, None);
-        let (latents, velocities) = if smooth && self.latent_smoothing > 0.0 {
-            self.smoothed_with_steps(latents, velocities.dims()[1])
-        } else {
-            (latents, velocities)
-        };
         let latents = cut(latents, window);
         GeneratorOutput {
             poses: self.decode(latents.clone(), y),

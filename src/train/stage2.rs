@@ -98,8 +98,6 @@ pub(super) struct Stage2Draw {
     /// With a rollout longer than the window: each generated clip's window start,
     /// the one-hot clips' first, then the mixtures'.
     starts: Option<Vec<usize>>,
-    /// G's clips through sampling's low-pass (`TrainConfig::train_through_smoothing`).
-    smooth: bool,
 }
 
 impl Stage2Draw {
@@ -145,7 +143,6 @@ impl Stage2Draw {
             gumbel,
             mixes,
             starts,
-            smooth: cfg.train_through_smoothing && model.latent_smoothing > 0.0,
         }
     }
 
@@ -235,7 +232,6 @@ impl Stage2Draw {
             h0_gen,
             xi_gen,
             starts,
-            smooth: self.smooth,
             batch: b,
             frames: self.frames,
         }
@@ -264,7 +260,6 @@ pub(super) struct Stage2Inputs {
     h0_gen: Tensor<2>,
     xi_gen: Tensor<3>,
     starts: Option<Vec<usize>>,
-    smooth: bool,
     /// b, b + m and T.
     batch: usize,
     generated: usize,
@@ -280,8 +275,7 @@ impl Stage2Inputs {
         };
         let (y, h0, xi) = (y.clone(), h0.clone(), xi.clone());
         match &self.starts {
-            Some(s) => generator.forward_windows(y, h0, xi, &s[..clips], self.frames, self.smooth),
-            None if self.smooth => generator.forward_bounded(y, h0, xi, None),
+            Some(s) => generator.forward_windows(y, h0, xi, &s[..clips], self.frames),
             None => generator.forward(y, h0, xi),
         }
     }
