@@ -85,7 +85,7 @@ enum Command {
         parts: Vec<String>,
         /// The pole of the low-pass the latent path runs through, 0 (none) to under 1
         /// (smoother and slower) [default: the model's own, 0.55 for the shipped
-        /// models].
+        /// HDM05 model, 0.5 for the Bandai one].
         #[arg(long, value_name = "POLE")]
         smoothing: Option<f64>,
         /// .json, .bvh, .glb, .npy, .csv, .gif or .png, by the extension.
