@@ -372,8 +372,9 @@ fn a_timeline_runs_on_from_one_key_to_the_next_without_a_cut() {
         );
     }
     // Over a transition the decoder's poses under both keys are crossfaded: each
-    // joint turns along the arc from walk's pose to wave's of the same latent frame,
-    // by the eased weight; once it is over, the pose is wave's.
+    // joint turns along the arc from walk's pose to wave's of the same latent frame
+    // (the shortest, where the two stay under half a turn apart, as here), by the
+    // eased weight; once it is over, the pose is wave's.
     let checkpoint = motion_studio::checkpoint::Checkpoint::read(&trained).unwrap();
     let generator = checkpoint
         .generator(&motion_studio::device::inference_device())
@@ -484,4 +485,51 @@ fn the_shipped_models_forearms_shins_and_neck_do_not_spin_about_their_bones() {
         worst.1,
         worst.0
     );
+}
+
+#[test]
+fn a_transition_between_far_apart_poses_never_swings_a_limb_across() {
+    // Bandai's walk, wave-right-hand at 4 s, walk at 8 s: over the walk-to-wave
+    // transition the crossfade of the two keys' poses took the shortest arc between
+    // them at every frame, and where a walking arm and one raised above the head
+    // pass 180 degrees apart that arc swaps sides: the right arm swung 173 degrees
+    // between two frames (seed 1; a thigh 104 degrees in seed 2, 49 in seed 6), where
+    // everything else in these transitions turns under 30 degrees a frame.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bandai2.ckpt");
+    let sampler = Sampler::from_checkpoint(&path).unwrap();
+    let key = |seconds: f32, name: &str| Key {
+        seconds,
+        mix: sampler.parse_mix(name).unwrap(),
+    };
+    let timeline = Timeline {
+        keys: vec![
+            key(0.0, "walk"),
+            key(4.0, "wave-right-hand"),
+            key(8.0, "walk"),
+        ],
+        transition: 0.5,
+    };
+    for seed in [1, 2, 6] {
+        let out = sampler.sample_timeline(&timeline, 360, 30.0, seed).unwrap();
+        let clip = sampler.to_clip(&out);
+        let (joints, parents) = (clip.joints.len(), &clip.parents);
+        let frames: Vec<&[Vec3]> = clip.positions.chunks(joints).collect();
+        let bone = |f: &[Vec3], j: usize| f[j] - f[parents[j] as usize];
+        let mut worst = (0.0f32, 0, 0);
+        // The two transitions and a frame either side.
+        for t in (119..136).chain(239..256) {
+            for j in (0..joints).filter(|&j| parents[j] >= 0) {
+                let turn = bone(frames[t], j).angle_between(bone(frames[t + 1], j));
+                if turn.to_degrees() > worst.0 {
+                    worst = (turn.to_degrees(), t, j);
+                }
+            }
+        }
+        let (degrees, t, j) = worst;
+        assert!(
+            degrees < 45.0,
+            "seed {seed}: {} turned {degrees:.0} degrees at frame {t}",
+            clip.joints[j]
+        );
+    }
 }

@@ -6,11 +6,19 @@
 //! Gram-Schmidt turns fast, and forward kinematics carries a hip's or a spine's turn
 //! to every joint below it. So during a transition each frame's latent is decoded
 //! under both keys' mixtures, and the two poses are crossfaded with the transition's
-//! eased weight: every joint's rotation along the shortest arc between the two
-//! (slerp), the root's height and travel linearly, and the positions then by forward
-//! kinematics on the rig, so bones stay rigid. A position decoder's poses are
-//! crossfaded linearly. The LSTM's class vector still moves from key to key
-//! (`timeline`), so the latent path is the paper's smooth transition.
+//! eased weight: every joint's rotation along an arc between the two (slerp), the
+//! root's height and travel linearly, and the positions then by forward kinematics
+//! on the rig, so bones stay rigid. A position decoder's poses are crossfaded
+//! linearly. The LSTM's class vector still moves from key to key (`timeline`), so
+//! the latent path is the paper's smooth transition.
+//!
+//! The arc is the shortest at the transition's first frame and then follows the two
+//! rotations continuously ([`ArcFollower`]), even past half a turn. Both poses move
+//! while they fade, and the shortest arc between a walking arm and one waving above
+//! the head changes sides when their angle crosses 180 degrees: the crossfaded arm
+//! then swung across in one frame (Bandai's walk, wave-right-hand at 4 s, walk at 8 s,
+//! seeds 1-8: the upper arm turned 156 degrees between two frames, and 3 of the 16
+//! switches peaked at 6.8-16.7x real walking's 99th percentile of acceleration).
 //!
 //! Measured by `eval`'s timeline table (A, then B at 4 s, then A at 8 s, every
 //! ordered pair; the mean peak acceleration in the second around a switch over real
@@ -74,13 +82,18 @@ impl Sampler {
             .collect();
         let (to_poses, to_rotations) = decode(&to, &to_latent);
         let pose_dim = poses.len() / frames;
+        let mut arcs = ArcFollower::default();
         for (n, &(i, _, w)) in fading.iter().enumerate() {
+            // A transition's frames are consecutive; a gap starts the next one.
+            if n == 0 || fading[n - 1].0 + 1 != i {
+                arcs.restart();
+            }
             let pose = &mut poses[i * pose_dim..(i + 1) * pose_dim];
             match (&mut rotations, &to_rotations, &self.data.rotations) {
                 (Some(rotations), Some(to_rotations), Some(info)) => {
                     let dim = info.rig.dim();
                     let frame = &mut rotations[i * dim..(i + 1) * dim];
-                    slerp_frame(frame, &to_rotations[n * dim..(n + 1) * dim], w);
+                    arcs.slerp_frame(frame, &to_rotations[n * dim..(n + 1) * dim], w);
                     if *what == Decoded::Poses {
                         let mut positions = info.rig.position_features(frame);
                         self.data.norm.normalise(&mut positions);
@@ -99,19 +112,61 @@ impl Sampler {
     }
 }
 
-/// One frame of rotation features (root values, then a 6-D block a joint) moved `w`
-/// of the way to `to`: the root's values linearly, each joint along the shortest arc.
-fn slerp_frame(frame: &mut [f32], to: &[f32], w: f32) {
-    for (a, b) in frame[..ROOT_VALUES].iter_mut().zip(&to[..ROOT_VALUES]) {
-        *a += w * (b - *a);
+/// Each joint's rotation from one key's pose to the other's over a transition, as
+/// q_a r^w with r = q_a^-1 q_b, the sign of r (q and -q are one rotation, turned the
+/// two ways round) chosen at each frame nearest the last frame's, the shortest at the
+/// first. So the blend moves on as the two poses do; past half a turn it goes the long
+/// way round rather than jump to the other side.
+#[derive(Debug, Default)]
+struct ArcFollower {
+    /// Each joint's r at the last frame; empty at a transition's start.
+    last: Vec<Quat>,
+}
+
+impl ArcFollower {
+    /// The next frame starts a transition.
+    fn restart(&mut self) {
+        self.last.clear();
     }
-    let quat =
-        |s: &[f32]| Quat::from_mat3(&rotation::from_6d([s[0], s[1], s[2], s[3], s[4], s[5]]));
-    let blocks = frame[ROOT_VALUES..].chunks_exact_mut(6);
-    for (a, b) in blocks.zip(to[ROOT_VALUES..].chunks_exact(6)) {
-        let turned = quat(a).slerp(quat(b), w);
-        a.copy_from_slice(&rotation::matrix_to_6d(Mat3::from_quat(turned)));
+
+    /// One frame of rotation features (root values, then a 6-D block a joint) moved
+    /// `w` of the way to `to`: the root's values linearly, each joint along its arc.
+    fn slerp_frame(&mut self, frame: &mut [f32], to: &[f32], w: f32) {
+        for (a, b) in frame[..ROOT_VALUES].iter_mut().zip(&to[..ROOT_VALUES]) {
+            *a += w * (b - *a);
+        }
+        let quat =
+            |s: &[f32]| Quat::from_mat3(&rotation::from_6d([s[0], s[1], s[2], s[3], s[4], s[5]]));
+        let start = self.last.is_empty();
+        let blocks = frame[ROOT_VALUES..].chunks_exact_mut(6);
+        for (j, (a, b)) in blocks.zip(to[ROOT_VALUES..].chunks_exact(6)).enumerate() {
+            let qa = quat(a);
+            let mut r = qa.inverse() * quat(b);
+            let sign_from = if start { Quat::IDENTITY } else { self.last[j] };
+            if r.dot(sign_from) < 0.0 {
+                r = -r;
+            }
+            match start {
+                true => self.last.push(r),
+                false => self.last[j] = r,
+            }
+            let turned = qa * power(r, w);
+            a.copy_from_slice(&rotation::matrix_to_6d(Mat3::from_quat(turned)));
+        }
     }
+}
+
+/// r^w for a unit quaternion r: its turn about its axis scaled by w, the way round
+/// its sign says (an r with a negative scalar part turns more than half a turn).
+fn power(r: Quat, w: f32) -> Quat {
+    let axis = glam::Vec3::new(r.x, r.y, r.z);
+    let sin = axis.length();
+    if sin < 1e-7 {
+        // No turn (r = 1), or a whole one (r = -1) about an axis too short to read.
+        return Quat::IDENTITY;
+    }
+    let angle = 2.0 * sin.atan2(r.w);
+    Quat::from_axis_angle(axis / sin, w * angle)
 }
 
 #[cfg(test)]
@@ -127,7 +182,7 @@ mod tests {
         let mut to: Vec<f32> = vec![1.0, 3.0, 2.0];
         // The same rotation as b, its 6-D columns scaled as a decoder's may be.
         to.extend(six(b).map(|v| v * 2.5));
-        slerp_frame(&mut frame, &to, 0.25);
+        ArcFollower::default().slerp_frame(&mut frame, &to, 0.25);
         assert_eq!(frame[..ROOT_VALUES], [0.25, 1.5, 2.0]);
         let turned = Quat::from_mat3(&rotation::from_6d(frame[3..9].try_into().unwrap()));
         let expected = a.slerp(b, 0.25);
@@ -139,5 +194,47 @@ mod tests {
         // A quarter of the way: a quarter of the angle from a, three quarters to b.
         let whole = a.angle_between(b);
         assert!((a.angle_between(turned) - 0.25 * whole).abs() < 1e-4);
+    }
+
+    /// Two poses that turn apart past half a turn while they fade: the blend must
+    /// turn smoothly frame to frame, where the shortest arc swaps sides at 180
+    /// degrees and the blend jumps across.
+    #[test]
+    fn the_blend_follows_two_rotations_past_half_a_turn_without_a_jump() {
+        let six = |q: Quat| rotation::matrix_to_6d(Mat3::from_quat(q));
+        let frame_of = |q: Quat| {
+            let mut f = vec![0.0; ROOT_VALUES];
+            f.extend(six(q));
+            f
+        };
+        let read = |f: &[f32]| Quat::from_mat3(&rotation::from_6d(f[3..9].try_into().unwrap()));
+        let a = Quat::from_rotation_x(0.3);
+        let mut arcs = ArcFollower::default();
+        let (mut last, mut largest) = (None::<Quat>, 0.0f32);
+        // b turns from 150 to 210 degrees away from a about y, at a constant weight.
+        for k in 0..=60 {
+            let b = a * Quat::from_rotation_y((150.0 + k as f32).to_radians());
+            let mut frame = frame_of(a);
+            arcs.slerp_frame(&mut frame, &frame_of(b), 0.5);
+            let q = read(&frame);
+            if let Some(p) = last {
+                largest = largest.max(p.angle_between(q).to_degrees());
+            }
+            last = Some(q);
+        }
+        // Half of one degree a frame; the swap would turn the blend 180 degrees.
+        assert!(
+            largest < 1.0,
+            "the blend turned {largest} degrees in a frame"
+        );
+        // The first frame is the shortest arc, as slerp gives it.
+        let mut arcs = ArcFollower::default();
+        let b = a * Quat::from_rotation_y(150f32.to_radians());
+        let mut frame = frame_of(a);
+        arcs.slerp_frame(&mut frame, &frame_of(b), 0.5);
+        let expected = a.slerp(b, 0.5);
+        let got = read(&frame);
+        let off = (got - expected).length().min((got + expected).length());
+        assert!(off < 1e-4, "{got:?} vs {expected:?}");
     }
 }
