@@ -28,6 +28,9 @@
 //! segments read as their key's class as before. Crossfading the raw 6-D outputs
 //! linearly instead of slerping measured 3.1x on HDM05 in a scratch run: the lerp
 //! of two rotations far apart passes near a zero column, where Gram-Schmidt flips.
+//! Following the arc instead of taking the shortest at every frame (session 20, the
+//! shipped models): HDM05 1.54x to 1.15x (worst 24x to 7.8x), Bandai 1.65x to 0.82x
+//! (worst 17x to 3.8x), every other figure of the reports the same.
 
 use glam::{Mat3, Quat};
 
@@ -83,9 +86,10 @@ impl Sampler {
         let (to_poses, to_rotations) = decode(&to, &to_latent);
         let pose_dim = poses.len() / frames;
         let mut arcs = ArcFollower::default();
-        for (n, &(i, _, w)) in fading.iter().enumerate() {
-            // A transition's frames are consecutive; a gap starts the next one.
-            if n == 0 || fading[n - 1].0 + 1 != i {
+        for (n, &(i, mix, w)) in fading.iter().enumerate() {
+            // A transition's frames are consecutive and fade to one mixture; a gap or
+            // another mixture starts the next one (keys may be a transition apart).
+            if n == 0 || fading[n - 1].0 + 1 != i || fading[n - 1].1 != mix {
                 arcs.restart();
             }
             let pose = &mut poses[i * pose_dim..(i + 1) * pose_dim];
