@@ -129,7 +129,12 @@ fn eval_writes_report_json_md_and_plots_with_the_real_floor() {
     assert!(actor["composition"]["legs"]["composed"].as_f64().is_some());
     // Timelines A -> B -> A: every latent model.
     let timelines = &a["timelines"];
-    for key in ["segment_accuracy", "pure_accuracy", "alone_accuracy"] {
+    for key in [
+        "segment_accuracy",
+        "pure_accuracy",
+        "switched_accuracy",
+        "alone_accuracy",
+    ] {
         let v = timelines[key].as_f64().unwrap();
         assert!((0.0..=1.0).contains(&v), "{key} = {v}");
     }

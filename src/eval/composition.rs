@@ -314,9 +314,11 @@ const TIMELINE_SECONDS: f32 = 12.0;
 
 /// Timelines A -> B -> A, one clip a pair: the whole-body recogniser on a window in the
 /// middle of each segment (from 1 s after its key), against its accuracy on pure
-/// generated clips (one a class, their first window) and on the same window of the
-/// same seed's clip of the key's class alone (as many as the segments, and as late in
-/// the clip: late windows read worse with no switch at all); and the peak acceleration
+/// generated clips (one a class, their first window); the segments after a switch
+/// (the second and third) also against the same windows of the same seed's clip of
+/// the key's class alone (as many, and as late in the clip: late windows read worse
+/// with no switch at all; the first segment, before any switch, is its own clip
+/// alone, bit for bit, so it is left out of that comparison); and the peak acceleration
 /// in the second around each switch (at the reference's rate) over real test clips'
 /// 99th percentile, beside the same seconds of the same seed's clip of A alone.
 pub(super) fn timelines(
@@ -337,7 +339,10 @@ pub(super) fn timelines(
         sampler.data.norm.normalise(&mut f);
         f
     };
-    let (mut windows, mut labels, mut alone_windows) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut windows, mut labels) = (Vec::new(), Vec::new());
+    // The segments after a switch, and the same windows of their key's class alone.
+    let (mut switched_windows, mut alone_windows, mut switched_labels) =
+        (Vec::new(), Vec::new(), Vec::new());
     let (mut pure, mut pure_labels) = (Vec::new(), Vec::new());
     for c in 0..classes {
         let out = sampler.sample_at(&one_hot(c), frames, fps, seed ^ 0x7e_0000 ^ c as u64);
@@ -369,13 +374,18 @@ pub(super) fn timelines(
                 let out = sampler.sample_at(&one_hot(c), model_frames, fps, s);
                 alone_clips.push(normalised(out.map_err(|e| e.to_string())?.features));
             }
-            for (&key, (c, alone)) in TIMELINE_KEYS.iter().zip([(a, 0), (b, 1), (a, 0)]) {
+            for (k, (&key, c)) in TIMELINE_KEYS.iter().zip([a, b, a]).enumerate() {
                 let start = ((key + 1.0) * fps).round() as usize;
                 let window = start * dim..(start + frames) * dim;
                 if window.end <= clip.len() {
                     windows.extend_from_slice(&clip[window.clone()]);
-                    alone_windows.extend_from_slice(&alone_clips[alone][window]);
                     labels.push(c);
+                    if k > 0 {
+                        let alone = &alone_clips[usize::from(c == b)];
+                        switched_windows.extend_from_slice(&clip[window.clone()]);
+                        alone_windows.extend_from_slice(&alone[window]);
+                        switched_labels.push(c);
+                    }
                 }
             }
             let frames_at = (TIMELINE_SECONDS * clip_fps).round() as usize;
@@ -414,12 +424,14 @@ pub(super) fn timelines(
     };
     let segment_accuracy = read(&windows, &labels);
     let pure_accuracy = read(&pure, &pure_labels);
-    let alone_accuracy = read(&alone_windows, &labels);
+    let switched_accuracy = read(&switched_windows, &switched_labels);
+    let alone_accuracy = read(&alone_windows, &switched_labels);
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
     let worst = peaks.iter().fold(0.0f64, |m, v| m.max(*v));
     Ok(TimelineScores {
         segment_accuracy,
         pure_accuracy,
+        switched_accuracy,
         alone_accuracy,
         switch_peak_over_p99: if p99 > 0.0 { mean(&peaks) / p99 } else { 0.0 },
         worst_switch_peak_over_p99: if p99 > 0.0 { worst / p99 } else { 0.0 },

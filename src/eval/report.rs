@@ -129,8 +129,10 @@ pub struct TimelineScores {
     pub segment_accuracy: f64,
     /// The same recogniser on pure generated clips (one a class, their first window).
     pub pure_accuracy: f64,
-    /// The same recogniser on the same windows of the same seeds' clips of each
-    /// segment's class alone (no switch).
+    /// The same recogniser on the segments after a switch (the second and third).
+    pub switched_accuracy: f64,
+    /// ... and on the same windows of the same seeds' clips of each such segment's
+    /// class alone (no switch).
     pub alone_accuracy: f64,
     /// The peak acceleration in the second around a switch, mean over switches, over
     /// real test clips' 99th percentile of per-frame acceleration.
@@ -401,9 +403,10 @@ impl Report {
             "\n## Timelines: A, then B at 4 s, then A at 8 s\n\n\
              One 12-second clip for every ordered pair of classes (`sample --at`, 0.5 s \
              transitions). The recogniser on a window from 1 s after each key, against its \
-             accuracy on pure generated clips (one a class, the first window) and on the \
-             same window of the same seed's clip of the key's class alone; the peak \
-             acceleration in the second around \
+             accuracy on pure generated clips (one a class, the first window); the \
+             segments after a switch beside the same windows of the same seeds' clips of \
+             the key's class alone (the first segment, before any switch, is that clip); \
+             the peak acceleration in the second around \
              each switch (at {} fps) over real test clips' 99th percentile ({:.1} m/s^2), and \
              in the same seconds of the same seeds' clips of A alone (no switch).\n",
             crate::sample::CLIP_FPS,
@@ -411,25 +414,20 @@ impl Report {
         );
         let _ = writeln!(
             s,
-            "| | segments read as their key | pure clips | ratio | the same windows, key alone | ratio | switch peak / p99 (mean, worst) | no switch: peak / p99 |"
+            "| | segments read as their key | pure clips | ratio | after a switch: segments / the same windows, key alone | ratio | switch peak / p99 (mean, worst) | no switch: peak / p99 |"
         );
         let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
         for (name, t) in rows {
-            let over = |base: f64| {
-                if base > 0.0 {
-                    t.segment_accuracy / base
-                } else {
-                    0.0
-                }
-            };
+            let over = |read: f64, base: f64| if base > 0.0 { read / base } else { 0.0 };
             let _ = writeln!(
                 s,
-                "| {name} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2}, {:.2} | {:.2} |",
+                "| {name} | {:.2} | {:.2} | {:.2} | {:.2} / {:.2} | {:.2} | {:.2}, {:.2} | {:.2} |",
                 t.segment_accuracy,
                 t.pure_accuracy,
-                over(t.pure_accuracy),
+                over(t.segment_accuracy, t.pure_accuracy),
+                t.switched_accuracy,
                 t.alone_accuracy,
-                over(t.alone_accuracy),
+                over(t.switched_accuracy, t.alone_accuracy),
                 t.switch_peak_over_p99,
                 t.worst_switch_peak_over_p99,
                 t.no_switch_peak_over_p99
