@@ -116,10 +116,10 @@ impl Sampler {
     }
 }
 
-/// Each joint's rotation from one key's pose to the other's over a transition, as
-/// q_a r^w with r = q_a^-1 q_b, the sign of r (q and -q are one rotation, turned the
-/// two ways round) chosen at each frame nearest the last frame's, the shortest at the
-/// first. So the blend moves on as the two poses do; past half a turn it goes the long
+/// Each joint's rotation from one key's pose to the other's over a transition: slerp
+/// from q_a to q_b (glam's `slerp_long`, which keeps q_b's sign), the sign of
+/// r = q_a^-1 q_b (q and -q are one rotation, turned the two ways round) chosen at each
+/// frame nearest the last frame's, the shortest at the first. So the blend moves on as the two poses do; past half a turn it goes the long
 /// way round rather than jump to the other side.
 #[derive(Debug, Default)]
 struct ArcFollower {
@@ -144,33 +144,27 @@ impl ArcFollower {
         let start = self.last.is_empty();
         let blocks = frame[ROOT_VALUES..].chunks_exact_mut(6);
         for (j, (a, b)) in blocks.zip(to[ROOT_VALUES..].chunks_exact(6)).enumerate() {
-            let qa = quat(a);
-            let mut r = qa.inverse() * quat(b);
+            let (qa, mut qb) = (quat(a), quat(b));
+            let mut r = qa.inverse() * qb;
             let sign_from = if start { Quat::IDENTITY } else { self.last[j] };
             if r.dot(sign_from) < 0.0 {
-                r = -r;
+                (r, qb) = (-r, -qb);
             }
             match start {
                 true => self.last.push(r),
                 false => self.last[j] = r,
             }
-            let turned = qa * power(r, w);
+            // A whole turn round (q_b = -q_a) is no turn; slerp_long would halve the
+            // zero chord between them there.
+            if qa.dot(qb) < -1.0 + 1e-6 {
+                qb = -qb;
+            }
+            // The way round q_b's sign says: at a transition's first frame the shortest,
+            // as `slerp` takes it, the same numbers.
+            let turned = qa.slerp_long(qb, w);
             a.copy_from_slice(&rotation::matrix_to_6d(Mat3::from_quat(turned)));
         }
     }
-}
-
-/// r^w for a unit quaternion r: its turn about its axis scaled by w, the way round
-/// its sign says (an r with a negative scalar part turns more than half a turn).
-fn power(r: Quat, w: f32) -> Quat {
-    let axis = glam::Vec3::new(r.x, r.y, r.z);
-    let sin = axis.length();
-    if sin < 1e-7 {
-        // No turn (r = 1), or a whole one (r = -1) about an axis too short to read.
-        return Quat::IDENTITY;
-    }
-    let angle = 2.0 * sin.atan2(r.w);
-    Quat::from_axis_angle(axis / sin, w * angle)
 }
 
 #[cfg(test)]
