@@ -6,14 +6,12 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use motion_studio::dataset::{DataConfig, Dataset};
-use std::path::PathBuf;
 use std::time::Duration;
 
-fn data_dir() -> PathBuf {
-    std::env::var_os("MOTION_STUDIO_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data"))
-}
+// The tests' data lookup: `$MOTION_STUDIO_DATA`, else `../shared/data`.
+#[path = "../tests/common/mod.rs"]
+mod common;
+use common::data_dir;
 
 fn bench(c: &mut Criterion) {
     let cache = tempfile::tempdir().unwrap();

@@ -16,7 +16,7 @@
 //! `benches/reference/run.sh` runs this beside the PyTorch reference (BENCHMARKS.md).
 
 use std::hint::black_box;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use burn::module::Module;
 use burn::prelude::*;
@@ -29,6 +29,10 @@ use motion_studio::rng::{seeded_rng, standard_normal, uniform};
 use motion_studio::sample::{LATENT_BOUND, Sampler};
 use motion_studio::train::run_config::RunConfig;
 use motion_studio::train::{TrainClip, Trainer, TrainingSet};
+
+// The tests' data lookup: `$MOTION_STUDIO_DATA`, else `../shared/data`.
+#[path = "../tests/common/mod.rs"]
+mod common;
 
 const CLASSES: usize = 11;
 const DIM: usize = 57;
@@ -69,12 +73,7 @@ fn stage2(c: &mut Criterion, name: &str, model: ModelConfig, data: &TrainingSet)
 fn stage2_shipped(c: &mut Criterion) {
     let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
     let config = RunConfig::read(&repo.join("assets/hdm05.toml")).expect("the shipped config");
-    let root = std::env::var_os("MOTION_STUDIO_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| repo.join("../shared/data"))
-        .join("hdm05");
-    let ds = Dataset::load(&root, &config.data)
-        .expect("HDM05 under $MOTION_STUDIO_DATA or ../shared/data");
+    let ds = Dataset::load(&common::hdm05(), &config.data).expect("HDM05 loads");
     let set = TrainingSet::from_dataset(&ds, config.train.window).expect("a training set");
     let model = config
         .model_config(set.classes(), set.dim())

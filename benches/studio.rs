@@ -28,11 +28,10 @@ use motion_studio::studio::{StudioApp, StudioOptions};
 use motion_studio::train::{Trainer, TrainingSet};
 use std::path::PathBuf;
 
-fn data_dir() -> PathBuf {
-    std::env::var_os("MOTION_STUDIO_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data"))
-}
+// The tests' data lookup: `$MOTION_STUDIO_DATA`, else `../shared/data`.
+#[path = "../tests/common/mod.rs"]
+mod common;
+use common::data_dir;
 
 fn bench(c: &mut Criterion) {
     let ds = Dataset::load(&data_dir().join("hdm05"), &DataConfig::default()).unwrap();
