@@ -311,10 +311,13 @@ pub(super) fn score(
 /// clip, the default transition.
 const TIMELINE_KEYS: [f32; 3] = [0.0, 4.0, 8.0];
 const TIMELINE_SECONDS: f32 = 12.0;
+/// Pure clips a class that the timeline segments are read against: with one a class,
+/// each clip moved the figure by a tenth.
+pub(super) const PURE_CLIPS: usize = 20;
 
 /// Timelines A -> B -> A, one clip a pair: the whole-body recogniser on a window in the
 /// middle of each segment (from 1 s after its key), against its accuracy on pure
-/// generated clips (one a class, their first window); the segments after a switch
+/// generated clips ([`PURE_CLIPS`] a class, their first window); the segments after a switch
 /// (the second and third) also against the same windows of the same seed's clip of
 /// the key's class alone (as many, and as late in the clip: late windows read worse
 /// with no switch at all; the first segment, before any switch, is its own clip
@@ -345,9 +348,12 @@ pub(super) fn timelines(
         (Vec::new(), Vec::new(), Vec::new());
     let (mut pure, mut pure_labels) = (Vec::new(), Vec::new());
     for c in 0..classes {
-        let out = sampler.sample_at(&one_hot(c), frames, fps, seed ^ 0x7e_0000 ^ c as u64);
-        pure.extend(normalised(out.map_err(|e| e.to_string())?.features));
-        pure_labels.push(c);
+        for i in 0..PURE_CLIPS as u64 {
+            let s = seed ^ 0x7e_0000 ^ c as u64 ^ (i << 32);
+            let out = sampler.sample_at(&one_hot(c), frames, fps, s);
+            pure.extend(normalised(out.map_err(|e| e.to_string())?.features));
+            pure_labels.push(c);
+        }
     }
     let (mut peaks, mut no_switch_peaks) = (Vec::new(), Vec::new());
     for a in 0..classes {

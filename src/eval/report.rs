@@ -127,7 +127,8 @@ pub struct ModelScores {
 pub struct TimelineScores {
     /// The whole-body recogniser reading each segment's class, away from the switches.
     pub segment_accuracy: f64,
-    /// The same recogniser on pure generated clips (one a class, their first window).
+    /// The same recogniser on pure generated clips (`PURE_CLIPS` a class, their first
+    /// window).
     pub pure_accuracy: f64,
     /// The same recogniser on the segments after a switch (the second and third).
     pub switched_accuracy: f64,
@@ -403,12 +404,13 @@ impl Report {
             "\n## Timelines: A, then B at 4 s, then A at 8 s\n\n\
              One 12-second clip for every ordered pair of classes (`sample --at`, 0.5 s \
              transitions). The recogniser on a window from 1 s after each key, against its \
-             accuracy on pure generated clips (one a class, the first window); the \
+             accuracy on pure generated clips ({} a class, the first window); the \
              segments after a switch beside the same windows of the same seeds' clips of \
              the key's class alone (the first segment, before any switch, is that clip); \
              the peak acceleration in the second around \
              each switch (at {} fps) over real test clips' 99th percentile ({:.1} m/s^2), and \
              in the same seconds of the same seeds' clips of A alone (no switch).\n",
+            super::composition::PURE_CLIPS,
             crate::sample::CLIP_FPS,
             first.real_acceleration_p99
         );
