@@ -3,7 +3,8 @@
 //! parallel), and how far each joint's local rotation turns from one frame to the
 //! next (quantiles, degrees), over 10-second clips at 30 fps of every class, seeds 1-4.
 //! A limb that flips between two frames shows as a turn near 180 degrees; the turns
-//! over 60 degrees a frame are counted.
+//! over 60 degrees a frame are counted, overall and by the second of the clip they
+//! fall in.
 //!
 //! Run: `cargo run --release --example rotation_turns -- assets/hdm05.ckpt`.
 
@@ -29,11 +30,13 @@ fn main() -> anyhow::Result<()> {
         used[p as usize] = true;
     }
     let (mut count, mut short, mut parallel, mut turns) = (0usize, 0usize, 0usize, Vec::new());
+    let (frames, fps) = (300, 30.0);
+    let mut flips_by_second = vec![0usize; frames / fps as usize];
     for class in 0..sampler.model.classes {
         let mut mix = vec![0.0; sampler.model.classes];
         mix[class] = 1.0;
         for seed in 1..=4 {
-            let clip = sampler.sample_at(&mix, 300, 30.0, seed)?;
+            let clip = sampler.sample_at(&mix, frames, fps, seed)?;
             let rotations = clip.rotations.expect("a rotation model's clip");
             let columns = |f: usize, j: usize| {
                 let s = &rotations[f * dim + 3 + 6 * j..f * dim + 9 + 6 * j];
@@ -50,6 +53,9 @@ fn main() -> anyhow::Result<()> {
                         let turn = matrix(columns(f, j)).transpose() * matrix(columns(f + 1, j));
                         let angle = Quat::from_mat3(&turn).angle_between(Quat::IDENTITY);
                         turns.push(angle.to_degrees());
+                        if angle.to_degrees() > 60.0 {
+                            flips_by_second[(f + 1) / fps as usize] += 1;
+                        }
                     }
                 }
             }
@@ -61,13 +67,14 @@ fn main() -> anyhow::Result<()> {
     println!(
         "{path}: {count} joint-frames; a column under 0.3 long in {:.3}%, columns within 18 \
          degrees of parallel in {:.3}%; turn per frame p50 {:.1}, p99 {:.1}, p99.9 {:.1}, \
-         max {:.1} degrees; {flips} turns over 60 degrees",
+         max {:.1} degrees; {flips} turns over 60 degrees, by second {:?}",
         100.0 * short as f64 / count as f64,
         100.0 * parallel as f64 / count as f64,
         quantile(0.5),
         quantile(0.99),
         quantile(0.999),
         quantile(1.0),
+        flips_by_second,
     );
     Ok(())
 }

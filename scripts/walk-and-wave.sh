@@ -2,7 +2,10 @@
 # The README's walk-and-wave figures: over 10-second clips at 30 fps, seeds 1-8, of a
 # Bandai model, the hips' mean planar speed and the share of frames with the right
 # hand above the head, for walk, wave-right-hand, walk with the right arm waving
-# (`--part`) and the 50/50 soft mix. Reads the clip JSON `sample` writes.
+# (`--part`) and the 50/50 soft mix; then each one's bone-length variation and its
+# root-relative joint acceleration second by second (as `eval`'s long-clip table
+# measures them), and the composed clips' over walk alone's. Reads the clip JSON
+# `sample` writes.
 #   scripts/walk-and-wave.sh [MODEL]   (default assets/bandai2.ckpt)
 set -eu
 model=${1:-assets/bandai2.ckpt}
@@ -18,8 +21,27 @@ for seed in 1 2 3 4 5 6 7 8; do
 done
 python3 - "$dir" <<'PY'
 import glob, json, math, sys
+def bone_cv(pos, parents):
+    cvs = []
+    for j, p in enumerate(parents):
+        if p < 0:
+            continue
+        lengths = [math.dist(f[j], f[p]) for f in pos]
+        mean = sum(lengths) / len(lengths)
+        if mean > 1e-9:
+            cvs.append(math.sqrt(sum((l - mean) ** 2 for l in lengths) / len(lengths)) / mean)
+    return sum(cvs) / len(cvs)
+
+def accelerations(pos, fps):
+    # Root-relative: each frame's mean over joints of |second difference| * fps^2.
+    rel = [[[c - r for c, r in zip(joint, f[0])] for joint in f[1:]] for f in pos]
+    return [sum(math.dist([a + c for a, c in zip(p, n)], [2 * x for x in j])
+                for p, j, n in zip(rel[t - 1], rel[t], rel[t + 1])) / len(rel[t]) * fps * fps
+            for t in range(1, len(rel) - 1)]
+
+per_second = {}
 for kind in ["walk", "wave", "composed", "soft"]:
-    speeds, up, frames = [], 0, 0
+    speeds, up, frames, cvs, sums = [], 0, 0, [], {}
     for path in sorted(glob.glob(f"{sys.argv[1]}/{kind}-*.json")):
         clip = json.load(open(path))
         joints, fps, pos = clip["joints"], clip["fps"], clip["positions"]
@@ -29,5 +51,15 @@ for kind in ["walk", "wave", "composed", "soft"]:
         speeds.append(sum(steps) / len(steps) * fps)
         up += sum(1 for f in pos if f[hand][1] > f[head][1])
         frames += len(pos)
-    print(f"{kind:9} {sum(speeds) / len(speeds):.2f} m/s, right hand above the head in {100 * up / frames:.1f}% of frames")
+        cvs.append(bone_cv(pos, clip["parents"]))
+        for t, a in enumerate(accelerations(pos, fps), start=1):
+            s, n = sums.get(int(t / fps), (0.0, 0))
+            sums[int(t / fps)] = (s + a, n + 1)
+    per_second[kind] = [s / n for _, (s, n) in sorted(sums.items())]
+    print(f"{kind:9} {sum(speeds) / len(speeds):.2f} m/s, right hand above the head in {100 * up / frames:.1f}% of frames, "
+          f"bone-length CV {100 * sum(cvs) / len(cvs):.2f}%")
+for kind, acc in per_second.items():
+    print(f"{kind:9} acceleration per second, m/s^2: " + " ".join(f"{a:.1f}" for a in acc))
+print("composed / walk alone, per second: " + " ".join(
+    f"{c / w:.2f}" for c, w in zip(per_second["composed"], per_second["walk"])))
 PY
