@@ -10,6 +10,7 @@ use glam::Vec3;
 use motion_studio::checkpoint::Checkpoint;
 use motion_studio::dataset::features;
 use motion_studio::device::inference_device;
+use motion_studio::eval::long::frame_accelerations;
 use motion_studio::model::InferenceGenerator;
 use motion_studio::sample::Sampler;
 use std::path::Path;
@@ -24,7 +25,7 @@ fn main() -> anyhow::Result<()> {
     let fast = InferenceGenerator::from_generator(&generator)
         .ok_or_else(|| anyhow::anyhow!("{path}: no latent path"))?;
     let mix = sampler.parse_mix(class)?;
-    let (joints, l) = (sampler.model.pose_dim / 3, sampler.model.latent);
+    let (joints, l) = (sampler.data.joint_names.len(), sampler.model.latent);
     let positions = |latents: &[f32]| -> Vec<Vec3> {
         let (mut f, _) = fast.decode_frames(&mix, latents);
         sampler.data.norm.denormalise(&mut f);
@@ -33,20 +34,14 @@ fn main() -> anyhow::Result<()> {
     for seed in 1..=8 {
         let out = sampler.sample_at(&mix, 300, 30.0, seed)?;
         let pos = features::decode(&out.features, joints);
-        let rel = |t: usize, j: usize| pos[t * joints + j] - pos[t * joints];
-        let frames = out.frames;
-        let acc: Vec<(f32, usize)> = (1..frames - 1)
-            .map(|t| {
-                let a: f32 = (1..joints)
-                    .map(|j| (rel(t + 1, j) - 2.0 * rel(t, j) + rel(t - 1, j)).length())
-                    .sum();
-                (a, t)
-            })
-            .collect();
-        let mut sorted = acc.clone();
-        sorted.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let (_, spike) = sorted[sorted.len() - 1];
-        let (_, median) = sorted[sorted.len() / 2];
+        // `eval`'s long-clip measure; its entry k is frame k + 1's.
+        let mut frames_by_acceleration: Vec<(f64, usize)> =
+            (frame_accelerations(&pos, joints, out.fps).into_iter())
+                .zip(1..)
+                .collect();
+        frames_by_acceleration.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let (_, spike) = frames_by_acceleration[frames_by_acceleration.len() - 1];
+        let (_, median) = frames_by_acceleration[frames_by_acceleration.len() / 2];
         let share = |t: usize| {
             // The straight latent step from frame t to t + 1, decoded at 65 points.
             let (a, b) = (

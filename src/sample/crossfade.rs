@@ -118,9 +118,10 @@ impl Sampler {
 
 /// Each joint's rotation from one key's pose to the other's over a transition: slerp
 /// from q_a to q_b (glam's `slerp_long`, which keeps q_b's sign), the sign of
-/// r = q_a^-1 q_b (q and -q are one rotation, turned the two ways round) chosen at each
-/// frame nearest the last frame's, the shortest at the first. So the blend moves on as the two poses do; past half a turn it goes the long
-/// way round rather than jump to the other side.
+/// r = q_a^-1 q_b (q and -q are one rotation, turned the two ways round) chosen at
+/// each frame nearest the last frame's, the shortest at the first. So the blend moves
+/// on as the two poses do; past half a turn it goes the long way round rather than
+/// jump to the other side.
 #[derive(Debug, Default)]
 struct ArcFollower {
     /// Each joint's r at the last frame; empty at a transition's start.
