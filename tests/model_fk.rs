@@ -151,3 +151,60 @@ fn stage_one_with_the_orthonormality_term_learns_nearer_orthonormal_rotations() 
     eprintln!("rotation_norm after 40 steps: {on} with the term, {off} without");
     assert!(on < 0.5 * off, "{on} with the term vs {off} without");
 }
+
+#[test]
+fn stage_one_with_the_gain_term_learns_a_more_even_decoder() {
+    use motion_studio::model::{TrainConfig, one_hot};
+    use motion_studio::rng::{seeded_rng, uniform};
+    use motion_studio::train::Trainer;
+    use motion_studio::train::stage1::{gain_excess, gain_steps};
+    let (set, model) = hdm05();
+    let model = (model.with_latent(4))
+        .with_noise(8)
+        .with_decoder_hidden(32)
+        .with_critic_hidden(32);
+    let device = training_device();
+    // The same 256 latents and steps for both decoders, decoded as one batch as the
+    // term decodes them.
+    let n = 256;
+    let mut draw = seeded_rng(11);
+    let h = uniform(&mut draw, n * 4, -1.0, 1.0);
+    let steps = gain_steps(&mut draw, n, 4);
+    let labels: Vec<usize> = (0..n).map(|i| i % set.classes()).collect();
+    let excess_after = |weight: f64| {
+        let config = (TrainConfig::new().with_seed(7))
+            .with_stage1_batch(32)
+            .with_critic_steps(1)
+            .with_stage1_lr(1e-3)
+            .with_decoder_gain_weight(weight);
+        let trainer = Trainer::new(model.clone(), config, &device).unwrap();
+        let mut trainer = trainer.on_data(&set.info).unwrap();
+        let mut rng = seeded_rng(3);
+        let mut logged = None;
+        for _ in 0..60 {
+            logged = trainer
+                .stage1_iteration(&set, &mut rng)
+                .unwrap()
+                .get("decoder_gain");
+        }
+        let tensor =
+            |v: &[f32]| Tensor::<2>::from_data(TensorData::new(v.to_vec(), [n, 4]), &device);
+        let stepped: Vec<f32> = h.iter().zip(&steps).map(|(a, b)| a + b).collect();
+        let y = one_hot(&labels, set.classes(), &device);
+        let poses = trainer.nets.generator.decoder.forward(
+            Tensor::cat(vec![tensor(&h), tensor(&stepped)], 0),
+            Tensor::cat(vec![y.clone(), y], 0),
+        );
+        let moved = poses.clone().narrow(0, n, n) - poses.narrow(0, 0, n);
+        (gain_excess(moved).into_scalar::<f32>(), logged)
+    };
+    let ((off, off_logged), (on, on_logged)) = (excess_after(0.0), excess_after(20.0));
+    eprintln!("gain excess after 60 steps: {on} with the term, {off} without");
+    assert!(
+        off_logged.is_none(),
+        "off, the term is neither run nor logged"
+    );
+    assert!(on_logged.is_some_and(f32::is_finite), "{on_logged:?}");
+    assert!(off.is_finite() && off > 0.0, "{off}");
+    assert!(on < 0.5 * off, "{on} with the term vs {off} without");
+}

@@ -126,7 +126,7 @@ pub fn write_checkpoint(
 
 /// Model and training keys added after format version 1 first shipped, with the value
 /// that means what their absence meant, so that older checkpoints still load.
-fn later_keys() -> [(&'static str, &'static str, serde_json::Value); 20] {
+fn later_keys() -> [(&'static str, &'static str, serde_json::Value); 21] {
     [
         ("model", "pose_space", false.into()),
         ("train", "latent_box_weight", 0.0.into()),
@@ -148,6 +148,7 @@ fn later_keys() -> [(&'static str, &'static str, serde_json::Value); 20] {
         ("train", "pose_accel_weight", 0.0.into()),
         ("train", "rotation_norm_weight", 0.0.into()),
         ("model", "latent_smoothing", 0.0.into()),
+        ("train", "decoder_gain_weight", 0.0.into()),
     ]
 }
 

@@ -327,6 +327,16 @@ pub struct TrainConfig {
     /// 0.8-1.2x real (README, "The model"), so the shipped configs leave it off.
     #[config(default = 0.0)]
     pub rotation_norm_weight: f64,
+    /// Weight in stage 1 of the decoder's gain excess (logged as `decoder_gain`): for
+    /// each latent h of the batch and a random step of length `DECODER_GAIN_STEP`, the
+    /// pose's change over the step's length, g, against the batch's mean gain a, as
+    /// mean(max(g / a - 1, 0)^2). Not in the paper (0 turns it off): where the decoder
+    /// folds, a small latent step throws a hand or foot a long way, and a clip that
+    /// crosses the fold jerks (Bandai's walk: 7-57x the median frame's gain,
+    /// `examples/decoder_folds.rs`); scale-free, so it flattens the folds without
+    /// shrinking the decoder's range.
+    #[config(default = 0.0)]
+    pub decoder_gain_weight: f64,
     /// Generator steps per discriminator step in stage 2 (same noise).
     #[config(default = 2)]
     pub g_steps: usize,
