@@ -334,7 +334,10 @@ pub struct TrainConfig {
     /// folds, a small latent step throws a hand or foot a long way, and a clip that
     /// crosses the fold jerks (Bandai's walk: 7-57x the median frame's gain,
     /// `examples/decoder_folds.rs`); scale-free, so it flattens the folds without
-    /// shrinking the decoder's range.
+    /// shrinking the decoder's range. At 1 (with `rotation_norm_weight` 1e-4, which
+    /// keeps the raw 6-D output bounded under it) it removed those jerks on both
+    /// validation splits and on HDM05's full data, but the full-data model's short
+    /// windows scored worse (README, "The model"), so the shipped configs leave it off.
     #[config(default = 0.0)]
     pub decoder_gain_weight: f64,
     /// Generator steps per discriminator step in stage 2 (same noise).
