@@ -334,3 +334,73 @@ fn a_run_killed_after_its_last_checkpoint_resumes_with_one_whole_log_line_per_st
         .collect();
     assert_eq!(steps, [1, 2, 4, 6, 8, 10, 12], "{log}");
 }
+
+#[test]
+fn the_generator_average_is_what_samples_and_resumes_exactly() {
+    use motion_studio::checkpoint::{Checkpoint, GENERATOR_AVERAGE};
+    use motion_studio::device::inference_device;
+    let with_average = |out: &std::path::Path| TrainRequest {
+        config: Some(common::fixture("tiny_ema.toml")),
+        ..request(out)
+    };
+    let straight = tempfile::tempdir().unwrap();
+    let a = session::run(
+        &with_average(straight.path()),
+        &Control::default(),
+        &mut |_| {},
+    )
+    .unwrap();
+    let checkpoint = Checkpoint::read(&a).unwrap();
+    assert!(
+        checkpoint
+            .sections()
+            .iter()
+            .any(|(n, _)| n == GENERATOR_AVERAGE),
+        "the run kept its average"
+    );
+    // The sampler reads the average, not the weights trained last.
+    let online = checkpoint.networks(&inference_device()).unwrap().generator;
+    let header = &checkpoint.header;
+    let trained = Sampler::from_generator(online, header.model.clone(), header.data.clone());
+    let mut mix = vec![0.0; trained.classes().len()];
+    mix[2] = 0.5;
+    mix[5] = 0.5;
+    let trained = trained.sample(&mix, 40, 11).unwrap().features;
+    assert_ne!(
+        sample_of(&a),
+        trained,
+        "the average differs from the last weights"
+    );
+
+    // Stopped inside stage 2 and resumed, the average ends where an unbroken run's does.
+    let split = tempfile::tempdir().unwrap();
+    let control = Control::default();
+    let mut first = with_average(split.path());
+    let _ = session::run(&first, &control, &mut |e| {
+        if let TrainEvent::Progress { step, .. } = e
+            && step >= 8
+        {
+            control.cancel();
+        }
+    })
+    .unwrap();
+    let stopped = Checkpoint::read(&split.path().join("checkpoint.ckpt")).unwrap();
+    assert!(
+        (7..12).contains(&stopped.header.step),
+        "stopped in stage 2, at {}",
+        stopped.header.step
+    );
+    first.resume = true;
+    let c = session::run(&first, &Control::default(), &mut |_| {}).unwrap();
+    assert_eq!(
+        sample_of(&a),
+        sample_of(&c),
+        "a resumed run ends where an unbroken one does"
+    );
+
+    // Without the key, no average is kept.
+    let plain = tempfile::tempdir().unwrap();
+    let p = session::run(&request(plain.path()), &Control::default(), &mut |_| {}).unwrap();
+    let plain = Checkpoint::read(&p).unwrap();
+    assert!(!plain.sections().iter().any(|(n, _)| n == GENERATOR_AVERAGE));
+}

@@ -9,7 +9,8 @@
 //!                          data's normalisation, classes, skeleton and fps, and the
 //!                          name and length of each section that follows
 //! sections                 burnpack records of the four networks, then the five
-//!                          optimizer states (the ACTOR baseline: its VAE, then its
+//!                          optimizer states, then G's moving average if the run
+//!                          kept one (the ACTOR baseline: its VAE, then its
 //!                          optimizer state)
 //! checksum                 32-byte BLAKE3 of everything above
 //! ```
@@ -46,6 +47,9 @@ pub const FORMAT_VERSION: u32 = 1;
 pub const NETWORKS: [&str; 4] = ["generator", "classifier", "discriminator", "critic"];
 /// The ACTOR baseline's one network section (its optimizer's is `optim.actor`).
 pub const ACTOR: &str = "actor";
+/// The section of the generator's moving average over stage 2 (`generator_ema`), which
+/// a sampler reads in place of `generator` where a checkpoint has it.
+pub const GENERATOR_AVERAGE: &str = "generator.average";
 
 /// Name and byte length of one section.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -126,7 +130,7 @@ pub fn write_checkpoint(
 
 /// Model and training keys added after format version 1 first shipped, with the value
 /// that means what their absence meant, so that older checkpoints still load.
-fn later_keys() -> [(&'static str, &'static str, serde_json::Value); 21] {
+fn later_keys() -> [(&'static str, &'static str, serde_json::Value); 22] {
     [
         ("model", "pose_space", false.into()),
         ("train", "latent_box_weight", 0.0.into()),
@@ -149,6 +153,7 @@ fn later_keys() -> [(&'static str, &'static str, serde_json::Value); 21] {
         ("train", "rotation_norm_weight", 0.0.into()),
         ("model", "latent_smoothing", 0.0.into()),
         ("train", "decoder_gain_weight", 0.0.into()),
+        ("train", "generator_ema", 0.0.into()),
     ]
 }
 
@@ -300,12 +305,27 @@ impl Checkpoint {
         (optim.from_bytes(bytes)).map_err(|e| error(&self.path, format!("loading `{name}`: {e}")))
     }
 
-    /// The generator on `device` (what a sampler needs).
+    /// The generator on `device` (what a sampler needs): its moving average where the
+    /// checkpoint has one, the trained weights otherwise.
     pub fn generator(&self, device: &Device) -> Result<Generator, ModelError> {
+        match self.generator_average(device)? {
+            Some(average) => Ok(average),
+            None => self.load_generator(NETWORKS[0], device),
+        }
+    }
+
+    /// The generator's moving average on `device`, if the run kept one.
+    pub fn generator_average(&self, device: &Device) -> Result<Option<Generator>, ModelError> {
+        self.expect_gan()?;
+        let kept = self.sections.iter().any(|(n, _)| n == GENERATOR_AVERAGE);
+        (kept.then(|| self.load_generator(GENERATOR_AVERAGE, device))).transpose()
+    }
+
+    fn load_generator(&self, section: &str, device: &Device) -> Result<Generator, ModelError> {
         self.expect_gan()?;
         // Initialisers draw from burn's RNG: under its lock (see `rng::with_burn_rng`).
         let fresh = crate::rng::with_burn_rng(|| self.header.model.init_generator(device));
-        let generator = self.load("generator", fresh)?;
+        let generator = self.load(section, fresh)?;
         Ok(generator.with_fk(self.pose_fk()?))
     }
 

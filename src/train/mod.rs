@@ -8,6 +8,7 @@
 
 pub mod actor;
 pub mod data;
+pub mod ema;
 mod parallel;
 pub mod run_config;
 pub mod save;
@@ -20,7 +21,7 @@ use burn::optim::{AdamConfig, ModuleOptimizer};
 use burn::prelude::*;
 
 use crate::checkpoint::DataInfo;
-use crate::model::{DIVERGED, ModelConfig, ModelError, Networks, TrainConfig};
+use crate::model::{DIVERGED, Generator, ModelConfig, ModelError, Networks, TrainConfig};
 use crate::rng::{SeededRng, seeded_rng};
 pub use actor::ActorTrainer;
 pub use data::{Batch, FrameBatch, TrainClip, TrainingSet};
@@ -87,6 +88,9 @@ pub struct Trainer {
     classifier_optim: ModuleOptimizer,
     discriminator_optim: ModuleOptimizer,
     decoder_frozen: bool,
+    /// With `generator_ema` > 0, the moving average of G's weights over stage 2 (from
+    /// its first iteration): what the checkpoint's sampler reads.
+    pub generator_average: Option<Generator>,
 }
 
 impl Trainer {
@@ -98,6 +102,7 @@ impl Trainer {
         device: &Device,
     ) -> Result<Self, ModelError> {
         model.validate().map_err(ModelError::Config)?;
+        check_schedule(&config)?;
         if !device.is_autodiff() {
             return Err(ModelError::Config(
                 "training needs an autodiff device".into(),
@@ -140,6 +145,7 @@ impl Trainer {
             classifier_optim: adam.init(),
             discriminator_optim: adam.init(),
             decoder_frozen: false,
+            generator_average: None,
         }
     }
 
@@ -275,6 +281,17 @@ pub struct StepReport {
 /// "no gradient" into the shared state, so the original would come up without
 /// gradients and never train. The training steps use such gradient-free copies (of D
 /// for the G step, of G and C for the D step), so every parameter is initialised first.
+/// The training settings no step can run with, as one line naming the key.
+fn check_schedule(config: &TrainConfig) -> Result<(), ModelError> {
+    let decay = config.generator_ema;
+    if !(0.0..1.0).contains(&decay) {
+        return Err(ModelError::Config(format!(
+            "generator_ema must be at least 0 (off) and below 1, got {decay}"
+        )));
+    }
+    Ok(())
+}
+
 fn initialise_params<M: Module>(module: &M) {
     struct Touch;
     impl ModuleVisitor for Touch {

@@ -1,5 +1,5 @@
 //! The trainer's state in and out of a checkpoint: the four networks, the five
-//! optimizer states, the step and the stage. The file format itself is
+//! optimizer states, the step and the stage, and G's moving average where it has one. The file format itself is
 //! [`crate::checkpoint`]'s.
 
 use std::path::Path;
@@ -9,9 +9,10 @@ use burn::optim::ModuleOptimizer;
 use burn::prelude::*;
 use burn::store::ModuleRecord;
 
-use super::Trainer;
+use super::{Trainer, check_schedule};
 use crate::checkpoint::{
-    Checkpoint, CheckpointHeader, DataInfo, FORMAT_VERSION, NETWORKS, error, write_checkpoint,
+    Checkpoint, CheckpointHeader, DataInfo, FORMAT_VERSION, GENERATOR_AVERAGE, NETWORKS, error,
+    write_checkpoint,
 };
 use crate::model::{ModelError, Networks};
 
@@ -44,8 +45,10 @@ impl Trainer {
             ("optim.classifier", optim(&self.classifier_optim)),
             ("optim.discriminator", optim(&self.discriminator_optim)),
         ];
-        let mut sections = Vec::with_capacity(parts.len());
-        for (name, bytes) in parts {
+        let average = (self.generator_average.as_ref())
+            .map(|g| (GENERATOR_AVERAGE, record(g.clone().into_record())));
+        let mut sections = Vec::with_capacity(parts.len() + 1);
+        for (name, bytes) in parts.into_iter().chain(average) {
             let bytes = bytes.map_err(|e| error(path, format!("encoding {name}: {e}")))?;
             sections.push((name.to_string(), bytes));
         }
@@ -78,6 +81,8 @@ impl Trainer {
         trainer.generator_optim = optim("optim.generator", trainer.generator_optim)?;
         trainer.classifier_optim = optim("optim.classifier", trainer.classifier_optim)?;
         trainer.discriminator_optim = optim("optim.discriminator", trainer.discriminator_optim)?;
+        trainer.generator_average = checkpoint.generator_average(device)?;
+        check_schedule(&trainer.config)?;
         if checkpoint.header.decoder_frozen {
             trainer.nets.generator.decoder = trainer.nets.generator.decoder.freeze();
             trainer.decoder_frozen = true;

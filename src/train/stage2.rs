@@ -453,6 +453,14 @@ impl Trainer {
         } else {
             self.stage2_one_device(real, &draw)
         };
+        let decay = self.config.generator_ema;
+        if decay > 0.0 {
+            let online = &self.nets.generator;
+            self.generator_average = Some(match self.generator_average.take() {
+                Some(average) => super::ema::moved_towards(average, online, decay),
+                None => online.clone(),
+            });
+        }
         self.step += 1;
         losses.check("stage2", self.step)
     }
