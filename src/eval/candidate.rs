@@ -72,7 +72,9 @@ pub(super) fn load(paths: &[PathBuf]) -> Result<(Vec<Candidate>, DataInfo, usize
             (Sampler::from_actor(actor, model, info), None)
         } else {
             let nets = ckpt.networks(&device).map_err(|e| e.to_string())?;
-            let sampler = Sampler::from_generator(nets.generator, model, info);
+            // What a user samples: the generator's average where the run kept one.
+            let generator = ckpt.generator(&device).map_err(|e| e.to_string())?;
+            let sampler = Sampler::from_generator(generator, model, info);
             (sampler, Some(nets.classifier))
         };
         out.push(Candidate {
