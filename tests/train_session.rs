@@ -398,9 +398,11 @@ fn the_generator_average_is_what_samples_and_resumes_exactly() {
         "a resumed run ends where an unbroken one does"
     );
 
-    // Without the key, no average is kept.
+    // Without the key, no average is kept, and the weights trained are the same: the
+    // average only watches.
     let plain = tempfile::tempdir().unwrap();
     let p = session::run(&request(plain.path()), &Control::default(), &mut |_| {}).unwrap();
+    assert_eq!(sample_of(&p), trained, "the average leaves training alone");
     let plain = Checkpoint::read(&p).unwrap();
     assert!(!plain.sections().iter().any(|(n, _)| n == GENERATOR_AVERAGE));
 }

@@ -10,11 +10,26 @@
 use burn::module::{Module, ModuleMapper, ModuleVisitor, Param};
 use burn::prelude::*;
 
-/// `average` moved towards `online`: each float parameter becomes
+use crate::model::{Generator, ModelConfig};
+use crate::rng::with_burn_rng;
+
+/// A copy of `generator` that shares nothing with it, to start an average from: a
+/// fresh generator given its weights and buffers. A clone would share BatchNorm's
+/// running statistics (burn keeps them behind an `Arc`), and moving the average would
+/// then write into the trained generator's, changing the run it watches.
+pub fn detached_copy(generator: &Generator, model: &ModelConfig, device: &Device) -> Generator {
+    let fresh = with_burn_rng(|| model.init_generator(device));
+    let record = generator.clone().into_record();
+    (fresh.try_load_record(record))
+        .expect("a generator's record fits a generator of its sizes")
+        .with_fk(generator.decoder.fk.clone())
+}
+
+/// `average` moved towards `online`: each float parameter and buffer (burn's mappers
+/// see BatchNorm's running statistics as parameters too) becomes
 /// `decay * average + (1 - decay) * online`, out of the autodiff graph. The two
-/// modules must have the same structure (the average starts as a copy of the
-/// online one); buffers that are not parameters (BatchNorm's running statistics)
-/// keep the average's values.
+/// modules must have the same structure and share no buffers
+/// ([`detached_copy`]).
 pub fn moved_towards<M: Module>(average: M, online: &M, decay: f64) -> M {
     struct Collect(Vec<Tensor<1>>);
     impl ModuleVisitor for Collect {

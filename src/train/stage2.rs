@@ -458,7 +458,7 @@ impl Trainer {
             let online = &self.nets.generator;
             self.generator_average = Some(match self.generator_average.take() {
                 Some(average) => super::ema::moved_towards(average, online, decay),
-                None => online.clone(),
+                None => super::ema::detached_copy(online, &self.model, &self.device),
             });
         }
         self.step += 1;
