@@ -343,7 +343,9 @@ pub struct TrainConfig {
     /// Decay of the moving average of G's weights over stage 2 (`train::ema`), per
     /// iteration: 0.995 averages over about the last 200. Not in the paper (0 keeps
     /// none): a checkpoint's sampler reads the average where there is one, which
-    /// smooths out the swings of one run between checkpoints.
+    /// smooths out the swings of one run between checkpoints. At 0.995 the averaged
+    /// clips moved slower than the trained weights' on both validation splits, FID no
+    /// better (README, "The model"), so the shipped configs leave it off.
     #[config(default = 0.0)]
     pub generator_ema: f64,
     /// Generator steps per discriminator step in stage 2 (same noise).
