@@ -406,3 +406,26 @@ fn the_generator_average_is_what_samples_and_resumes_exactly() {
     let plain = Checkpoint::read(&p).unwrap();
     assert!(!plain.sections().iter().any(|(n, _)| n == GENERATOR_AVERAGE));
 }
+
+#[test]
+fn an_average_that_never_moves_is_a_one_line_error_before_training() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("ema.toml");
+    let tiny = std::fs::read_to_string(common::fixture("tiny_ema.toml")).unwrap();
+    std::fs::write(
+        &config,
+        tiny.replace("generator_ema = 0.9", "generator_ema = 1.0"),
+    )
+    .unwrap();
+    let out = dir.path().join("run");
+    let request = TrainRequest {
+        config: Some(config),
+        ..request(&out)
+    };
+    let err = session::run(&request, &Control::default(), &mut |_| {}).unwrap_err();
+    assert!(
+        err.contains("ema.toml") && err.contains("generator_ema must be"),
+        "{err}"
+    );
+    assert!(!out.join("checkpoint.ckpt").exists(), "nothing trained");
+}

@@ -102,7 +102,7 @@ impl Trainer {
         device: &Device,
     ) -> Result<Self, ModelError> {
         model.validate().map_err(ModelError::Config)?;
-        check_schedule(&config)?;
+        check_schedule(&config).map_err(ModelError::Config)?;
         if !device.is_autodiff() {
             return Err(ModelError::Config(
                 "training needs an autodiff device".into(),
@@ -274,6 +274,18 @@ pub struct StepReport {
     pub losses: Losses,
 }
 
+/// The training settings no step can run with, as one line naming the key (a config
+/// file's reader checks them too, to name the file).
+pub(crate) fn check_schedule(config: &TrainConfig) -> Result<(), String> {
+    let decay = config.generator_ema;
+    if !(0.0..1.0).contains(&decay) {
+        return Err(format!(
+            "[train] generator_ema must be at least 0 (off) and below 1, got {decay}"
+        ));
+    }
+    Ok(())
+}
+
 /// Forces burn's lazy parameter initialisation now.
 ///
 /// burn 0.22 initialises a parameter on first use, and clones share the pending
@@ -281,17 +293,6 @@ pub struct StepReport {
 /// "no gradient" into the shared state, so the original would come up without
 /// gradients and never train. The training steps use such gradient-free copies (of D
 /// for the G step, of G and C for the D step), so every parameter is initialised first.
-/// The training settings no step can run with, as one line naming the key.
-fn check_schedule(config: &TrainConfig) -> Result<(), ModelError> {
-    let decay = config.generator_ema;
-    if !(0.0..1.0).contains(&decay) {
-        return Err(ModelError::Config(format!(
-            "generator_ema must be at least 0 (off) and below 1, got {decay}"
-        )));
-    }
-    Ok(())
-}
-
 fn initialise_params<M: Module>(module: &M) {
     struct Touch;
     impl ModuleVisitor for Touch {

@@ -104,10 +104,12 @@ impl RunConfig {
         model_table.remove("classes");
         model_table.remove("pose_dim");
         model_table.remove("rotation_dim");
+        let train = overlay(&TrainConfig::new(), doc.get("train"), "train")?;
+        super::check_schedule(&train)?;
         Ok(Self {
             device,
             model: model_table,
-            train: overlay(&TrainConfig::new(), doc.get("train"), "train")?,
+            train,
             data: overlay(&DataConfig::default(), doc.get("data"), "data")?,
         })
     }

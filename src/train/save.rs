@@ -1,6 +1,6 @@
 //! The trainer's state in and out of a checkpoint: the four networks, the five
-//! optimizer states, the step and the stage, and G's moving average where it has one. The file format itself is
-//! [`crate::checkpoint`]'s.
+//! optimizer states, the step and the stage, and G's moving average where it keeps
+//! one. The file format itself is [`crate::checkpoint`]'s.
 
 use std::path::Path;
 
@@ -82,7 +82,7 @@ impl Trainer {
         trainer.classifier_optim = optim("optim.classifier", trainer.classifier_optim)?;
         trainer.discriminator_optim = optim("optim.discriminator", trainer.discriminator_optim)?;
         trainer.generator_average = checkpoint.generator_average(device)?;
-        check_schedule(&trainer.config)?;
+        check_schedule(&trainer.config).map_err(|e| error(&checkpoint.path, e))?;
         if checkpoint.header.decoder_frozen {
             trainer.nets.generator.decoder = trainer.nets.generator.decoder.freeze();
             trainer.decoder_frozen = true;
