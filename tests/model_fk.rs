@@ -9,8 +9,9 @@ mod common;
 use burn::prelude::*;
 use motion_studio::dataset::{DataConfig, Dataset};
 use motion_studio::device::{inference_device, training_device};
-use motion_studio::model::{ModelConfig, PoseFk};
-use motion_studio::train::TrainingSet;
+use motion_studio::model::{ModelConfig, PoseFk, TrainConfig};
+use motion_studio::rng::seeded_rng;
+use motion_studio::train::{Losses, Trainer, TrainingSet};
 
 /// HDM05's train set and a rotation model of its size (untrained sizes left default).
 fn hdm05() -> (TrainingSet, ModelConfig) {
@@ -118,33 +119,39 @@ fn the_orthonormality_term_is_zero_on_real_rotations_and_grows_off_them() {
     assert!(shrunk > 0.01, "a shrunk column scores {shrunk}");
 }
 
-#[test]
-fn stage_one_with_the_orthonormality_term_learns_nearer_orthonormal_rotations() {
-    use motion_studio::model::TrainConfig;
-    use motion_studio::rng::seeded_rng;
-    use motion_studio::train::Trainer;
-    let (set, model) = hdm05();
-    let model = (model.with_latent(4))
+/// `model` made small and trained `steps` stage-1 steps on `set` from seed 7, with
+/// `terms` (the stage-1 terms under test) set on a small batch: the trainer and its
+/// last step's losses.
+fn stage_one(
+    set: &TrainingSet,
+    model: &ModelConfig,
+    terms: impl FnOnce(TrainConfig) -> TrainConfig,
+    steps: usize,
+) -> (Trainer, Losses) {
+    let model = (model.clone().with_latent(4))
         .with_noise(8)
         .with_decoder_hidden(32)
         .with_critic_hidden(32);
-    let device = training_device();
+    let config = (TrainConfig::new().with_seed(7))
+        .with_stage1_batch(32)
+        .with_critic_steps(1)
+        .with_stage1_lr(1e-3);
+    let trainer = Trainer::new(model, terms(config), &training_device()).unwrap();
+    let mut trainer = trainer.on_data(&set.info).unwrap();
+    let mut rng = seeded_rng(3);
+    let mut last = Losses::default();
+    for _ in 0..steps {
+        last = trainer.stage1_iteration(set, &mut rng).unwrap();
+    }
+    (trainer, last)
+}
+
+#[test]
+fn stage_one_with_the_orthonormality_term_learns_nearer_orthonormal_rotations() {
+    let (set, model) = hdm05();
     let final_norm = |weight: f64| {
-        let config = (TrainConfig::new().with_seed(7))
-            .with_stage1_batch(32)
-            .with_critic_steps(1)
-            .with_stage1_lr(1e-3)
-            .with_rotation_norm_weight(weight);
-        let trainer = Trainer::new(model.clone(), config, &device).unwrap();
-        let mut trainer = trainer.on_data(&set.info).unwrap();
-        let mut rng = seeded_rng(3);
-        let mut last = None;
-        for _ in 0..40 {
-            last = Some(trainer.stage1_iteration(&set, &mut rng).unwrap());
-        }
-        last.unwrap()
-            .get("rotation_norm")
-            .expect("rotation_norm is logged")
+        let (_, last) = stage_one(&set, &model, |c| c.with_rotation_norm_weight(weight), 40);
+        last.get("rotation_norm").expect("rotation_norm is logged")
     };
     let (off, on) = (final_norm(0.0), final_norm(10.0));
     assert!(off.is_finite() && off > 0.0, "{off}");
@@ -154,15 +161,10 @@ fn stage_one_with_the_orthonormality_term_learns_nearer_orthonormal_rotations() 
 
 #[test]
 fn stage_one_with_the_gain_term_learns_a_more_even_decoder() {
-    use motion_studio::model::{TrainConfig, one_hot};
-    use motion_studio::rng::{seeded_rng, uniform};
-    use motion_studio::train::Trainer;
+    use motion_studio::model::one_hot;
+    use motion_studio::rng::uniform;
     use motion_studio::train::stage1::{gain_excess, gain_steps};
     let (set, model) = hdm05();
-    let model = (model.with_latent(4))
-        .with_noise(8)
-        .with_decoder_hidden(32)
-        .with_critic_hidden(32);
     let device = training_device();
     // The same 256 latents and steps for both decoders, decoded as one batch as the
     // term decodes them.
@@ -172,21 +174,8 @@ fn stage_one_with_the_gain_term_learns_a_more_even_decoder() {
     let steps = gain_steps(&mut draw, n, 4);
     let labels: Vec<usize> = (0..n).map(|i| i % set.classes()).collect();
     let excess_after = |weight: f64| {
-        let config = (TrainConfig::new().with_seed(7))
-            .with_stage1_batch(32)
-            .with_critic_steps(1)
-            .with_stage1_lr(1e-3)
-            .with_decoder_gain_weight(weight);
-        let trainer = Trainer::new(model.clone(), config, &device).unwrap();
-        let mut trainer = trainer.on_data(&set.info).unwrap();
-        let mut rng = seeded_rng(3);
-        let mut logged = None;
-        for _ in 0..60 {
-            logged = trainer
-                .stage1_iteration(&set, &mut rng)
-                .unwrap()
-                .get("decoder_gain");
-        }
+        let (trainer, last) = stage_one(&set, &model, |c| c.with_decoder_gain_weight(weight), 60);
+        let logged = last.get("decoder_gain");
         let tensor =
             |v: &[f32]| Tensor::<2>::from_data(TensorData::new(v.to_vec(), [n, 4]), &device);
         let stepped: Vec<f32> = h.iter().zip(&steps).map(|(a, b)| a + b).collect();

@@ -27,6 +27,25 @@ fn sample_of(checkpoint: &std::path::Path) -> Vec<f32> {
     s.sample(&mix, 40, 11).unwrap().features
 }
 
+/// Runs `request`, cancelled once it reports step `cancel_at`, then resumes it to the
+/// end: the step its checkpoint stopped at, and the final checkpoint.
+fn stopped_and_resumed(mut request: TrainRequest, cancel_at: usize) -> (u64, std::path::PathBuf) {
+    let control = Control::default();
+    let _ = session::run(&request, &control, &mut |e| {
+        if let TrainEvent::Progress { step, .. } = e
+            && step >= cancel_at
+        {
+            control.cancel();
+        }
+    })
+    .unwrap();
+    let checkpoint = request.out.join("checkpoint.ckpt");
+    let stopped = motion_studio::checkpoint::Checkpoint::read(&checkpoint).unwrap();
+    request.resume = true;
+    let last = session::run(&request, &Control::default(), &mut |_| {}).unwrap();
+    (stopped.header.step, last)
+}
+
 #[test]
 fn a_run_logs_every_step_and_writes_a_checkpoint_that_generates() {
     let dir = tempfile::tempdir().unwrap();
@@ -92,19 +111,7 @@ fn resuming_continues_exactly_and_the_same_seed_repeats_the_run() {
 
     // Stop after 5 of 12 steps (inside stage 1), then resume to the end.
     let split = tempfile::tempdir().unwrap();
-    let control = Control::default();
-    let mut first = request(split.path());
-    let stop_after = 5;
-    let _ = session::run(&first, &control, &mut |e| {
-        if let TrainEvent::Progress { step, .. } = e
-            && step >= stop_after - 1
-        {
-            control.cancel();
-        }
-    })
-    .unwrap();
-    first.resume = true;
-    let c = session::run(&first, &Control::default(), &mut |_| {}).unwrap();
+    let (_, c) = stopped_and_resumed(request(split.path()), 4);
     assert_eq!(
         sample_of(&a),
         sample_of(&c),
@@ -374,24 +381,11 @@ fn the_generator_average_is_what_samples_and_resumes_exactly() {
 
     // Stopped inside stage 2 and resumed, the average ends where an unbroken run's does.
     let split = tempfile::tempdir().unwrap();
-    let control = Control::default();
-    let mut first = with_average(split.path());
-    let _ = session::run(&first, &control, &mut |e| {
-        if let TrainEvent::Progress { step, .. } = e
-            && step >= 8
-        {
-            control.cancel();
-        }
-    })
-    .unwrap();
-    let stopped = Checkpoint::read(&split.path().join("checkpoint.ckpt")).unwrap();
+    let (stopped, c) = stopped_and_resumed(with_average(split.path()), 8);
     assert!(
-        (7..12).contains(&stopped.header.step),
-        "stopped in stage 2, at {}",
-        stopped.header.step
+        (7..12).contains(&stopped),
+        "stopped in stage 2, at {stopped}"
     );
-    first.resume = true;
-    let c = session::run(&first, &Control::default(), &mut |_| {}).unwrap();
     assert_eq!(
         sample_of(&a),
         sample_of(&c),
