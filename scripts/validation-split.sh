@@ -8,7 +8,7 @@
 #   scripts/validation-split.sh ../shared/data/bandai2 runs/bandai2-validation
 #
 # Then train and `eval --data` on the output as on any data set folder. Used to choose
-# the shipped model's stage-2 length (README, "The model").
+# the shipped model's stage-2 length (assets/README.md) and most of the settings in docs/EXPERIMENTS.md.
 set -euo pipefail
 export LC_ALL=C # name order by bytes, whatever the locale
 SRC="$(cd "$1" && pwd)"

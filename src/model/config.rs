@@ -85,7 +85,7 @@ pub struct ModelConfig {
     /// decoding it: two passes of s_t = a s_{t-1} + (1 - a) h_t, from s_1 = h_1 (0, the
     /// default, is none). Not in the paper, and not in training: a sampling setting
     /// kept with the model because it was chosen for it, on its validation split
-    /// (README, "The model"). The decoded clip shakes at the model's frame rate,
+    /// (docs/EXPERIMENTS.md). The decoded clip shakes at the model's frame rate,
     /// the LSTM's own motion (scaling its noise down made it shake more): the shipped
     /// models' 10-second clips without the filter reach 1.4-1.7x and 2.9-3.9x real
     /// clips' acceleration, with it 0.9-1.2x and 1.0-1.5x, at some speed's cost. The
@@ -324,7 +324,7 @@ pub struct TrainConfig {
     /// makes of the 6-D output, so nothing else keeps the decoder away from outputs
     /// where those directions turn fast, and limbs flipped between frames. At 1 it
     /// thinned the flips on both validation splits but moved joint speed out of
-    /// 0.8-1.2x real (README, "The model"), so the shipped configs leave it off.
+    /// 0.8-1.2x real (docs/EXPERIMENTS.md), so the shipped configs leave it off.
     #[config(default = 0.0)]
     pub rotation_norm_weight: f64,
     /// Weight in stage 1 of the decoder's gain excess (logged as `decoder_gain`): for
@@ -337,7 +337,7 @@ pub struct TrainConfig {
     /// shrinking the decoder's range. At 1 (with `rotation_norm_weight` 1e-4, which
     /// keeps the raw 6-D output bounded under it) it removed those jerks on both
     /// validation splits and on HDM05's full data, but the full-data model's short
-    /// windows scored worse (README, "The model"), so the shipped configs leave it off.
+    /// windows scored worse (docs/EXPERIMENTS.md), so the shipped configs leave it off.
     #[config(default = 0.0)]
     pub decoder_gain_weight: f64,
     /// Decay of the moving average of G's weights over stage 2 (`train::ema`), per
@@ -345,7 +345,7 @@ pub struct TrainConfig {
     /// none): a checkpoint's sampler reads the average where there is one, which
     /// smooths out the swings of one run between checkpoints. At 0.995 the averaged
     /// clips moved slower than the trained weights' on both validation splits, FID no
-    /// better (README, "The model"), so the shipped configs leave it off.
+    /// better (docs/EXPERIMENTS.md), so the shipped configs leave it off.
     #[config(default = 0.0)]
     pub generator_ema: f64,
     /// Generator steps per discriminator step in stage 2 (same noise).

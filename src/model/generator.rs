@@ -90,7 +90,7 @@ impl FrameDecoder {
 /// of every jump in the path's velocity through at once: its gain falls as 1 / f, and
 /// acceleration, which weighs a frequency by f^2, hardly falls. Two passes fall as
 /// 1 / f^2; three or four at the same lag traded acceleration for speed no better on
-/// the validation splits (README, "The model").
+/// the validation splits (docs/EXPERIMENTS.md).
 pub const SMOOTHING_PASSES: usize = 2;
 
 /// The generator. Stage 1 trains only `decoder`; stage 2 trains `lstm` and `head` with

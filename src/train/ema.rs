@@ -1,7 +1,7 @@
 //! The generator's exponential moving average over stage 2 (`generator_ema`).
 //!
 //! GAN training does not settle: one run's clips move, freeze and shake by turns
-//! between checkpoints a few hundred iterations apart (README, "The model"). An
+//! between checkpoints a few hundred iterations apart (docs/EXPERIMENTS.md). An
 //! average of the generator's weights over the last iterations, kept beside the
 //! weights being trained, is the field's remedy (Yazici et al., ICLR 2019; ProGAN and
 //! StyleGAN sample from one). The average is what a checkpoint's sampler reads; the
