@@ -17,8 +17,10 @@ use crate::dataset::{Normalisation, features};
 use crate::sample::{Key, Sampler, Timeline};
 use crate::train::{TrainClip, TrainingSet};
 
-/// Generated clips per ordered pair of classes (and per class for the pure ones).
-const CLIPS: usize = 4;
+/// Generated clips per ordered pair of classes. The pure clips each pair's figure is
+/// divided by are [`PURE_CLIPS`] a class: with 4 a class, a class's pure accuracy
+/// moved in quarters, and the mean of the pairs' ratios with it.
+const CLIPS: usize = 8;
 
 /// Where a part recogniser reads its joints from.
 #[derive(Debug, Clone, PartialEq)]
@@ -252,7 +254,7 @@ pub(super) fn score(
     let mut pure = vec![Vec::with_capacity(classes); readers.len()];
     for c in 0..classes {
         let mut clips = Vec::new();
-        for i in 0..CLIPS {
+        for i in 0..PURE_CLIPS {
             let out = sampler.sample_at(&one_hot(c), frames, fps, seed_of(c, c, i));
             clips.extend(normalised(out.map_err(|e| e.to_string())?.features));
         }
@@ -301,6 +303,7 @@ pub(super) fn score(
     };
     Ok(Some(CompositionScores {
         clips_per_pair: CLIPS,
+        pure_clips_per_class: PURE_CLIPS,
         legs: part(0),
         arms: part(1),
         arms_attached: part(2),

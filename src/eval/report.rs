@@ -154,6 +154,8 @@ pub struct TimelineScores {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CompositionScores {
     pub clips_per_pair: usize,
+    /// Pure generated clips of each class, which each pair's ratio is taken against.
+    pub pure_clips_per_class: usize,
     /// The legs recogniser, reading A.
     pub legs: PartScores,
     /// The arms recogniser (arm joints relative to the root, as every feature is),
@@ -455,7 +457,8 @@ impl Report {
              of A carries the shoulders counts), and relative to the chest they hang from, \
              turned to the way the hips face (the arms' own motion). Beside them, the same recognisers on pure generated \
              clips of the class and on the soft 50/50 mix of A and B. Ratio: composed over \
-             pure, mean over pairs.\n"
+             pure, mean over pairs ({} clips a pair, {} pure clips a class).\n",
+            rows[0].1.clips_per_pair, rows[0].1.pure_clips_per_class,
         );
         let _ = writeln!(
             s,
