@@ -284,21 +284,25 @@ fn compose_frame<'a>(
     }
 }
 
-/// The turn about the vertical (Y) that faces the way `r` faces: where it sends the
-/// local Z axis, over the ground (the X axis where Z points straight up or down).
+/// The turn about the vertical (Y) that faces the way `r` faces, over the ground: the
+/// way its Z axis points and the way its X axis (the line from hip to hip) turned a
+/// quarter points, summed, so each counts as much as it lies level. Z alone would do
+/// for a body upright, but where it nears the vertical (a body lying on its back,
+/// bent double) its bearing over the ground is noise: in HDM05's generated
+/// lieDownFloor clips it swung through 150 degrees while the hips' line held within
+/// 10, and arms re-headed by it spun. X alone fails the same way for a body lying on
+/// its side.
 fn heading(r: Mat3) -> Quat {
     let (z, x) = (r * Vec3::Z, r * Vec3::X);
-    let yaw = if z.x.hypot(z.z) > 1e-3 {
-        z.x.atan2(z.z)
-    } else {
-        (-x.z).atan2(x.x)
-    };
-    Quat::from_rotation_y(yaw)
+    // X turned a quarter about Y points where Z does when the body is upright.
+    let (ahead_x, ahead_z) = (z.x - x.z, z.z + x.x);
+    Quat::from_rotation_y(ahead_x.atan2(ahead_z))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f32::consts::FRAC_PI_2;
 
     #[test]
     fn the_columns_of_the_joints_read_are_the_root_values_and_their_blocks_merged() {
@@ -315,16 +319,37 @@ mod tests {
     fn the_heading_is_the_turn_about_the_vertical_alone() {
         for yaw in [-2.5f32, -0.3, 0.0, 1.0, 3.0] {
             let turn = Quat::from_rotation_y(yaw);
-            // A pelvis tipped forward and rolled still faces the same way.
-            let tipped = turn * Quat::from_rotation_x(0.6) * Quat::from_rotation_z(-0.4);
-            for r in [turn, tipped] {
+            // A pelvis tipped forward, or rolled, still faces the same way.
+            let tipped = turn * Quat::from_rotation_x(0.6);
+            let rolled = turn * Quat::from_rotation_z(-0.4);
+            for r in [turn, tipped, rolled] {
                 let h = heading(Mat3::from_quat(r));
                 assert!(h.angle_between(turn) < 1e-4, "yaw {yaw}: {h:?}");
             }
+            // Both at once, near enough.
+            let both = turn * Quat::from_rotation_x(0.6) * Quat::from_rotation_z(-0.4);
+            assert!(heading(Mat3::from_quat(both)).angle_between(turn) < 0.15);
         }
-        // Z straight up: the X axis tells the heading.
-        let up = Quat::from_rotation_y(0.7) * Quat::from_rotation_x(-std::f32::consts::FRAC_PI_2);
-        let h = heading(Mat3::from_quat(up));
-        assert!(h.angle_between(Quat::from_rotation_y(0.7)) < 1e-3, "{h:?}");
+    }
+
+    #[test]
+    fn a_body_lying_on_its_back_faces_the_way_its_hips_do() {
+        // Lying face up, Z a few degrees off the vertical, wobbling every way: the
+        // bearing of Z over the ground goes round the compass, the hips' line holds.
+        let lying = Quat::from_rotation_y(0.7) * Quat::from_rotation_x(-FRAC_PI_2);
+        for k in 0..12 {
+            let wobble_axis = Vec3::new((k as f32).cos(), 0.0, (k as f32).sin());
+            let r = Quat::from_axis_angle(wobble_axis, 0.1) * lying;
+            let h = heading(Mat3::from_quat(r));
+            assert!(
+                h.angle_between(Quat::from_rotation_y(0.7)) < 0.12,
+                "wobble {k}: {:?}",
+                h.to_axis_angle()
+            );
+        }
+        // Lying on the side (X vertical): Z tells.
+        let side = Quat::from_rotation_y(-1.2) * Quat::from_rotation_z(FRAC_PI_2);
+        let h = heading(Mat3::from_quat(side));
+        assert!(h.angle_between(Quat::from_rotation_y(-1.2)) < 1e-3, "{h:?}");
     }
 }
