@@ -169,6 +169,12 @@ fn eval_writes_report_json_md_and_plots_with_the_real_floor() {
         );
     }
     assert_eq!(a["long"], b["long"]);
+    // Joints bent further than real clips bend them: a share of the frames, and real
+    // test clips (other actors) seldom leave the train clips' range.
+    let outside = long["joint_angles_outside"].as_f64().unwrap();
+    assert!((0.0..=1.0).contains(&outside), "{outside}");
+    let real_outside = json["real_long"]["joint_angles_outside"].as_f64().unwrap();
+    assert!(real_outside < 0.05, "real test clips: {real_outside}");
 
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     for needle in [

@@ -143,6 +143,96 @@ pub fn bone_length_cv(positions: &[Vec3], parents: &[i32]) -> f64 {
     cvs.iter().sum::<f64>() / cvs.len().max(1) as f64
 }
 
+/// The joints a body bends at: a parent above and exactly one child below (an elbow, a
+/// knee, the neck), as (parent, joint, child).
+pub fn hinges(parents: &[i32]) -> Vec<(usize, usize, usize)> {
+    (0..parents.len())
+        .filter_map(|j| {
+            let p = usize::try_from(parents[j]).ok()?;
+            let mut children = (0..parents.len()).filter(|&c| parents[c] == j as i32);
+            let c = children.next()?;
+            children.next().is_none().then_some((p, j, c))
+        })
+        .collect()
+}
+
+/// The angle at a hinge between its two bones, in degrees (180 straight, 0 folded
+/// flat), of frame t.
+fn hinge_angle(
+    positions: &[Vec3],
+    joints: usize,
+    t: usize,
+    (p, j, c): (usize, usize, usize),
+) -> f32 {
+    let at = |k: usize| positions[t * joints + k];
+    (at(p) - at(j)).angle_between(at(c) - at(j)).to_degrees()
+}
+
+/// Quantiles of real clips' hinge angles that a generated clip's are held to.
+const ANGLE_QUANTILES: (f64, f64) = (0.001, 0.999);
+
+/// How far each hinge bends in real clips: its angle's 0.1st to 99.9th percentile.
+/// A generated frame outside that range bends a joint further than the data does
+/// (an elbow folded flat, a knee bent backwards), which the positions' statistics
+/// above average away.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AngleRange {
+    joints: usize,
+    hinges: Vec<(usize, usize, usize)>,
+    /// Per hinge: (lowest, highest) angle, degrees.
+    range: Vec<(f32, f32)>,
+}
+
+impl AngleRange {
+    /// The range over every frame of `clips` (positions, frames x joints each).
+    pub fn of_clips(clips: &[Vec<Vec3>], parents: &[i32]) -> Self {
+        let joints = parents.len();
+        let hinges = hinges(parents);
+        let range = hinges
+            .iter()
+            .map(|&h| {
+                let mut angles: Vec<f32> = clips
+                    .iter()
+                    .flat_map(|clip| {
+                        (0..clip.len() / joints).map(move |t| hinge_angle(clip, joints, t, h))
+                    })
+                    .collect();
+                angles.sort_by(f32::total_cmp);
+                let at = |q: f64| {
+                    let i =
+                        ((angles.len() as f64 * q) as usize).min(angles.len().saturating_sub(1));
+                    angles.get(i).copied().unwrap_or(0.0)
+                };
+                (at(ANGLE_QUANTILES.0), at(ANGLE_QUANTILES.1))
+            })
+            .collect();
+        AngleRange {
+            joints,
+            hinges,
+            range,
+        }
+    }
+
+    /// (hinge-frames outside the range, hinge-frames) of one clip.
+    pub fn outside(&self, positions: &[Vec3]) -> (usize, usize) {
+        let frames = positions.len() / self.joints.max(1);
+        let mut out = 0;
+        for (&h, &(low, high)) in self.hinges.iter().zip(&self.range) {
+            for t in 0..frames {
+                let a = hinge_angle(positions, self.joints, t, h);
+                out += usize::from(a < low || a > high);
+            }
+        }
+        (out, frames * self.hinges.len())
+    }
+}
+
+/// The share of hinge-frames outside `range` over several clips' (outside, total).
+fn share(counts: &[(usize, usize)]) -> f64 {
+    let (out, total) = counts.iter().fold((0, 0), |(o, n), &(a, b)| (o + a, n + b));
+    out as f64 / total.max(1) as f64
+}
+
 /// Windows of `window` frames (each `window * dim` values) starting every `stride`
 /// frames within frames `from..` of a clip of `frames * dim` values.
 pub fn windows_from(
@@ -172,6 +262,8 @@ pub(super) struct LongReference {
     per_class: Vec<Option<(f64, f64)>>,
     /// The 99th percentile of real test clips' per-frame acceleration.
     acceleration_p99: f64,
+    /// How far real train clips bend each hinge.
+    angles: AngleRange,
 }
 
 impl LongReference {
@@ -205,12 +297,22 @@ impl LongReference {
             .get((accelerations.len() as f64 * 0.99) as usize)
             .copied()
             .unwrap_or(0.0);
+        let train: Vec<Vec<Vec3>> = ds
+            .split(Split::Train)
+            .map(|s| ds.decode(&s.features))
+            .collect();
+        let angles = AngleRange::of_clips(&train, &ds.parents);
+        let test_angles: Vec<(usize, usize)> = ds
+            .split(Split::Test)
+            .map(|s| angles.outside(&ds.decode(&s.features)))
+            .collect();
         let reference = LongReference {
             joints,
             parents: ds.parents.clone(),
             fps,
             per_class,
             acceleration_p99,
+            angles,
         };
         // Real train clips, second by second where they last that long.
         let (mut speed, mut acc) = (Vec::new(), Vec::new());
@@ -240,6 +342,7 @@ impl LongReference {
             .collect();
         let real = RealLongScores {
             bone_length_cv: test_cv.iter().sum::<f64>() / test_cv.len().max(1) as f64,
+            joint_angles_outside: share(&test_angles),
             train_acceleration_ratio: acc,
             train_speed_ratio: speed,
             longest_clip_seconds: longest as f64 / fps as f64,
@@ -283,7 +386,7 @@ pub(super) fn score(
         vec![Vec::new(); LONG_SECONDS],
         vec![Vec::new(); LONG_SECONDS],
     );
-    let (mut cvs, mut late) = (Vec::new(), Vec::new());
+    let (mut cvs, mut late, mut angles) = (Vec::new(), Vec::new(), Vec::new());
     for c in 0..classes {
         let needed = counts[c].div_ceil(per_clip_windows.max(1));
         let n = clips.max(needed);
@@ -309,6 +412,7 @@ pub(super) fn score(
             let positions = features::decode(&out.features, reference.joints);
             add_motion(&positions, reference.joints, reference.fps, &mut v, &mut a);
             cvs.push(bone_length_cv(&positions, &reference.parents));
+            angles.push(reference.angles.outside(&positions));
         }
         if let Some((real_speed, real_acc)) = reference.per_class[c] {
             for (s, (vs, as_)) in v.means().into_iter().zip(a.means()).enumerate() {
@@ -333,6 +437,7 @@ pub(super) fn score(
         acceleration_ratio: acc.iter().map(|v| mean(v)).collect(),
         speed_ratio: speed.iter().map(|v| mean(v)).collect(),
         bone_length_cv: mean(&cvs),
+        joint_angles_outside: share(&angles),
         mmd_seq_late: mean(&late),
     })
 }
@@ -388,6 +493,28 @@ mod tests {
             .collect();
         let cv = bone_length_cv(&stretching, &[-1, 0]);
         assert!((cv - 0.05 / 1.05).abs() < 1e-3, "{cv}");
+    }
+
+    #[test]
+    fn a_joint_bent_further_than_the_real_clips_bend_it_is_counted() {
+        // root - hip - knee - ankle: the knee is a hinge, so is the hip.
+        let parents = [-1, 0, 1, 2];
+        assert_eq!(hinges(&parents), vec![(0, 1, 2), (1, 2, 3)]);
+        assert!(hinges(&[-1, 0, 0]).is_empty(), "a joint with two children");
+        // A leg whose knee bends between 90 and 180 degrees.
+        let leg = |knee: f32| {
+            let (s, c) = knee.to_radians().sin_cos();
+            vec![Vec3::Y * 2.0, Vec3::Y, Vec3::ZERO, Vec3::new(s, -c, 0.0)]
+        };
+        let real: Vec<Vec<Vec3>> = vec![(0..=90).flat_map(|k| leg(90.0 + k as f32)).collect()];
+        let range = AngleRange::of_clips(&real, &parents);
+        assert_eq!(range.outside(&real[0]).0, 0);
+        // Folded to 30 degrees in 2 of 4 frames: the knee is out there, the hip not.
+        let folded: Vec<Vec3> = [120.0, 30.0, 30.0, 150.0]
+            .into_iter()
+            .flat_map(leg)
+            .collect();
+        assert_eq!(range.outside(&folded), (2, 8));
     }
 
     #[test]

@@ -63,6 +63,9 @@ pub struct LongScores {
     pub speed_ratio: Vec<f64>,
     /// Bone-length coefficient of variation over frames, mean over bones and clips.
     pub bone_length_cv: f64,
+    /// The share of frames and hinge joints (elbows, knees, ...) bent outside the
+    /// range real train clips bend them (`eval::long::AngleRange`).
+    pub joint_angles_outside: f64,
     /// MMD_seq of training-length windows cut from seconds 5-10 against the real test
     /// windows of Table 1, mean over classes.
     pub mmd_seq_late: f64,
@@ -73,6 +76,8 @@ pub struct LongScores {
 pub struct RealLongScores {
     /// Bone-length CV of real test clips.
     pub bone_length_cv: f64,
+    /// Real test clips' share of hinge-frames outside the train clips' range.
+    pub joint_angles_outside: f64,
     /// Per second: real train clips that last that long, over real test clips (none
     /// where no train clip of any class lasts that long).
     pub train_acceleration_ratio: Vec<Option<f64>>,
@@ -356,16 +361,18 @@ impl Report {
              to it. Root-relative joint acceleration and speed of generated clips over real \
              test clips' of the class (1.00 is real), each second from the first to the \
              tenth; bone-length variation; MMD_seq of windows from seconds 5-10 (at the \
-             model's rate) against the real test windows (x the floor of Table 1). Real \
-             clips last {:.1} s at most.\n",
+             model's rate) against the real test windows (x the floor of Table 1); the \
+             share of frames and hinge joints (elbows, knees, the neck: a joint with one \
+             child) bent outside the 0.1st-99.9th percentile of real train clips' angle \
+             at that joint (the real row: test clips). Real clips last {:.1} s at most.\n",
             crate::sample::CLIP_FPS,
             real.longest_clip_seconds
         );
         let _ = writeln!(
             s,
-            "| | acceleration / real, per second | speed / real, per second | bone-length CV | late MMD_seq (x floor) |"
+            "| | acceleration / real, per second | speed / real, per second | bone-length CV | late MMD_seq (x floor) | joint angles outside real |"
         );
-        let _ = writeln!(s, "|---|---|---|---|---|");
+        let _ = writeln!(s, "|---|---|---|---|---|---|");
         let optional = |v: &[Option<f64>]| {
             v.iter()
                 .map(|x| x.map_or("-".to_string(), |x| format!("{x:.2}")))
@@ -374,21 +381,23 @@ impl Report {
         };
         let _ = writeln!(
             s,
-            "| real train clips | {} | {} | {:.2}% | |",
+            "| real train clips | {} | {} | {:.2}% | | {:.2}% |",
             optional(&real.train_acceleration_ratio),
             optional(&real.train_speed_ratio),
-            100.0 * real.bone_length_cv
+            100.0 * real.bone_length_cv,
+            100.0 * real.joint_angles_outside
         );
         for (name, m) in self.ordered() {
             let l = &m.long;
             let _ = writeln!(
                 s,
-                "| {name} | {} | {} | {:.2}% | {} ({:.2}) |",
+                "| {name} | {} | {} | {:.2}% | {} ({:.2}) | {:.2}% |",
                 seconds(&l.acceleration_ratio),
                 seconds(&l.speed_ratio),
                 100.0 * l.bone_length_cv,
                 f(l.mmd_seq_late),
-                l.mmd_seq_late / self.real_floor.mmd_seq
+                l.mmd_seq_late / self.real_floor.mmd_seq,
+                100.0 * l.joint_angles_outside
             );
         }
     }
