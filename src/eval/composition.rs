@@ -143,14 +143,6 @@ fn cut(
     out
 }
 
-/// The root's children on the left and on the right (the hips), by name.
-fn hips_of(names: &[String], parents: &[i32]) -> Option<(usize, usize)> {
-    use crate::skeleton::{Side, side_of};
-    let child =
-        |side: Side| (1..names.len()).find(|&j| parents[j] == 0 && side_of(&names[j]) == side);
-    Some((child(Side::Left)?, child(Side::Right)?))
-}
-
 /// The `columns` of every frame of `dim` values.
 fn select(frames: &[f32], dim: usize, columns: &[usize]) -> Vec<f32> {
     frames
@@ -206,7 +198,7 @@ impl PartRecognisers {
         let info = &set.info;
         let attached = Origin::Attachment {
             of: attachments_of(&info.joint_parents, &arms),
-            hips: hips_of(&info.joint_names, &info.joint_parents),
+            hips: crate::skeleton::hips(&info.joint_names, &info.joint_parents),
         };
         Some(PartRecognisers {
             legs: PartRecogniser::train(set, columns_of(&legs), Origin::Root, config)?,

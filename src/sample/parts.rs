@@ -141,6 +141,7 @@ impl Sampler {
         let dim = rig.dim();
         // Frames are put together and posed independently: a share of them a core.
         let position_dim = rig.position_dim();
+        let facing = Facing::of(rig);
         let mut features = vec![0.0; frames * position_dim];
         let share = frames.div_ceil(rayon::current_num_threads()).max(1);
         (rotations.par_chunks_mut(share * dim))
@@ -158,7 +159,7 @@ impl Sampler {
                         rig.world_rotations(&clip[f..f + dim], world, &needed);
                     }
                     let frame_of = |k: usize| &clips[k][f..f + dim];
-                    compose_frame(rig, ours, &source, &theirs, frame_of, &mut world);
+                    compose_frame(rig, &facing, ours, &source, &theirs, frame_of, &mut world);
                     // `world` is every joint's world rotation now: the pose's.
                     rig.positions(ours, &world, &mut pos);
                     rig.write_position_features(ours, &pos, positions);
@@ -247,11 +248,13 @@ fn rotations_of(clip: &SampleOutput) -> &[f32] {
 /// One frame of a part mix, in place over the body's rotation features `ours`: each
 /// joint whose `source` names a part clip takes that clip's local rotation (`frame_of`
 /// its features, `theirs` its joints' world rotations), except a part's first joint,
-/// which takes its clip's world rotation turned from that clip's heading to the body's.
-/// The root follows its own source like any joint, with its height and travel.
-/// `world` (one a rig joint) is scratch for the result's world rotations.
+/// which takes its clip's world rotation turned from that clip's heading to the body's
+/// (`facing`, the rig's). The root follows its own source like any joint, with its
+/// height and travel. `world` (one a rig joint) is scratch for the result's world
+/// rotations.
 fn compose_frame<'a>(
     rig: &Rig,
+    facing: &Facing,
     ours: &mut [f32],
     source: &[Option<usize>],
     theirs: &[Vec<Mat3>],
@@ -268,14 +271,14 @@ fn compose_frame<'a>(
         rotation::from_6d([s[0], s[1], s[2], s[3], s[4], s[5]])
     };
     world[0] = six(ours, 0);
-    let body_heading = heading(world[0]);
+    let body_heading = facing.heading(world[0]);
     for j in 1..rig.len() {
         let p = rig.parents[j] as usize;
         if let Some(k) = source[j] {
             if source[p] == Some(k) {
                 ours[block(j)].copy_from_slice(&frame_of(k)[block(j)]);
             } else {
-                let turn = Mat3::from_quat(body_heading * heading(theirs[k][0]).inverse());
+                let turn = Mat3::from_quat(body_heading * facing.heading(theirs[k][0]).inverse());
                 let local = world[p].transpose() * turn * theirs[k][j];
                 ours[block(j)].copy_from_slice(&rotation::matrix_to_6d(local));
             }
@@ -284,19 +287,54 @@ fn compose_frame<'a>(
     }
 }
 
-/// The turn about the vertical (Y) that faces the way `r` faces, over the ground: the
-/// way its Z axis points and the way its X axis (the line from hip to hip) turned a
-/// quarter points, summed, so each counts as much as it lies level. Z alone would do
-/// for a body upright, but where it nears the vertical (a body lying on its back,
-/// bent double) its bearing over the ground is noise: in HDM05's generated
-/// lieDownFloor clips it swung through 150 degrees while the hips' line held within
-/// 10, and arms re-headed by it spun. X alone fails the same way for a body lying on
-/// its side.
-fn heading(r: Mat3) -> Quat {
-    let (z, x) = (r * Vec3::Z, r * Vec3::X);
-    // X turned a quarter about Y points where Z does when the body is upright.
-    let (ahead_x, ahead_z) = (z.x - x.z, z.z + x.x);
-    Quat::from_rotation_y(ahead_x.atan2(ahead_z))
+/// Where a body faces, in the root's own axes: `left`, the line from its right hip to
+/// its left, and `forward`, square to that line and to the spine. Taken from the
+/// rig's rest offsets, as data sets' roots turn their axes every way (HDM05's X runs
+/// hip to hip, Bandai's up the spine).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Facing {
+    forward: Vec3,
+    left: Vec3,
+}
+
+impl Facing {
+    /// From the root's hips and its other child (the spine); the root's Z and X where
+    /// the rig names no hips.
+    fn of(rig: &Rig) -> Self {
+        let hips = crate::skeleton::hips(&rig.names, &rig.parents);
+        let spine = (1..rig.len())
+            .find(|&j| rig.parents[j] == 0 && hips.is_none_or(|(l, r)| j != l && j != r));
+        let from_rig = || {
+            let (l, r) = hips?;
+            let left = (Vec3::from(rig.offsets[l]) - Vec3::from(rig.offsets[r])).try_normalize()?;
+            let up = Vec3::from(rig.offsets[spine?]);
+            let up = (up - left * up.dot(left)).try_normalize()?;
+            // A body facing +Z with Y up has its left at +X: forward = left x up.
+            Some(Facing {
+                forward: left.cross(up),
+                left,
+            })
+        };
+        from_rig().unwrap_or(Facing {
+            forward: Vec3::Z,
+            left: Vec3::X,
+        })
+    }
+
+    /// The turn about the vertical (Y) that faces the way a root of world rotation `r`
+    /// faces, over the ground: the way `forward` points and the way `left` turned a
+    /// quarter points, summed, so each counts as much as it lies level. Forward alone
+    /// would do for a body upright, but where it nears the vertical (a body lying on
+    /// its back, bent double) its bearing over the ground is noise: in a generated
+    /// HDM05 lieDownFloor clip it swung through 150 degrees while the hips' line held
+    /// within 10, and arms turned by it spun. The hips' line alone fails the same way
+    /// for a body lying on its side.
+    fn heading(&self, r: Mat3) -> Quat {
+        let (f, l) = (r * self.forward, r * self.left);
+        // Left turned a quarter about Y points where forward does on a body upright.
+        let (ahead_x, ahead_z) = (f.x - l.z, f.z + l.x);
+        Quat::from_rotation_y(ahead_x.atan2(ahead_z))
+    }
 }
 
 #[cfg(test)]
@@ -315,41 +353,82 @@ mod tests {
         assert_eq!(joint_columns(&[true]), vec![0..r + 6]);
     }
 
+    /// HDM05's root axes: X from the right hip to the left, Y up, Z forward.
+    const HIPS_ALONG_X: Facing = Facing {
+        forward: Vec3::Z,
+        left: Vec3::X,
+    };
+
     #[test]
     fn the_heading_is_the_turn_about_the_vertical_alone() {
+        let heading = |r: Quat| HIPS_ALONG_X.heading(Mat3::from_quat(r));
         for yaw in [-2.5f32, -0.3, 0.0, 1.0, 3.0] {
             let turn = Quat::from_rotation_y(yaw);
             // A pelvis tipped forward, or rolled, still faces the same way.
             let tipped = turn * Quat::from_rotation_x(0.6);
             let rolled = turn * Quat::from_rotation_z(-0.4);
             for r in [turn, tipped, rolled] {
-                let h = heading(Mat3::from_quat(r));
-                assert!(h.angle_between(turn) < 1e-4, "yaw {yaw}: {h:?}");
+                assert!(heading(r).angle_between(turn) < 1e-4, "yaw {yaw}");
             }
             // Both at once, near enough.
             let both = turn * Quat::from_rotation_x(0.6) * Quat::from_rotation_z(-0.4);
-            assert!(heading(Mat3::from_quat(both)).angle_between(turn) < 0.15);
+            assert!(heading(both).angle_between(turn) < 0.15);
         }
     }
 
     #[test]
     fn a_body_lying_on_its_back_faces_the_way_its_hips_do() {
-        // Lying face up, Z a few degrees off the vertical, wobbling every way: the
-        // bearing of Z over the ground goes round the compass, the hips' line holds.
+        let heading = |r: Quat| HIPS_ALONG_X.heading(Mat3::from_quat(r));
+        // Lying face up, forward a few degrees off the vertical, wobbling every way:
+        // its bearing over the ground goes round the compass, the hips' line holds.
         let lying = Quat::from_rotation_y(0.7) * Quat::from_rotation_x(-FRAC_PI_2);
         for k in 0..12 {
             let wobble_axis = Vec3::new((k as f32).cos(), 0.0, (k as f32).sin());
-            let r = Quat::from_axis_angle(wobble_axis, 0.1) * lying;
-            let h = heading(Mat3::from_quat(r));
-            assert!(
-                h.angle_between(Quat::from_rotation_y(0.7)) < 0.12,
-                "wobble {k}: {:?}",
-                h.to_axis_angle()
-            );
+            let h = heading(Quat::from_axis_angle(wobble_axis, 0.1) * lying);
+            let off = h.angle_between(Quat::from_rotation_y(0.7));
+            assert!(off < 0.12, "wobble {k}: {off}");
         }
-        // Lying on the side (X vertical): Z tells.
+        // Lying on the side (the hips' line vertical): forward tells.
         let side = Quat::from_rotation_y(-1.2) * Quat::from_rotation_z(FRAC_PI_2);
-        let h = heading(Mat3::from_quat(side));
-        assert!(h.angle_between(Quat::from_rotation_y(-1.2)) < 1e-3, "{h:?}");
+        assert!(heading(side).angle_between(Quat::from_rotation_y(-1.2)) < 1e-3);
+    }
+
+    #[test]
+    fn the_facing_comes_from_the_rigs_hips_and_spine_whatever_the_roots_axes() {
+        // A root whose X runs up the spine and whose hips sit along Z (Bandai's axes).
+        let rig = Rig {
+            names: ["Hips", "Spine", "LeftUpLeg", "RightUpLeg"]
+                .map(String::from)
+                .to_vec(),
+            parents: vec![-1, 0, 0, 0],
+            offsets: vec![
+                [0.0; 3],
+                [0.1, 0.0, 0.0],
+                [0.0, -0.02, 0.09],
+                [0.0, -0.02, -0.09],
+            ],
+            subset: vec![0, 1, 2, 3],
+        };
+        let facing = Facing::of(&rig);
+        assert!(facing.left.abs_diff_eq(Vec3::Z, 1e-6), "{facing:?}");
+        // Stood upright (local X onto world Y) facing yaw 0.4, then bent 80 degrees
+        // forward about the hips' line: the heading stays.
+        let upright = Quat::from_rotation_y(0.4) * Quat::from_rotation_arc(Vec3::X, Vec3::Y);
+        let h = facing.heading(Mat3::from_quat(upright));
+        let bent = upright * Quat::from_axis_angle(facing.left, 80f32.to_radians());
+        let hb = facing.heading(Mat3::from_quat(bent));
+        assert!(h.angle_between(hb) < 1e-4, "{h:?} {hb:?}");
+        // Turning the body turns its heading by as much.
+        let turned = Quat::from_rotation_y(1.1) * bent;
+        let ht = facing.heading(Mat3::from_quat(turned));
+        assert!((ht * hb.inverse()).angle_between(Quat::from_rotation_y(1.1)) < 1e-4);
+        // No hips named: the root's own Z and X.
+        let plain = Rig {
+            names: ["a", "b"].map(String::from).to_vec(),
+            parents: vec![-1, 0],
+            offsets: vec![[0.0; 3], [0.0, 1.0, 0.0]],
+            subset: vec![0, 1],
+        };
+        assert_eq!(Facing::of(&plain), HIPS_ALONG_X);
     }
 }

@@ -94,6 +94,14 @@ pub fn side_of(name: &str) -> Side {
     Side::Centre
 }
 
+/// The root's children on the left and on the right (the hips), by name, of joints
+/// given with their parents (-1 for the root, which is joint 0).
+pub fn hips(names: &[String], parents: &[i32]) -> Option<(usize, usize)> {
+    let child =
+        |side: Side| (1..names.len()).find(|&j| parents[j] == 0 && side_of(&names[j]) == side);
+    Some((child(Side::Left)?, child(Side::Right)?))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
