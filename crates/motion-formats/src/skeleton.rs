@@ -117,4 +117,16 @@ mod tests {
         assert_eq!(side_of("lowerback"), Side::Centre);
         assert_eq!(side_of("Head"), Side::Centre);
     }
+
+    #[test]
+    fn the_hips_are_the_roots_children_on_each_side() {
+        let names = |n: &[&str]| n.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+        // HDM05's order (left first) and Bandai's names.
+        let hdm05 = names(&["root", "lfemur", "ltibia", "rfemur", "lowerback"]);
+        assert_eq!(hips(&hdm05, &[-1, 0, 1, 0, 0]), Some((1, 3)));
+        let bandai = names(&["Hips", "Spine", "RightUpLeg", "LeftUpLeg"]);
+        assert_eq!(hips(&bandai, &[-1, 0, 0, 0]), Some((3, 2)));
+        // The right femur hung from the left one: no hip on the right, no pair.
+        assert_eq!(hips(&hdm05, &[-1, 0, 0, 1, 0]), None);
+    }
 }
