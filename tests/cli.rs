@@ -475,10 +475,15 @@ fn sample_smoothing_overrides_the_models_low_pass_or_says_what_is_valid() {
     assert!(o.status.success(), "{}", stderr(&o));
     let shipped = motion_studio::clip::Clip::read(&shipped).unwrap();
     let raw = motion_studio::clip::Clip::read(&raw).unwrap();
-    assert_eq!(shipped.extra["latent_smoothing"], 0.55);
+    assert_eq!(
+        shipped.extra["latent_smoothing"], 0.45,
+        "the shipped model's own (assets/hdm05.toml)"
+    );
     assert_eq!(raw.extra["latent_smoothing"], 0.0);
+    // Two passes at the shipped pole take about half the path's second differences
+    // (0.51 of them on this clip; 0.5 and under at session 17-22's 0.55).
     let (smooth, rough) = (roughness(&shipped), roughness(&raw));
-    assert!(smooth < 0.5 * rough, "{smooth} against {rough}");
+    assert!(smooth < 0.7 * rough, "{smooth} against {rough}");
 
     for (a, says) in [
         ("1", "latent_smoothing must be in [0, 1), got 1"),

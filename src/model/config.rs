@@ -324,7 +324,8 @@ pub struct TrainConfig {
     /// makes of the 6-D output, so nothing else keeps the decoder away from outputs
     /// where those directions turn fast, and limbs flipped between frames. At 1 it
     /// thinned the flips on both validation splits but moved joint speed out of
-    /// 0.8-1.2x real (docs/EXPERIMENTS.md), so the shipped configs leave it off.
+    /// 0.8-1.2x real (docs/EXPERIMENTS.md); HDM05's shipped config sets it to 1e-4, to
+    /// hold the raw output bounded beside `decoder_gain_weight`.
     #[config(default = 0.0)]
     pub rotation_norm_weight: f64,
     /// Weight in stage 1 of the decoder's gain excess (logged as `decoder_gain`): for
@@ -336,8 +337,9 @@ pub struct TrainConfig {
     /// `examples/decoder_folds.rs`); scale-free, so it flattens the folds without
     /// shrinking the decoder's range. At 1 (with `rotation_norm_weight` 1e-4, which
     /// keeps the raw 6-D output bounded under it) it removed those jerks on both
-    /// validation splits and on HDM05's full data, but the full-data model's short
-    /// windows scored worse (docs/EXPERIMENTS.md), so the shipped configs leave it off.
+    /// validation splits and on HDM05's full data; HDM05's shipped model, chosen among
+    /// its validation runs, trains with it at 1. Bandai's does not: on its validation
+    /// split it froze the clips at the shipped stage-2 length (docs/EXPERIMENTS.md).
     #[config(default = 0.0)]
     pub decoder_gain_weight: f64,
     /// Decay of the moving average of G's weights over stage 2 (`train::ema`), per
