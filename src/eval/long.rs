@@ -185,7 +185,7 @@ pub struct AngleRange {
 
 impl AngleRange {
     /// The range over every frame of `clips` (positions, frames x joints each).
-    pub fn of_clips(clips: &[Vec<Vec3>], parents: &[i32]) -> Self {
+    pub fn of_clips(clips: &[&[Vec3]], parents: &[i32]) -> Self {
         let joints = parents.len();
         let hinges = hinges(parents);
         let range = hinges
@@ -272,10 +272,17 @@ impl LongReference {
         let joints = ds.joints.len();
         let fps = ds.config.fps;
         let classes = ds.classes.len();
-        let motion_of = |split: Split, c: usize, seconds: usize| {
+        // Each split's clips as positions, decoded once for every figure below.
+        let decoded = |split: Split| -> Vec<(usize, Vec<Vec3>)> {
+            (ds.split(split))
+                .map(|s| (s.class, ds.decode(&s.features)))
+                .collect()
+        };
+        let (train, test) = (decoded(Split::Train), decoded(Split::Test));
+        let motion_of = |clips: &[(usize, Vec<Vec3>)], c: usize, seconds: usize| {
             let (mut v, mut a) = (PerSecond::new(seconds), PerSecond::new(seconds));
-            for sample in ds.split(split).filter(|s| s.class == c) {
-                add_motion(&ds.decode(&sample.features), joints, fps, &mut v, &mut a);
+            for (_, positions) in clips.iter().filter(|(class, _)| *class == c) {
+                add_motion(positions, joints, fps, &mut v, &mut a);
             }
             (v, a)
         };
@@ -284,28 +291,22 @@ impl LongReference {
         let buckets = (longest as f32 / fps).ceil() as usize + 1;
         let per_class: Vec<Option<(f64, f64)>> = (0..classes)
             .map(|c| {
-                let (v, a) = motion_of(Split::Test, c, buckets);
+                let (v, a) = motion_of(&test, c, buckets);
                 v.overall().zip(a.overall())
             })
             .collect();
-        let mut accelerations: Vec<f64> = ds
-            .split(Split::Test)
-            .flat_map(|s| frame_accelerations(&ds.decode(&s.features), joints, fps))
+        let mut accelerations: Vec<f64> = (test.iter())
+            .flat_map(|(_, positions)| frame_accelerations(positions, joints, fps))
             .collect();
         accelerations.sort_by(f64::total_cmp);
         let acceleration_p99 = accelerations
             .get((accelerations.len() as f64 * 0.99) as usize)
             .copied()
             .unwrap_or(0.0);
-        let train: Vec<Vec<Vec3>> = ds
-            .split(Split::Train)
-            .map(|s| ds.decode(&s.features))
-            .collect();
-        let angles = AngleRange::of_clips(&train, &ds.parents);
-        let test_angles: Vec<(usize, usize)> = ds
-            .split(Split::Test)
-            .map(|s| angles.outside(&ds.decode(&s.features)))
-            .collect();
+        let train_clips: Vec<&[Vec3]> = train.iter().map(|(_, p)| p.as_slice()).collect();
+        let angles = AngleRange::of_clips(&train_clips, &ds.parents);
+        let test_angles: Vec<(usize, usize)> =
+            test.iter().map(|(_, p)| angles.outside(p)).collect();
         let reference = LongReference {
             joints,
             parents: ds.parents.clone(),
@@ -318,7 +319,7 @@ impl LongReference {
         let (mut speed, mut acc) = (Vec::new(), Vec::new());
         let mut per_class_train = Vec::new();
         for c in 0..classes {
-            per_class_train.push(motion_of(Split::Train, c, LONG_SECONDS));
+            per_class_train.push(motion_of(&train, c, LONG_SECONDS));
         }
         // The mean over classes of a train figure over the class's test figure.
         let ratio = |train: &dyn Fn(usize) -> Option<f64>, test: &dyn Fn(usize) -> Option<f64>| {
@@ -336,9 +337,8 @@ impl LongReference {
             ));
             acc.push(ratio(&|c| per_class_train[c].1.means()[second], &test_acc));
         }
-        let test_cv: Vec<f64> = ds
-            .split(Split::Test)
-            .map(|s| bone_length_cv(&ds.decode(&s.features), &ds.parents))
+        let test_cv: Vec<f64> = (test.iter())
+            .map(|(_, positions)| bone_length_cv(positions, &ds.parents))
             .collect();
         let real = RealLongScores {
             bone_length_cv: test_cv.iter().sum::<f64>() / test_cv.len().max(1) as f64,
@@ -506,9 +506,9 @@ mod tests {
             let (s, c) = knee.to_radians().sin_cos();
             vec![Vec3::Y * 2.0, Vec3::Y, Vec3::ZERO, Vec3::new(s, -c, 0.0)]
         };
-        let real: Vec<Vec<Vec3>> = vec![(0..=90).flat_map(|k| leg(90.0 + k as f32)).collect()];
-        let range = AngleRange::of_clips(&real, &parents);
-        assert_eq!(range.outside(&real[0]).0, 0);
+        let real: Vec<Vec3> = (0..=90).flat_map(|k| leg(90.0 + k as f32)).collect();
+        let range = AngleRange::of_clips(&[&real], &parents);
+        assert_eq!(range.outside(&real).0, 0);
         // Folded to 30 degrees in 2 of 4 frames: the knee is out there, the hip not.
         let folded: Vec<Vec3> = [120.0, 30.0, 30.0, 150.0]
             .into_iter()
