@@ -423,31 +423,3 @@ fn an_average_that_never_moves_is_a_one_line_error_before_training() {
     );
     assert!(!out.join("checkpoint.ckpt").exists(), "nothing trained");
 }
-
-#[test]
-fn a_first_window_share_outside_0_to_1_is_a_one_line_error_before_training() {
-    let dir = tempfile::tempdir().unwrap();
-    let config = dir.path().join("openings.toml");
-    let tiny = std::fs::read_to_string(common::fixture("tiny_ema.toml")).unwrap();
-    std::fs::write(
-        &config,
-        tiny.replace(
-            "generator_ema = 0.9",
-            "rollout = 24\nfirst_window_share = 1.5",
-        ),
-    )
-    .unwrap();
-    let out = dir.path().join("run");
-    let request = TrainRequest {
-        config: Some(config),
-        ..request(&out)
-    };
-    let err = session::run(&request, &Control::default(), &mut |_| {}).unwrap_err();
-    assert!(
-        err.contains("openings.toml")
-            && err.contains("first_window_share must be")
-            && !err.contains('\n'),
-        "{err}"
-    );
-    assert!(!out.join("checkpoint.ckpt").exists(), "nothing trained");
-}

@@ -312,12 +312,6 @@ pub struct TrainConfig {
     /// smoothness and box terms see.
     #[config(default = 0)]
     pub rollout: usize,
-    /// With a rollout: the share of G's clips whose window is the run's first, from
-    /// h_0, instead of one cut at a random start. The clips users and `eval` take
-    /// open there, and a uniform start shows D a clip's first frames in 1 window of
-    /// `rollout - window + 1`; the rest keep their random start.
-    #[config(default = 0.0)]
-    pub first_window_share: f64,
     /// Critic steps per decoder step in stage 1.
     #[config(default = 5)]
     pub critic_steps: usize,

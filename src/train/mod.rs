@@ -283,13 +283,6 @@ pub(crate) fn check_schedule(config: &TrainConfig) -> Result<(), String> {
             "[train] generator_ema must be at least 0 (off) and below 1, got {decay}"
         ));
     }
-    let share = config.first_window_share;
-    if !(0.0..=1.0).contains(&share) {
-        return Err(format!(
-            "[train] first_window_share must be from 0 (every window cut at random) to 1 \
-             (every window the first), got {share}"
-        ));
-    }
     Ok(())
 }
 

@@ -10,8 +10,7 @@
 //! to the smoothness and box terms (see `TrainConfig::mix_clips`). With `rollout`
 //! longer than the window, G runs that many frames and every clip is cut to one
 //! window at a random start before C, D and the terms see it (see
-//! `TrainConfig::rollout`), or at frame 0 for `TrainConfig::first_window_share` of
-//! the clips.
+//! `TrainConfig::rollout`).
 //!
 //! The draw y~ ~ C(x) is one-hot, as eq. 5 has it, through the straight-through
 //! Gumbel-softmax trick: D sees a one-hot label, C gets the gradient of the softmax.
@@ -125,21 +124,11 @@ impl Stage2Draw {
             (y, h0, xi)
         });
         let generated = batch + mixes.as_ref().map_or(0, |(y, _, _)| y.len() / classes);
-        // Drawn last, and only for rollouts, so windows-only runs draw as before. The
-        // first clips of each kind take the run's first window instead: labels, h_0
-        // and noise are drawn independently per clip, so which clips does not matter,
-        // and every start is still drawn so that the share leaves the stream as it was.
+        // Drawn last, and only for rollouts, so windows-only runs draw as before.
         let starts = (run > frames).then(|| {
-            let mut starts: Vec<usize> = (0..generated)
+            (0..generated)
                 .map(|_| rng.random_range(0..=run - frames))
-                .collect();
-            let opening = |n: usize| (cfg.first_window_share * n as f64).round() as usize;
-            let (one_hot, mixed) = starts.split_at_mut(batch);
-            for kind in [one_hot, mixed] {
-                let n = opening(kind.len());
-                kind[..n].fill(0);
-            }
-            starts
+                .collect()
         });
         Self {
             batch,
@@ -561,31 +550,5 @@ mod tests {
             }
         }
         assert_eq!(pairs.len(), classes * (classes - 1) / 2, "every pair drawn");
-    }
-
-    #[test]
-    fn a_first_window_share_opens_that_share_of_clips_and_draws_the_rest_as_before() {
-        let model = ModelConfig::new(4, 6);
-        let (batch, frames) = (8, 8);
-        let config = TrainConfig::new().with_mix_clips(4).with_rollout(40);
-        let draw = |share: f64| {
-            let cfg = config.clone().with_first_window_share(share);
-            let draw = Stage2Draw::new(&mut seeded_rng(9), batch, frames, &model, &cfg);
-            (draw.starts.unwrap(), draw.xi)
-        };
-        let (random, xi) = draw(0.0);
-        assert!(random.iter().all(|&s| s <= 40 - frames));
-        assert!(
-            random.iter().filter(|&&s| s == 0).count() <= 1,
-            "{random:?}"
-        );
-        let (half, half_xi) = draw(0.5);
-        assert_eq!(half_xi, xi, "the share changes no other draw");
-        // Half the one-hot clips (8) and half the mixtures (4) open at frame 0.
-        assert_eq!(&half[..4], &[0; 4]);
-        assert_eq!(&half[4..8], &random[4..8]);
-        assert_eq!(&half[8..10], &[0; 2]);
-        assert_eq!(&half[10..], &random[10..]);
-        assert!(draw(1.0).0.iter().all(|&s| s == 0));
     }
 }
