@@ -84,8 +84,8 @@ enum Command {
         #[arg(long = "part", value_name = "PART:MIX")]
         parts: Vec<String>,
         /// The pole of the low-pass the latent path runs through, 0 (none) to under 1
-        /// (smoother and slower) [default: the model's own, 0.55 for the shipped
-        /// HDM05 model, 0.5 for the Bandai one].
+        /// (smoother and slower) [default: the model's own, the `latent_smoothing` it
+        /// was saved with].
         #[arg(long, value_name = "POLE")]
         smoothing: Option<f64>,
         /// .json, .bvh, .glb, .npy, .csv, .gif or .png, by the extension.
