@@ -5,30 +5,19 @@
 //!
 //! Run: `cargo run --example set_latent_smoothing -- assets/hdm05.ckpt 0.5`.
 
-use motion_studio::checkpoint::{Checkpoint, write_checkpoint};
-use std::path::Path;
+#[path = "common/model_setting.rs"]
+mod model_setting;
 
 fn main() -> anyhow::Result<()> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let [path, value] = args.as_slice() else {
-        anyhow::bail!("usage: set_latent_smoothing CHECKPOINT POLE (0 <= POLE < 1)");
-    };
-    let value: f64 = value
-        .parse()
-        .map_err(|_| anyhow::anyhow!("`{value}` is not a number"))?;
-    let path = Path::new(path);
-    let checkpoint = Checkpoint::read(path)?;
-    if checkpoint.header.model.actor || checkpoint.header.model.pose_space {
-        anyhow::bail!("{}: a baseline without a latent path", path.display());
-    }
-    let mut header = checkpoint.header.clone();
-    let before = header.model.latent_smoothing;
-    header.model.latent_smoothing = value;
-    header
-        .model
-        .validate()
-        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-    write_checkpoint(path, header, checkpoint.sections())?;
-    println!("{}: latent_smoothing {before} -> {value}", path.display());
-    Ok(())
+    let usage = "set_latent_smoothing CHECKPOINT POLE (0 <= POLE < 1)";
+    model_setting::set_from_args(usage, |model, value| {
+        let value: f64 = value
+            .parse()
+            .map_err(|_| anyhow::anyhow!("`{value}` is not a number"))?;
+        if model.actor || model.pose_space {
+            anyhow::bail!("a baseline without a latent path");
+        }
+        let before = std::mem::replace(&mut model.latent_smoothing, value);
+        Ok(format!("latent_smoothing {before} -> {value}"))
+    })
 }

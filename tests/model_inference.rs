@@ -35,41 +35,74 @@ fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
 
 #[test]
 fn the_fused_path_gives_burns_numbers_on_the_shipped_model() {
-    fused_path_gives_burns_numbers("assets/hdm05.ckpt", true, None, None);
+    fused_path_gives_burns_numbers("assets/hdm05.ckpt", true, Own::default());
 }
 
 #[test]
 fn the_fused_path_gives_burns_numbers_with_another_leak() {
-    fused_path_gives_burns_numbers("assets/hdm05.ckpt", true, Some(0.1), None);
+    let leak = Some(0.1);
+    fused_path_gives_burns_numbers(
+        "assets/hdm05.ckpt",
+        true,
+        Own {
+            leak,
+            ..Own::default()
+        },
+    );
 }
 
 #[test]
 fn the_fused_path_gives_burns_numbers_without_smoothing_and_with_more() {
-    fused_path_gives_burns_numbers("assets/hdm05.ckpt", true, None, Some(0.0));
-    fused_path_gives_burns_numbers("assets/hdm05.ckpt", true, None, Some(0.8));
+    for smoothing in [0.0, 0.8] {
+        let own = Own {
+            smoothing: Some(smoothing),
+            ..Own::default()
+        };
+        fused_path_gives_burns_numbers("assets/hdm05.ckpt", true, own);
+    }
+}
+
+#[test]
+fn the_fused_path_gives_burns_numbers_with_the_lstm_warmed_up_or_not() {
+    // HDM05's model: Bandai's decoder has folds (README, "Short of the mark") where
+    // paths 5e-7 apart decode 2e-3 apart, with or without the warm-up.
+    for (name, warmup) in [("assets/hdm05.ckpt", 0), ("assets/hdm05.ckpt", 15)] {
+        let own = Own {
+            warmup: Some(warmup),
+            ..Own::default()
+        };
+        fused_path_gives_burns_numbers(name, true, own);
+    }
 }
 
 #[test]
 fn the_fused_path_gives_burns_numbers_on_the_position_decoder() {
-    fused_path_gives_burns_numbers("assets/baselines/hdm05-positions.ckpt", false, None, None);
+    let name = "assets/baselines/hdm05-positions.ckpt";
+    fused_path_gives_burns_numbers(name, false, Own::default());
 }
 
-/// `leak`, `smoothing`: the model's own latent path (the shipped one's leaky since
-/// session 9, smoothed since session 17), or this `latent_leak` or
-/// `latent_smoothing` in its place.
-fn fused_path_gives_burns_numbers(
-    name: &str,
-    rotations: bool,
+/// A sampling setting of the model's own (`None`) or one in its place: `latent_leak`
+/// (the shipped one's leaky since session 9), `latent_smoothing` (since session 17),
+/// `lstm_warmup`.
+#[derive(Default)]
+struct Own {
     leak: Option<f64>,
     smoothing: Option<f64>,
-) {
+    warmup: Option<usize>,
+}
+
+fn fused_path_gives_burns_numbers(name: &str, rotations: bool, own: Own) {
     let (mut generator, device) = shipped(name);
-    if let Some(leak) = leak {
+    if let Some(leak) = own.leak {
         generator.latent_leak = leak;
     }
-    if let Some(smoothing) = smoothing {
+    if let Some(smoothing) = own.smoothing {
         generator.latent_smoothing = smoothing;
     }
+    if let Some(warmup) = own.warmup {
+        generator.lstm_warmup = warmup;
+    }
+    let run = |frames: usize| generator.lstm_warmup + frames - 1;
     assert_eq!(generator.decoder.fk.is_some(), rotations, "{name}");
     let fast = InferenceGenerator::from_generator(&generator).expect("a latent model");
     let (classes, latent, noise) = (
@@ -94,7 +127,7 @@ fn fused_path_gives_burns_numbers(
     {
         let mut rng = seeded_rng(case as u64);
         let h0 = uniform(&mut rng, latent, -1.0, 1.0);
-        let xi = standard_normal(&mut rng, (frames - 1) * noise);
+        let xi = standard_normal(&mut rng, run(frames) * noise);
         let ours = fast.generate(mix, &h0, &xi, bound.map(|b| b as f32));
         assert_eq!(
             ours.rotations.is_some(),
@@ -104,8 +137,13 @@ fn fused_path_gives_burns_numbers(
         let burn = generator.forward_bounded(
             Tensor::from_data(TensorData::new(mix.clone(), [1, classes]), &device),
             Tensor::from_data(TensorData::new(h0, [1, latent]), &device),
-            Tensor::from_data(TensorData::new(xi, [1, frames - 1, noise]), &device),
+            Tensor::from_data(TensorData::new(xi, [1, run(frames), noise]), &device),
             bound,
+        );
+        assert_eq!(
+            ours.latents.len(),
+            frames * latent,
+            "the warm-up makes no frames"
         );
         let (poses, latents) = (flat(burn.poses), flat(burn.latents));
         assert_eq!(ours.poses.len(), poses.len());
@@ -123,7 +161,7 @@ fn fused_path_gives_burns_numbers(
         // With a leak the weights were not trained for, the unbounded case 3 once
         // measured latents within 4e-7 but poses within 1.9e-4 after the decoder
         // and kinematics: the path is what this case checks.
-        let pose_tolerance = if leak.is_some() { 1e-3 } else { 1e-4 };
+        let pose_tolerance = if own.leak.is_some() { 1e-3 } else { 1e-4 };
         assert!(
             dp < pose_tolerance && dl < 1e-5,
             "case {case}: poses {dp}, latents {dl}"
@@ -141,7 +179,9 @@ fn the_pose_space_baseline_has_no_fused_path() {
 
 #[test]
 fn clips_stepped_together_are_each_the_same_bit_for_bit_as_alone() {
-    let (generator, _) = shipped("assets/hdm05.ckpt");
+    let (mut generator, _) = shipped("assets/hdm05.ckpt");
+    // The warm-up's steps read a timeline's first label.
+    generator.lstm_warmup = 7;
     let fast = InferenceGenerator::from_generator(&generator).expect("a latent model");
     let (classes, latent, noise, frames) = (11, generator.latent, generator.noise, 40);
     // Five clips (a group of four and one alone), each its own seed and label; one
@@ -150,7 +190,7 @@ fn clips_stepped_together_are_each_the_same_bit_for_bit_as_alone() {
         .map(|c| {
             let mut rng = seeded_rng(100 + c as u64);
             let h0 = uniform(&mut rng, latent, -1.0, 1.0);
-            let xi = standard_normal(&mut rng, (frames - 1) * noise);
+            let xi = standard_normal(&mut rng, (7 + frames - 1) * noise);
             let y = if c == 2 {
                 (0..frames)
                     .flat_map(|f| {

@@ -73,6 +73,8 @@ class ModelConfig:
     latent_leak: float = 0.0
     # The pole a of sampling's low-pass on the latent path (two passes; 0: none).
     latent_smoothing: float = 0.0
+    # LSTM steps sampling runs, and drops, before a clip's first frame (0: none).
+    lstm_warmup: int = 0
     # The decoder outputs 3 + 6R rotation features that forward kinematics turns into D.
     rotations: bool = False
     rotation_dim: int = 0
@@ -596,14 +598,17 @@ class Generator(nn.Module):
         h0: torch.Tensor,
         noise: torch.Tensor,
         bound: float | None = None,
+        warmup: int = 0,
     ):
-        """generator.rs latent_path: y [B, K], h0 [B, L], noise [B, T-1, Z] ->
+        """generator.rs latent_path: y [B, K], h0 [B, L], noise [B, W + T-1, Z] ->
         latents [B, T, L], velocities [B, T-1, L] (v_t on the plain residual path, the
-        path's differences on a leaky or bounded one)."""
-        batch, steps, _ = noise.shape
+        path's differences on a leaky or bounded one); the LSTM's first W = `warmup`
+        outputs are dropped."""
+        batch, run, _ = noise.shape
+        steps = run - warmup
         classes = y.shape[1]
-        y_steps = y.unsqueeze(1).expand(batch, steps, classes)  # [B, T-1, K]
-        out = self.lstm(torch.cat([noise, y_steps], dim=2))  # [B, T-1, H]
+        y_steps = y.unsqueeze(1).expand(batch, run, classes)  # [B, W + T-1, K]
+        out = self.lstm(torch.cat([noise, y_steps], dim=2))[:, warmup:]  # [B, T-1, H]
         step = self.head(out)  # [B, T-1, L]
         h0_3 = h0.unsqueeze(1)  # [B, 1, L]
         leak = self.cfg.latent_leak
@@ -661,8 +666,10 @@ class Generator(nn.Module):
     ):
         # y: [B, K], h0: [B, L], noise: [B, T-1, Z]
         # -> poses [B, T, D], latents [B, T, L], velocities [B, T-1, L]
-        # (generator.rs forward; forward_bounded with `bound` and `smooth`)
-        latents, velocities = self.latent_path(y, h0, noise, bound)
+        # (generator.rs forward; forward_bounded with `bound` and `smooth`, whose
+        # noise starts with the LSTM's warm-up steps)
+        warmup = self.cfg.lstm_warmup if smooth else 0
+        latents, velocities = self.latent_path(y, h0, noise, bound, warmup)
         if smooth and self.cfg.latent_smoothing > 0.0:
             latents = self.smoothed(latents)
             velocities = latents[:, 1:] - latents[:, :-1]
@@ -1233,10 +1240,11 @@ class Sampler:
         y = torch.tensor([[w / total for w in mix]])  # [1, K]
         gen = torch.Generator().manual_seed(seed)
         h0 = torch.rand(1, self.cfg.latent, generator=gen) * 2 - 1  # [1, L]
-        xi = torch.randn(1, span - 1, self.cfg.noise, generator=gen)  # [1, S-1, Z]
+        warmup = self.cfg.lstm_warmup
+        xi = torch.randn(1, warmup + span - 1, self.cfg.noise, generator=gen)  # [1, W+S-1, Z]
         g, bound = self.generator, self.LATENT_BOUND
         with torch.inference_mode():
-            path, _ = g.latent_path(y, h0, xi, bound)  # [1, S, L]
+            path, _ = g.latent_path(y, h0, xi, bound, warmup)  # [1, S, L]
             if self.cfg.latent_smoothing > 0.0:
                 path = g.smoothed(path)
             if decode_span:

@@ -130,7 +130,7 @@ pub fn write_checkpoint(
 
 /// Model and training keys added after format version 1 first shipped, with the value
 /// that means what their absence meant, so that older checkpoints still load.
-fn later_keys() -> [(&'static str, &'static str, serde_json::Value); 22] {
+fn later_keys() -> [(&'static str, &'static str, serde_json::Value); 23] {
     [
         ("model", "pose_space", false.into()),
         ("train", "latent_box_weight", 0.0.into()),
@@ -154,6 +154,7 @@ fn later_keys() -> [(&'static str, &'static str, serde_json::Value); 22] {
         ("model", "latent_smoothing", 0.0.into()),
         ("train", "decoder_gain_weight", 0.0.into()),
         ("train", "generator_ema", 0.0.into()),
+        ("model", "lstm_warmup", 0.into()),
     ]
 }
 

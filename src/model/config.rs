@@ -11,6 +11,9 @@ use super::critic::CriticConfig;
 use super::generator::GeneratorConfig;
 use super::{Classifier, Critic, Discriminator, Generator};
 
+/// The most warm-up steps a model may ask for (see [`ModelConfig::lstm_warmup`]).
+pub const MAX_WARMUP: usize = 300;
+
 /// The model's sizes.
 ///
 /// Defaults follow `../shared/docs/PAPER-NOTES.md` (the authors' code) where these 2
@@ -93,6 +96,16 @@ pub struct ModelConfig {
     /// output is a weighted mean of the path, so it stays in the decoder's box.
     #[config(default = 0.0)]
     pub latent_smoothing: f64,
+    /// Sampling only, like `latent_smoothing`: the generator's LSTM runs this many
+    /// steps on noise of their own before a clip's first frame, and their outputs
+    /// are dropped, so that a clip's first latent steps come from an LSTM already in
+    /// motion; the latent path still starts at h_0, where the decoder and the short
+    /// windows are at their best (0, the default, is none). From a zero state the
+    /// LSTM's first steps are small: on its validation split the shipped HDM05
+    /// model's first second moved at 0.53x real joint speed with none, 0.90x after
+    /// 20 steps (docs/EXPERIMENTS.md). Each step costs what a frame's step does.
+    #[config(default = 0)]
+    pub lstm_warmup: usize,
     /// true: the frame decoder outputs each joint's rotation (6-D, Zhou et al. 2019)
     /// and the root's height and travel, and forward kinematics on the data's rigid
     /// skeleton (`model::fk`) turns them into the position features everything else
@@ -173,6 +186,19 @@ impl ModelConfig {
                 self.latent_smoothing
             ));
         }
+        if self.lstm_warmup > 0 && (self.actor || self.pose_space) {
+            return Err(
+                "lstm_warmup needs a latent path: ACTOR and the pose-space baseline \
+                 have none"
+                    .into(),
+            );
+        }
+        if self.lstm_warmup > MAX_WARMUP {
+            return Err(format!(
+                "lstm_warmup must be at most {MAX_WARMUP} steps, got {}",
+                self.lstm_warmup
+            ));
+        }
         if self.rotations && self.rotation_dim == 0 {
             return Err("the rotation decoder needs the data's rotation feature size".into());
         }
@@ -212,6 +238,7 @@ impl ModelConfig {
             v_clip: self.v_clip,
             latent_leak: self.latent_leak,
             latent_smoothing: self.latent_smoothing,
+            lstm_warmup: self.lstm_warmup,
         }
         .init(device)
     }
@@ -418,4 +445,27 @@ pub struct TrainConfig {
     /// Write a checkpoint every this many steps.
     #[config(default = 1000)]
     pub checkpoint_every: usize,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_lstm_warmup_needs_a_latent_path_and_stays_under_its_bound() {
+        let model = ModelConfig::new(3, 6).with_lstm_warmup(15);
+        assert_eq!(model.validate(), Ok(()));
+        for baseline in [
+            model.clone().with_actor(true),
+            model.clone().with_pose_space(true),
+        ] {
+            let e = baseline.validate().unwrap_err();
+            assert!(e.contains("lstm_warmup needs a latent path"), "{e}");
+        }
+        let e = model
+            .with_lstm_warmup(MAX_WARMUP + 1)
+            .validate()
+            .unwrap_err();
+        assert!(e.contains("at most 300"), "{e}");
+    }
 }

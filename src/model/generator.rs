@@ -34,6 +34,8 @@ pub struct GeneratorConfig {
     pub latent_leak: f64,
     /// The pole of sampling's low-pass on the latent path (0: none).
     pub latent_smoothing: f64,
+    /// LSTM steps sampling runs before a clip's first frame (0: none).
+    pub lstm_warmup: usize,
 }
 
 /// GSDC: [h_t, y] -> Linear -> BatchNorm -> ReLU -> Linear -> x_t, shared by all frames;
@@ -119,6 +121,9 @@ pub struct Generator {
     /// The pole a of sampling's low-pass on the latent path (see
     /// [`ModelConfig::latent_smoothing`](super::ModelConfig)); training never applies it.
     pub latent_smoothing: f64,
+    /// The LSTM steps sampling runs and drops before a clip's first frame (see
+    /// [`ModelConfig::lstm_warmup`](super::ModelConfig)); training never runs them.
+    pub lstm_warmup: usize,
 }
 
 /// What one generator pass returns.
@@ -170,6 +175,7 @@ impl GeneratorConfig {
             v_clip: self.v_clip,
             latent_leak: self.latent_leak,
             latent_smoothing: self.latent_smoothing,
+            lstm_warmup: self.lstm_warmup,
         }
     }
 }
@@ -198,7 +204,10 @@ impl Generator {
     /// box the decoder knows, and outside it the decoder extrapolates linearly:
     /// figures grow limbs), then through the low-pass of
     /// [`ModelConfig::latent_smoothing`](super::ModelConfig) before decoding.
-    /// `latents` are the path decoded and `velocities` its steps.
+    /// `latents` are the path decoded and `velocities` its steps. The noise starts
+    /// with the `lstm_warmup` steps the LSTM runs before the clip's first frame.
+    ///
+    /// noise: [B, W + T - 1, Z] with W = `lstm_warmup` -> as `forward`
     pub fn forward_bounded(
         &self,
         y: Tensor<2>,
@@ -222,7 +231,8 @@ impl Generator {
         if self.pose_space {
             return self.forward_pose_space(y, h0, noise);
         }
-        let (latents, velocities) = self.latent_path(y.clone(), h0, noise, bound);
+        let warmup = if smooth { self.lstm_warmup } else { 0 };
+        let (latents, velocities) = self.latent_path(y.clone(), h0, noise, warmup, bound);
         let (latents, velocities) = if smooth && self.latent_smoothing > 0.0 {
             let smoothed = self.smoothed(latents);
             let steps = velocities.dims()[1];
@@ -290,7 +300,7 @@ impl Generator {
                 velocities: cut(out.velocities, window - 1),
             };
         }
-        let (latents, velocities) = self.latent_path(y.clone(), h0, noise, None);
+        let (latents, velocities) = self.latent_path(y.clone(), h0, noise, 0, None);
         let latents = cut(latents, window);
         GeneratorOutput {
             poses: self.decode(latents.clone(), y),
@@ -302,23 +312,28 @@ impl Generator {
     /// The latent path of [`forward_bounded`](Self::forward_bounded) (not the
     /// pose-space baseline's).
     ///
-    /// y: [B, K], h0: [B, L], noise: [B, T-1, Z] -> latents [B, T, L], velocities
-    /// [B, T-1, L]
+    /// The LSTM's first `warmup` steps only move its state: their outputs are dropped.
+    ///
+    /// y: [B, K], h0: [B, L], noise: [B, W + T - 1, Z] (W = `warmup`) -> latents
+    /// [B, T, L], velocities [B, T-1, L]
     fn latent_path(
         &self,
         y: Tensor<2>,
         h0: Tensor<2>,
         noise: Tensor<3>,
+        warmup: usize,
         bound: Option<f64>,
     ) -> (Tensor<3>, Tensor<3>) {
-        let [batch, steps, _] = noise.dims();
+        let [batch, run, _] = noise.dims();
+        let steps = run - warmup;
         let classes = y.dims()[1];
-        // [B, T-1, K]: the label is fed at every step.
-        let y_steps = y.unsqueeze_dim::<3>(1).expand([batch, steps, classes]);
+        // [B, W + T - 1, K]: the label is fed at every step.
+        let y_steps = y.unsqueeze_dim::<3>(1).expand([batch, run, classes]);
         // [B, T-1, H]
         let out = self
             .lstm
-            .forward(Tensor::cat(vec![noise, y_steps], 2), false);
+            .forward(Tensor::cat(vec![noise, y_steps], 2), false)
+            .narrow(1, warmup, steps);
         // [B, T-1, L]
         let step = self.head.forward(out);
         let h0_3 = h0.unsqueeze_dim::<3>(1); // [B, 1, L]

@@ -328,7 +328,7 @@ impl Sampler {
         }
         if let Some(fast) = &self.fast {
             use rayon::prelude::*;
-            let steps = (frames - 1) * noise;
+            let steps = (self.model.lstm_warmup + frames - 1) * noise;
             let clip = |i: usize| {
                 let out = fast.generate(
                     &y[i * classes..(i + 1) * classes],
@@ -361,7 +361,10 @@ impl Sampler {
         let out = generator.forward_bounded(
             Tensor::from_data(TensorData::new(y, [batch, classes]), device),
             Tensor::from_data(TensorData::new(h0, [batch, latent]), device),
-            Tensor::from_data(TensorData::new(xi, [batch, frames - 1, noise]), device),
+            Tensor::from_data(
+                TensorData::new(xi, [batch, self.model.lstm_warmup + frames - 1, noise]),
+                device,
+            ),
             Some(LATENT_BOUND),
         );
         // L, or D for the pose-space baseline (its path is its poses).
@@ -484,11 +487,14 @@ impl Sampler {
     }
 
     /// A clip's h_0 and noise for `frames` frames, drawn from its seed in the one order
-    /// every path uses (h_0 first, then the noise frame by frame).
+    /// every path uses: h_0 first, then the noise step by step, from the LSTM's
+    /// warm-up steps (`lstm_warmup`) to the clip's last, so that a longer clip still
+    /// starts with a shorter one's frames.
     fn draws(&self, seed: u64, frames: usize) -> (Vec<f32>, Vec<f32>) {
         let mut rng = seeded_rng(seed);
         let h0 = uniform(&mut rng, self.model.latent, -1.0, 1.0);
-        let noise = standard_normal(&mut rng, (frames - 1) * self.model.noise);
+        let steps = self.model.lstm_warmup + frames - 1;
+        let noise = standard_normal(&mut rng, steps * self.model.noise);
         (h0, noise)
     }
 
@@ -566,6 +572,10 @@ impl Sampler {
             clip.extra.insert(
                 "latent_smoothing".into(),
                 serde_json::json!(self.model.latent_smoothing),
+            );
+            clip.extra.insert(
+                "lstm_warmup".into(),
+                serde_json::json!(self.model.lstm_warmup),
             );
         }
         clip

@@ -82,6 +82,9 @@ pub struct InferenceGenerator {
     keep: f32,
     /// Sampling's low-pass on the path: its pole a and 1 - a (a = 0: none).
     smoothing: (f32, f32),
+    /// LSTM steps run and dropped before a clip's first frame (see
+    /// [`ModelConfig::lstm_warmup`](crate::model::ModelConfig)).
+    warmup: usize,
     /// The LSTM's weights, gathered for the recurrence (see [`GateWeights`]).
     lstm: GateWeights,
     /// o_t -> v_t (or h_{t+1}): [H, L] row-major, and its bias.
@@ -185,6 +188,7 @@ impl InferenceGenerator {
                 generator.latent_smoothing as f32,
                 (1.0 - generator.latent_smoothing) as f32,
             ),
+            warmup: generator.lstm_warmup,
             lstm,
             head: head.weight,
             head_bias: head.bias,
@@ -197,12 +201,12 @@ impl InferenceGenerator {
         })
     }
 
-    /// One clip of `noise.len() / Z + 1` frames, as
+    /// One clip of `noise.len() / Z - W + 1` frames (W the LSTM's warm-up steps), as
     /// [`Generator::forward_bounded`] computes it. The label may change over the clip
     /// (a timeline): LSTM step t, which makes h_{t+1}, reads frame t's row, and frame
-    /// t's decoder too.
+    /// t's decoder too; the warm-up steps read frame 0's.
     ///
-    /// y: [K] or [T, K], h0: [L], noise: [T-1, Z] frame-major -> poses [T, D],
+    /// y: [K] or [T, K], h0: [L], noise: [W + T - 1, Z] frame-major -> poses [T, D],
     /// latents [T, L]
     pub fn generate(
         &self,
@@ -211,13 +215,12 @@ impl InferenceGenerator {
         noise: &[f32],
         bound: Option<f32>,
     ) -> InferenceOutput {
-        let frames = noise.len() / self.noise + 1;
+        let frames = self.steps_of(noise) + 1;
         assert!(
             y.len() == self.classes || y.len() == frames * self.classes,
             "one weight per class, for the clip or for each frame"
         );
         assert_eq!(h0.len(), self.latent, "h0 has L values");
-        assert_eq!(noise.len() % self.noise, 0, "noise is [T-1, Z]");
         #[cfg(target_arch = "x86_64")]
         if crate::model::fastmath::avx2_fma() {
             // SAFETY: the CPU has both features, checked just above.
@@ -257,12 +260,23 @@ impl InferenceGenerator {
         }
     }
 
+    /// The clip's LSTM steps in `noise` ([W + T - 1, Z]): T - 1, the warm-up's left out.
+    fn steps_of(&self, noise: &[f32]) -> usize {
+        assert_eq!(noise.len() % self.noise, 0, "noise is [W + T - 1, Z]");
+        let run = noise.len() / self.noise;
+        assert!(
+            run >= self.warmup,
+            "the noise holds the LSTM's warm-up steps"
+        );
+        run - self.warmup
+    }
+
     /// The latent paths h_1..h_T alone (no decoding) of several clips of one length,
     /// each (y, h0, noise) as [`generate`](Self::generate) takes them, their LSTMs
     /// stepped together so that a step reads the recurrent weights once for up to
     /// four clips. Each path is the same bit for bit as `generate`'s `latents`.
     ///
-    /// clips: ([K] or [T, K], [L], [T-1, Z]) each -> [T, L] each
+    /// clips: ([K] or [T, K], [L], [W + T - 1, Z]) each -> [T, L] each
     pub fn latent_paths(
         &self,
         clips: &[(&[f32], &[f32], &[f32])],
@@ -293,29 +307,33 @@ impl InferenceGenerator {
         clips: &[(&[f32], &[f32], &[f32])],
         bound: Option<f32>,
     ) -> Vec<Vec<f32>> {
-        let mut inputs = Vec::with_capacity(clips.len());
+        let mut labels = Vec::with_capacity(clips.len());
         for &(y, h0, noise) in clips {
-            let steps = noise.len() / self.noise;
+            let steps = self.steps_of(noise);
             assert!(
                 y.len() == self.classes || y.len() == (steps + 1) * self.classes,
                 "one weight per class, for the clip or for each frame"
             );
             assert_eq!(h0.len(), self.latent, "h0 has L values");
-            assert_eq!(noise.len() % self.noise, 0, "noise is [T-1, Z]");
             // The LSTM's input is noise and label only, so its recurrence runs alone
             // first; the head and the latent path then read its outputs. Step t
-            // (making h_{t+1}) reads frame t's label; the last frame's only decodes.
-            let step_labels = if y.len() == self.classes {
-                y
+            // (making h_{t+1}) reads frame t's label; the last frame's only decodes;
+            // the warm-up's steps read frame 0's.
+            labels.push(if y.len() == self.classes {
+                y.to_vec()
             } else {
-                &y[..steps * self.classes]
-            };
-            inputs.push((step_labels, noise));
+                let mut rows = y[..self.classes].repeat(self.warmup);
+                rows.extend_from_slice(&y[..steps * self.classes]);
+                rows
+            });
         }
+        let inputs: Vec<(&[f32], &[f32])> = (labels.iter().zip(clips))
+            .map(|(y, &(_, _, noise))| (y.as_slice(), noise))
+            .collect();
         let hidden = recurrence::run_batch::<FMA>(&self.lstm, &inputs);
         let mut paths = Vec::with_capacity(clips.len());
         for (hidden, &(_, h0, _)) in hidden.iter().zip(clips) {
-            paths.push(self.path(hidden, h0, bound));
+            paths.push(self.path(&hidden[self.warmup * self.hidden..], h0, bound));
         }
         paths
     }
