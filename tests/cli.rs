@@ -480,6 +480,11 @@ fn sample_smoothing_overrides_the_models_low_pass_or_says_what_is_valid() {
         "the shipped model's own (assets/hdm05.toml)"
     );
     assert_eq!(raw.extra["latent_smoothing"], 0.0);
+    assert_eq!(
+        shipped.extra["lstm_warmup"], 20,
+        "the LSTM's warm-up, the model's own whatever the pole"
+    );
+    assert_eq!(raw.extra["lstm_warmup"], 20);
     // Two passes at the shipped pole take about half the path's second differences
     // (0.51 of them on this clip; 0.5 and under at session 17-22's 0.55).
     let (smooth, rough) = (roughness(&shipped), roughness(&raw));
