@@ -442,6 +442,12 @@ impl SampleArgs {
             let mix = sampler
                 .parse_mix(mix)
                 .map_err(|e| anyhow::anyhow!("--at `{text}`: {e}"))?;
+            if self.mix.is_some() && seconds == 0.0 {
+                anyhow::bail!(
+                    "--at `{text}`: --mix is already the clip's key at 0 s; give the start \
+                     once, as --mix or as --at 0:MIX"
+                );
+            }
             keys.push(Key { seconds, mix });
         }
         Ok(Timeline {

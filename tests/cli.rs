@@ -208,6 +208,10 @@ fn bad_input_exits_non_zero_with_one_line_and_writes_nothing() {
         ),
         (sample(&model, &["--part", "legs"]), "PART:MIX"),
         (
+            sample(&model, &["--at", "0:kickLFront"]),
+            "--mix is already the clip's key at 0 s",
+        ),
+        (
             sample(&model, &["--part", "legs:hop"]),
             "unknown class `hop`",
         ),

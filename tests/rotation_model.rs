@@ -425,6 +425,8 @@ fn a_timeline_runs_on_from_one_key_to_the_next_without_a_cut() {
     assert!(e.contains("past the clip's end (6 s)"), "{e}");
     let e = bad(vec![key(0.0, &walk), key(3.0, &wave), key(2.0, &walk)], 0.5);
     assert!(e.contains("in time order"), "{e}");
+    let e = bad(vec![key(0.0, &walk), key(0.0, &wave)], 0.5);
+    assert!(e.contains("two keys at 0 s"), "{e}");
     let e = bad(vec![key(0.0, &walk), key(1.0, &wave), key(1.2, &walk)], 0.5);
     assert!(e.contains("at least the transition apart"), "{e}");
     let e = bad(vec![key(1.0, &walk)], 0.5);

@@ -62,6 +62,11 @@ impl Timeline {
         for pair in self.keys.windows(2) {
             let (a, b) = (pair[0].seconds, pair[1].seconds);
             // (A NaN time is out of order too.)
+            if b == a {
+                return Err(format!(
+                    "two keys at {a} s: keys must be in time order, one at each time"
+                ));
+            }
             if b.partial_cmp(&a) != Some(std::cmp::Ordering::Greater) {
                 return Err(format!(
                     "keys must be in time order: {b} s comes after {a} s"
