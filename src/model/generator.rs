@@ -219,21 +219,22 @@ impl Generator {
     }
 
     /// [`forward`](Self::forward) and [`forward_bounded`](Self::forward_bounded):
-    /// the path inside `bound`, through the low-pass when `smooth`, decoded.
+    /// the path inside `bound`, decoded; when `sampling`, with the sampling settings
+    /// training never applies: the LSTM's warm-up first and the low-pass after.
     fn run(
         &self,
         y: Tensor<2>,
         h0: Tensor<2>,
         noise: Tensor<3>,
         bound: Option<f64>,
-        smooth: bool,
+        sampling: bool,
     ) -> GeneratorOutput {
         if self.pose_space {
             return self.forward_pose_space(y, h0, noise);
         }
-        let warmup = if smooth { self.lstm_warmup } else { 0 };
+        let warmup = if sampling { self.lstm_warmup } else { 0 };
         let (latents, velocities) = self.latent_path(y.clone(), h0, noise, warmup, bound);
-        let (latents, velocities) = if smooth && self.latent_smoothing > 0.0 {
+        let (latents, velocities) = if sampling && self.latent_smoothing > 0.0 {
             let smoothed = self.smoothed(latents);
             let steps = velocities.dims()[1];
             let v = smoothed.clone().narrow(1, 1, steps) - smoothed.clone().narrow(1, 0, steps);
