@@ -59,20 +59,56 @@ pub fn matvec_acc<const FMA: bool>(out: &mut [f32], x: &[f32], w: &Panels) {
 /// 32 rows of BLOCK floats are 8 KB, which stay in L1 for all B vectors.
 const CHUNK: usize = 32;
 
+/// The order a product walks a matrix's panels in. Each panel holds whole output
+/// columns, so the order changes no output's sum, only which weights come first.
+///
+/// A recurrence reads the same matrix at every step. Where the matrix is larger
+/// than L2 (the generator's 1 MB recurrent matrix on a 512 KB L2), a walk in one
+/// order evicts each panel before the next step comes back to it, and every step
+/// streams the whole matrix from L3; walking back the way the last step came starts
+/// on the panels it left in L2.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sweep {
+    Ascending,
+    Descending,
+}
+
+impl Sweep {
+    /// Ascending at even steps, descending at odd ones.
+    pub fn of_step(t: usize) -> Self {
+        if t % 2 == 0 {
+            Sweep::Ascending
+        } else {
+            Sweep::Descending
+        }
+    }
+
+    /// The panel indices of a matrix of `cols` columns, in this order.
+    fn panels(self, cols: usize) -> impl Iterator<Item = usize> {
+        let n = cols.div_ceil(BLOCK);
+        (0..n).map(move |i| match self {
+            Sweep::Ascending => i,
+            Sweep::Descending => n - 1 - i,
+        })
+    }
+}
+
 /// `out[b] += x[b] W` for B vectors at once, W [x[b].len(), out[b].len()] in panels:
 /// each weight comes from memory once for all B and from L1 for the others. Each
 /// output sums its terms in [`matvec_acc`]'s order, so the results are the same bit
-/// for bit.
+/// for bit, whichever way the panels are swept.
 #[inline(always)]
 pub fn matvec_acc_batch<const FMA: bool, const B: usize>(
     out: [&mut [f32]; B],
     x: [&[f32]; B],
     w: &Panels,
+    sweep: Sweep,
 ) {
     for b in 0..B {
         debug_assert_eq!((x[b].len(), out[b].len()), (w.rows, w.cols));
     }
-    for (p, panel) in w.data.chunks_exact(w.rows * BLOCK).enumerate() {
+    for p in sweep.panels(w.cols) {
+        let panel = &w.data[p * w.rows * BLOCK..(p + 1) * w.rows * BLOCK];
         let start = p * BLOCK;
         let width = BLOCK.min(w.cols - start);
         let mut acc = [[0.0f32; BLOCK]; B];
@@ -140,6 +176,7 @@ pub unsafe fn matvec_acc_batch_half<const B: usize>(
     out: [&mut [f32]; B],
     x: [&[f32]; B],
     w: &HalfPanels,
+    sweep: Sweep,
 ) {
     use std::arch::x86_64::{
         __m128i, __m256, _mm_loadu_si128, _mm256_cvtph_ps, _mm256_fmadd_ps, _mm256_loadu_ps,
@@ -149,7 +186,8 @@ pub unsafe fn matvec_acc_batch_half<const B: usize>(
     for b in 0..B {
         assert_eq!((x[b].len(), out[b].len()), (w.rows, w.cols));
     }
-    for (p, panel) in w.data.chunks_exact(w.rows * BLOCK).enumerate() {
+    for p in sweep.panels(w.cols) {
+        let panel = &w.data[p * w.rows * BLOCK..(p + 1) * w.rows * BLOCK];
         let start = p * BLOCK;
         let width = BLOCK.min(w.cols - start);
         let mut acc = [[0.0f32; BLOCK]; B];
@@ -218,7 +256,21 @@ mod tests {
             // Two at once: each the same bit for bit as alone.
             let mut alone = second.clone();
             matvec_acc::<false>(&mut alone, &other, &panels);
-            matvec_acc_batch::<false, 2>([&mut first, &mut second], [&x, &other], &panels);
+            let (mut back, mut back_other) = (first.clone(), second.clone());
+            matvec_acc_batch::<false, 2>(
+                [&mut first, &mut second],
+                [&x, &other],
+                &panels,
+                Sweep::Ascending,
+            );
+            // Swept the other way: the same bits.
+            matvec_acc_batch::<false, 2>(
+                [&mut back, &mut back_other],
+                [&x, &other],
+                &panels,
+                Sweep::Descending,
+            );
+            assert_eq!((&first, &second), (&back, &back_other), "{rows}x{cols}");
             assert_eq!((first, second), (out, alone), "{rows}x{cols}");
         }
     }
@@ -244,9 +296,11 @@ mod tests {
             let start: Vec<f32> = (0..cols).map(|k| k as f32 * 0.01).collect();
             let (mut a, mut b) = (start.clone(), start.clone());
             let (mut c, mut d) = (start.clone(), start);
-            matvec_acc_batch::<true, 2>([&mut a, &mut b], [&x, &y], &full);
+            matvec_acc_batch::<true, 2>([&mut a, &mut b], [&x, &y], &full, Sweep::Ascending);
             // SAFETY: the CPU has AVX2, FMA and F16C, checked above.
-            unsafe { matvec_acc_batch_half::<2>([&mut c, &mut d], [&x, &y], &half) };
+            unsafe {
+                matvec_acc_batch_half::<2>([&mut c, &mut d], [&x, &y], &half, Sweep::Descending)
+            };
             assert_eq!((a, b), (c, d), "{rows}x{cols}");
         }
     }

@@ -18,8 +18,12 @@
 //! core), the matrix streams from L3 at every step. A preview copy of the weights
 //! keeps the recurrent matrix in half precision (512 KB), for the studio's slider
 //! drags, where a clip is made each frame and the exact one when the drag ends.
+//! The exact path sweeps the matrix back and forth, a step starting where the last
+//! one ended ([`Sweep`]), so that the share still in L2 is read first: a 64-frame
+//! clip at 30 fps took 0.94-0.96x as long (fastest of 400 rounds each, three runs, a
+//! 512 KB L2), the same bits.
 
-use super::panels::{HalfPanels, Panels, matvec_acc, matvec_acc_batch};
+use super::panels::{HalfPanels, Panels, Sweep, matvec_acc, matvec_acc_batch};
 use crate::matmul::{Mat, Parallelism, Src, matmul};
 use crate::model::lstm_cell;
 
@@ -136,12 +140,15 @@ impl Recurrent {
         &self,
         out: [&mut [f32]; B],
         x: [&[f32]; B],
+        sweep: Sweep,
     ) {
         match self {
-            Recurrent::Full(w) => matvec_acc_batch::<FMA, B>(out, x, w),
+            Recurrent::Full(w) => matvec_acc_batch::<FMA, B>(out, x, w, sweep),
             #[cfg(target_arch = "x86_64")]
             // SAFETY: `Half` is made only where the CPU has AVX2, FMA and F16C.
-            Recurrent::Half(w) => unsafe { super::panels::matvec_acc_batch_half::<B>(out, x, w) },
+            Recurrent::Half(w) => unsafe {
+                super::panels::matvec_acc_batch_half::<B>(out, x, w, sweep)
+            },
             #[cfg(not(target_arch = "x86_64"))]
             Recurrent::Half(_) => unreachable!("half-precision weights are made on x86-64 alone"),
         }
@@ -226,8 +233,9 @@ fn run_group<const FMA: bool, const B: usize>(
         if t > 0 {
             let step_gates = gates.each_mut().map(|g| &mut g[at.clone()]);
             let inputs = previous.each_ref().map(Vec::as_slice);
+            // Back and forth over the matrix (see [`Sweep`]).
             lstm.recurrent
-                .matvec_acc_batch::<FMA, B>(step_gates, inputs);
+                .matvec_acc_batch::<FMA, B>(step_gates, inputs, Sweep::of_step(t));
         }
         for b in 0..B {
             let row = &mut out[b][t * hidden..(t + 1) * hidden];
