@@ -692,6 +692,73 @@ fn trails_and_ghosts_show_in_the_view_of_the_shipped_model() {
     h.snapshot_options("studio_trails_and_ghosts", &options);
 }
 
+/// What the README's screenshot shows: the shipped Bandai model walking with its
+/// right arm waving (the body-part picker), then standing to wave from a key at 6 s.
+#[test]
+fn a_walk_with_a_waving_right_arm_shows_on_the_shipped_bandai_model() {
+    use motion_studio::dataset::parts::BodyPart;
+    use motion_studio::studio::key_strip::StripKey;
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bandai2.ckpt");
+    let mut h = harness_on(shipped);
+    let classes = h.state().model.as_ref().unwrap().classes().to_vec();
+    let solo = |name: &str| -> Vec<f32> {
+        let at = classes.iter().position(|c| c == name);
+        let mut mix = vec![0.0; classes.len()];
+        mix[at.unwrap_or_else(|| panic!("Bandai has {name}"))] = 1.0;
+        mix
+    };
+    let state = &mut h.state_mut().state;
+    state.mix = solo("walk");
+    state
+        .parts
+        .insert(BodyPart::RightArm, solo("wave-right-hand"));
+    state.editing = Some(BodyPart::RightArm);
+    state.strip.keys = vec![StripKey {
+        seconds: 6.0,
+        mix: solo("wave-right-hand"),
+    }];
+    state.seed = 2;
+    state.frames = 300;
+    state.player.trails = true;
+    state.player.ghosts = false;
+    h.state_mut().mark_dirty();
+    h.run_steps(2);
+    assert!(h.state().error.is_none(), "{:?}", h.state().error);
+
+    // Before the key the hips walk (real walking: 1.15 m/s) and the right hand is
+    // up; from a second after it the body stands and waves.
+    let clip = h.state().current.as_ref().unwrap().clip.clone();
+    let at = |name: &str| clip.joints.iter().position(|j| j == name).unwrap();
+    let (hips, head, hand) = (at("Hips"), at("Head"), at("Hand_R"));
+    let frames: Vec<&[glam::Vec3]> = clip.positions.chunks(clip.joints.len()).collect();
+    let seconds =
+        |from: f32, to: f32| &frames[(from * clip.fps) as usize..(to * clip.fps) as usize];
+    let speed = |span: &[&[glam::Vec3]]| {
+        let planar = |p: glam::Vec3| glam::Vec2::new(p.x, p.z);
+        let path: f32 = span
+            .windows(2)
+            .map(|w| planar(w[1][hips]).distance(planar(w[0][hips])))
+            .sum();
+        path * clip.fps / (span.len() - 1) as f32
+    };
+    let hand_up = |span: &[&[glam::Vec3]]| {
+        span.iter().filter(|f| f[hand].y > f[head].y).count() as f32 / span.len() as f32
+    };
+    let (walking, waving) = (seconds(0.0, 5.5), seconds(7.0, 10.0));
+    assert!(speed(walking) > 1.0, "walks at {} m/s", speed(walking));
+    assert!(hand_up(walking) > 0.9, "hand up {}", hand_up(walking));
+    assert!(speed(waving) < 0.3, "stands at {} m/s", speed(waving));
+    assert!(hand_up(waving) > 0.9, "hand up {}", hand_up(waving));
+
+    h.state_mut().state.player.set_frame(&clip, 75);
+    h.state_mut().model_text = "assets/bandai2.ckpt".into();
+    h.run_steps(2);
+    let options = egui_kittest::SnapshotOptions::new()
+        .threshold(2.0)
+        .max_failed_pixels(400);
+    h.snapshot_options("studio_walk_with_a_waving_arm", &options);
+}
+
 #[test]
 fn the_train_tab_previews_each_checkpoint_beside_the_charts() {
     let mut h = harness();
