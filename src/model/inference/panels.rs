@@ -76,7 +76,7 @@ pub enum Sweep {
 impl Sweep {
     /// Ascending at even steps, descending at odd ones.
     pub fn of_step(t: usize) -> Self {
-        if t % 2 == 0 {
+        if t.is_multiple_of(2) {
             Sweep::Ascending
         } else {
             Sweep::Descending
