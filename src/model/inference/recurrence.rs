@@ -20,7 +20,7 @@
 //! drags, where a clip is made each frame and the exact one when the drag ends.
 //! The exact path sweeps the matrix back and forth, a step starting where the last
 //! one ended ([`Sweep`]), so that the share still in L2 is read first: a 64-frame
-//! clip at 30 fps took 0.94-0.96x as long (fastest of 400 rounds each, three runs, a
+//! clip at 30 fps took 0.84-0.89x as long in criterion (BENCHMARKS.md, session 25; a
 //! 512 KB L2), the same bits.
 
 use super::panels::{HalfPanels, Panels, Sweep, matvec_acc, matvec_acc_batch};
