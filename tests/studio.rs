@@ -1,6 +1,7 @@
 //! The studio driven headless with egui_kittest on wgpu (lavapipe in CI): the mixer,
 //! reseed, scrubbing, the latent plot and the player, and a training run started (on
-//! wgpu) and stopped from the Train tab, on a tiny model trained on real HDM05 data; and bad
+//! wgpu) and stopped from the Train tab, on a tiny model trained on real HDM05 data; the
+//! shipped models' views (a part mix and a key on Bandai's is the README's screenshot); and bad
 //! input (files, folders, export targets, a panicking training thread), each a
 //! visible error that leaves the studio as it was.
 
