@@ -220,6 +220,15 @@ fn a_training_run_starts_and_stops_from_the_train_tab() {
     assert!(h.state().current.is_some());
 }
 
+/// How far a snapshot may differ from the committed image. Lavapipe renders the
+/// same pixels run after run; the tolerance absorbs anti-aliasing differences
+/// between Mesa versions.
+fn snapshot_tolerance() -> egui_kittest::SnapshotOptions {
+    egui_kittest::SnapshotOptions::new()
+        .threshold(2.0)
+        .max_failed_pixels(400)
+}
+
 #[test]
 fn the_window_matches_its_snapshot_on_a_fixed_seed() {
     let mut h = harness();
@@ -231,12 +240,7 @@ fn the_window_matches_its_snapshot_on_a_fixed_seed() {
     // The Open field shows the model's path, which is a temporary folder's.
     h.state_mut().model_text = "checkpoint.ckpt".into();
     h.run_steps(2);
-    // Lavapipe renders the same pixels run after run; the tolerance absorbs
-    // anti-aliasing differences between Mesa versions.
-    let options = egui_kittest::SnapshotOptions::new()
-        .threshold(2.0)
-        .max_failed_pixels(400);
-    h.snapshot_options("studio_seed_7_frame_20", &options);
+    h.snapshot_options("studio_seed_7_frame_20", &snapshot_tolerance());
 }
 
 #[test]
@@ -687,10 +691,7 @@ fn trails_and_ghosts_show_in_the_view_of_the_shipped_model() {
     h.state_mut().state.player.set_frame(&clip, 60);
     h.state_mut().model_text = "assets/hdm05.ckpt".into();
     h.run_steps(2);
-    let options = egui_kittest::SnapshotOptions::new()
-        .threshold(2.0)
-        .max_failed_pixels(400);
-    h.snapshot_options("studio_trails_and_ghosts", &options);
+    h.snapshot_options("studio_trails_and_ghosts", &snapshot_tolerance());
 }
 
 /// What the README's screenshot shows: the shipped Bandai model walking with its
@@ -754,10 +755,7 @@ fn a_walk_with_a_waving_right_arm_shows_on_the_shipped_bandai_model() {
     h.state_mut().state.player.set_frame(&clip, 75);
     h.state_mut().model_text = "assets/bandai2.ckpt".into();
     h.run_steps(2);
-    let options = egui_kittest::SnapshotOptions::new()
-        .threshold(2.0)
-        .max_failed_pixels(400);
-    h.snapshot_options("studio_walk_with_a_waving_arm", &options);
+    h.snapshot_options("studio_walk_with_a_waving_arm", &snapshot_tolerance());
 }
 
 #[test]
