@@ -18,8 +18,8 @@
 //! core), the matrix streams from L3 at every step. A preview copy of the weights
 //! keeps the recurrent matrix in half precision (512 KB), for the studio's slider
 //! drags, where a clip is made each frame and the exact one when the drag ends.
-//! The exact path sweeps the matrix back and forth, a step starting where the last
-//! one ended ([`Sweep`]), so that the share still in L2 is read first: a 64-frame
+//! Both copies are swept back and forth, a step starting where the last one
+//! ended ([`Sweep`]), so that the share still in L2 is read first: a 64-frame
 //! clip at 30 fps took 0.84-0.89x as long in criterion (BENCHMARKS.md, session 25; a
 //! 512 KB L2), the same bits.
 
