@@ -225,7 +225,7 @@ fn bad_input_exits_non_zero_with_one_line_and_writes_nothing() {
                 "--out",
                 &glb_nowhere,
             ]),
-            "no-folder",
+            "no-folder does not exist; nothing written",
         ),
         (
             v(&[
@@ -274,6 +274,9 @@ fn bad_input_exits_non_zero_with_one_line_and_writes_nothing() {
             e.starts_with("error: ") && e.contains(names),
             "{args:?}: {e}"
         );
+        // The line gives the OS's reason once: an error that also passes it on as
+        // its source printed it twice.
+        assert!(e.matches("(os error").count() <= 1, "{args:?}: {e}");
     }
     assert_eq!(std::fs::read_to_string(&out).unwrap(), "keep me");
     assert_eq!(

@@ -123,7 +123,7 @@ pub fn write_checkpoint(
     let checksum = blake3::hash(&buf);
     buf.extend_from_slice(checksum.as_bytes());
     crate::fs::write_atomic(path, &buf).map_err(|e| match e {
-        crate::Error::Io { source, .. } => error(path, format!("writing: {source}")),
+        crate::Error::Io { error: e, .. } => error(path, format!("writing: {e}")),
         other => error(path, other.to_string()),
     })
 }

@@ -41,11 +41,12 @@ impl std::error::Error for ParseError {}
 pub enum Error {
     #[error(transparent)]
     Parse(#[from] ParseError),
-    #[error("{path}: {source}")]
+    /// The OS's reason is in the message and is not also the error's `source()`:
+    /// callers print the chain (`{:#}`), which would say it twice.
+    #[error("{path}: {error}")]
     Io {
         path: PathBuf,
-        #[source]
-        source: std::io::Error,
+        error: std::io::Error,
     },
     #[error("{0}")]
     Invalid(String),
@@ -55,7 +56,7 @@ impl Error {
     pub fn io(path: &Path, source: std::io::Error) -> Self {
         Error::Io {
             path: path.to_path_buf(),
-            source,
+            error: source,
         }
     }
 }

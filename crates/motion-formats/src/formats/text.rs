@@ -19,9 +19,24 @@ pub fn words(line: &[u8]) -> impl Iterator<Item = &[u8]> {
         .filter(|w| !w.is_empty())
 }
 
-/// A word shown in an error message.
+/// The most characters of a word an error message shows.
+const SHOWN_CHARS: usize = 40;
+
+/// A word shown in an error message: control characters escaped and a long word cut
+/// (a binary file's first "word" can run to kilobytes and ring the terminal's bell).
 pub fn show(word: &[u8]) -> String {
-    String::from_utf8_lossy(word).into_owned()
+    let text = String::from_utf8_lossy(word);
+    let mut shown = String::new();
+    for c in text.chars().take(SHOWN_CHARS) {
+        match c.is_control() {
+            true => shown.extend(c.escape_default()),
+            false => shown.push(c),
+        }
+    }
+    if text.chars().count() > SHOWN_CHARS {
+        shown.push_str("...");
+    }
+    shown
 }
 
 /// Parses a finite number; NaN and infinities are errors, never silently kept.
@@ -103,5 +118,18 @@ impl<'a> Tokens<'a> {
         let rest = &self.bytes[self.pos..end];
         self.pos = end;
         words(rest).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_shown_word_is_cut_and_its_control_characters_escaped() {
+        assert_eq!(show(b"Frames:"), "Frames:");
+        assert_eq!(show(b"a\x07b\x1b"), "a\\u{7}b\\u{1b}");
+        let long = show(&[b'x'; 100]);
+        assert_eq!(long, format!("{}...", "x".repeat(SHOWN_CHARS)));
     }
 }
