@@ -169,6 +169,25 @@ fn eval_writes_report_json_md_and_plots_with_the_real_floor() {
         );
     }
     assert_eq!(a["long"], b["long"]);
+    // Class by class, every class has real test clips here: the mean of the classes'
+    // figures is the row's, second by second.
+    let per_class = long["per_class"].as_array().unwrap();
+    assert_eq!(per_class.len(), 11);
+    for key in ["acceleration_ratio", "speed_ratio"] {
+        for second in 0..10 {
+            let of_class = |c: &serde_json::Value| c[key][second].as_f64().unwrap();
+            let mean = per_class.iter().map(of_class).sum::<f64>() / 11.0;
+            let row = long[key][second].as_f64().unwrap();
+            assert!(
+                (mean - row).abs() < 1e-9,
+                "{key}, second {second}: {mean} against {row}"
+            );
+        }
+    }
+    for range in json["real_long"]["class_clip_seconds"].as_array().unwrap() {
+        let (shortest, longest) = (range[0].as_f64().unwrap(), range[1].as_f64().unwrap());
+        assert!(0.0 < shortest && shortest <= longest, "{range}");
+    }
     // Joints bent further than real clips bend them: a share of the frames, and real
     // test clips (other actors) seldom leave the train clips' range.
     let outside = long["joint_angles_outside"].as_f64().unwrap();
@@ -186,6 +205,8 @@ fn eval_writes_report_json_md_and_plots_with_the_real_floor() {
         "squat",
         "## Long clips: 10 seconds",
         "Clips at 30 fps",
+        "### checkpoint, class by class",
+        "| squat | ",
         "## Composition: the legs of A, the arms of B",
         "## Timelines: A, then B at 4 s, then A at 8 s",
         "| rotations |",

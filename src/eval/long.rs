@@ -9,7 +9,7 @@ use glam::Vec3;
 
 use super::mmd;
 use super::protocol::STRIDE;
-use super::report::{LongScores, RealLongScores};
+use super::report::{ClassLongScores, LongScores, RealLongScores};
 use crate::dataset::{Dataset, Split, features};
 use crate::sample::{SampleRequest, Sampler};
 
@@ -340,7 +340,17 @@ impl LongReference {
         let test_cv: Vec<f64> = (test.iter())
             .map(|(_, positions)| bone_length_cv(positions, &ds.parents))
             .collect();
+        let class_clip_seconds = (0..classes)
+            .map(|c| {
+                let seconds = (test.iter().filter(|(class, _)| *class == c))
+                    .map(|(_, p)| (p.len() / joints.max(1)) as f64 / fps as f64);
+                seconds.fold(None, |range: Option<(f64, f64)>, s| {
+                    Some(range.map_or((s, s), |(a, b)| (a.min(s), b.max(s))))
+                })
+            })
+            .collect();
         let real = RealLongScores {
+            class_clip_seconds,
             bone_length_cv: test_cv.iter().sum::<f64>() / test_cv.len().max(1) as f64,
             joint_angles_outside: share(&test_angles),
             train_acceleration_ratio: acc,
@@ -387,6 +397,7 @@ pub(super) fn score(
         vec![Vec::new(); LONG_SECONDS],
     );
     let (mut cvs, mut late, mut angles) = (Vec::new(), Vec::new(), Vec::new());
+    let mut per_class = Vec::with_capacity(classes);
     for c in 0..classes {
         let needed = counts[c].div_ceil(per_clip_windows.max(1));
         let n = clips.max(needed);
@@ -414,16 +425,25 @@ pub(super) fn score(
             cvs.push(bone_length_cv(&positions, &reference.parents));
             angles.push(reference.angles.outside(&positions));
         }
+        let mut class = ClassLongScores {
+            acceleration_ratio: Vec::new(),
+            speed_ratio: Vec::new(),
+        };
         if let Some((real_speed, real_acc)) = reference.per_class[c] {
             for (s, (vs, as_)) in v.means().into_iter().zip(a.means()).enumerate() {
                 if let Some(vs) = vs.filter(|_| real_speed > 0.0) {
                     speed[s].push(vs / real_speed);
+                    class.speed_ratio.push(vs / real_speed);
                 }
                 if let Some(as_) = as_.filter(|_| real_acc > 0.0) {
                     acc[s].push(as_ / real_acc);
+                    class.acceleration_ratio.push(as_ / real_acc);
                 }
             }
         }
+        let scored = class.speed_ratio.len() == LONG_SECONDS
+            && class.acceleration_ratio.len() == LONG_SECONDS;
+        per_class.push(scored.then_some(class));
         if counts[c] >= 2 {
             windows.truncate(counts[c] * window * dim);
             let seq = mmd::mmd_seq(&windows, &real_test[c], window, dim);
@@ -439,6 +459,7 @@ pub(super) fn score(
         bone_length_cv: mean(&cvs),
         joint_angles_outside: share(&angles),
         mmd_seq_late: mean(&late),
+        per_class,
     })
 }
 

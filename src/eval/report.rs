@@ -69,6 +69,19 @@ pub struct LongScores {
     /// MMD_seq of training-length windows cut from seconds 5-10 against the real test
     /// windows of Table 1, mean over classes.
     pub mmd_seq_late: f64,
+    /// The two ratios above class by class, in the report's class order (`None` for a
+    /// class with no real test clip): the mean over classes hides classes on both
+    /// sides of real.
+    pub per_class: Vec<Option<ClassLongScores>>,
+}
+
+/// One class's long clips, second by second.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ClassLongScores {
+    /// Per second: acceleration over that of the class's real test clips.
+    pub acceleration_ratio: Vec<f64>,
+    /// Per second: joint speed, the same way.
+    pub speed_ratio: Vec<f64>,
 }
 
 /// The same figures for real clips.
@@ -84,6 +97,10 @@ pub struct RealLongScores {
     pub train_speed_ratio: Vec<Option<f64>>,
     /// Longest real clip, seconds.
     pub longest_clip_seconds: f64,
+    /// Per class: the shortest and longest real test clip, in seconds (`None` without
+    /// any). A class whose real clips end in a few seconds (one gesture) is compared
+    /// in the later seconds with motion that real clips no longer have.
+    pub class_clip_seconds: Vec<Option<(f64, f64)>>,
 }
 
 /// 50/50 mixes of two classes: the recogniser's average probability of each.
@@ -399,6 +416,39 @@ impl Report {
                 l.mmd_seq_late / self.real_floor.mmd_seq,
                 100.0 * l.joint_angles_outside
             );
+        }
+        self.long_class_table(s);
+    }
+
+    /// The first model's long clips class by class.
+    fn long_class_table(&self, s: &mut String) {
+        let Some((name, m)) = self.ordered().next() else {
+            return;
+        };
+        let _ = writeln!(
+            s,
+            "\n### {name}, class by class\n\n\
+             The same ratios for each class alone (the rows above are their mean), beside \
+             how long the class's real test clips last.\n"
+        );
+        let _ = writeln!(
+            s,
+            "| class | real clips last | acceleration / real, per second | speed / real, per second |"
+        );
+        let _ = writeln!(s, "|---|---|---|---|");
+        let seconds = |v: &[f64]| {
+            v.iter()
+                .map(|x| format!("{x:.2}"))
+                .collect::<Vec<_>>()
+                .join(" ")
+        };
+        let lasting = self.real_long.class_clip_seconds.iter();
+        for ((class, scores), last) in self.classes.iter().zip(&m.long.per_class).zip(lasting) {
+            let last = last.map_or("-".to_string(), |(a, b)| format!("{a:.1}-{b:.1} s"));
+            let (acc, speed) = scores.as_ref().map_or(("-".into(), "-".into()), |c| {
+                (seconds(&c.acceleration_ratio), seconds(&c.speed_ratio))
+            });
+            let _ = writeln!(s, "| {class} | {last} | {acc} | {speed} |");
         }
     }
 
