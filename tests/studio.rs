@@ -15,17 +15,33 @@ use motion_studio::train::session::{TrainEvent, TrainingSession};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
+/// A folder for this process's tiny model named `prefix-<pid>` (the models outlive
+/// every test, so no guard can remove them), after removing the folders that earlier
+/// test processes left: a run refuses a folder with a model in it, and each left
+/// behind would hold one on the disk for good.
+fn tiny_model_dir(prefix: &str) -> PathBuf {
+    let temp = std::env::temp_dir();
+    let ours = std::process::id();
+    let alive = |pid: u32| pid == ours || Path::new("/proc").join(pid.to_string()).exists();
+    let proc_mounted = Path::new("/proc/self").exists();
+    for entry in std::fs::read_dir(&temp).into_iter().flatten().flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let pid = name
+            .strip_prefix(prefix)
+            .and_then(|rest| rest.strip_prefix('-'));
+        if let Some(pid) = pid.and_then(|p| p.parse::<u32>().ok())
+            && (pid == ours || (proc_mounted && !alive(pid)))
+        {
+            let _ = std::fs::remove_dir_all(entry.path());
+        }
+    }
+    temp.join(format!("{prefix}-{ours}"))
+}
+
 fn tiny_model() -> PathBuf {
     static MODEL: OnceLock<PathBuf> = OnceLock::new();
     MODEL
-        .get_or_init(|| {
-            let dir =
-                std::env::temp_dir().join(format!("motion-studio-kittest-{}", std::process::id()));
-            // A run refuses a folder with a model in it: one left by an earlier
-            // process of the same id is stale.
-            let _ = std::fs::remove_dir_all(&dir);
-            common::train_tiny(&dir, None)
-        })
+        .get_or_init(|| common::train_tiny(&tiny_model_dir("motion-studio-kittest"), None))
         .clone()
 }
 
@@ -38,9 +54,7 @@ fn tiny_rotation_model() -> PathBuf {
     static MODEL: OnceLock<PathBuf> = OnceLock::new();
     MODEL
         .get_or_init(|| {
-            let dir = std::env::temp_dir()
-                .join(format!("motion-studio-kittest-rot-{}", std::process::id()));
-            let _ = std::fs::remove_dir_all(&dir);
+            let dir = tiny_model_dir("motion-studio-kittest-rot");
             common::train_tiny_with(&dir, None, "tiny_rotation.toml")
         })
         .clone()
@@ -174,7 +188,8 @@ fn a_training_run_starts_and_stops_from_the_train_tab() {
     h.state_mut().state.data_folder = Some(common::hdm05());
     h.state_mut().training.config = Some(common::fixture("tiny_train.toml"));
     h.state_mut().training.steps = 2_000;
-    let out = tempfile::tempdir().unwrap().keep();
+    let run_dir = tempfile::tempdir().unwrap(); // removed when the test ends
+    let out = run_dir.path().to_path_buf();
     h.state_mut().training.out_dir = Some(out.clone());
     h.run_steps(2);
     // The run goes to wgpu (lavapipe here), picked in the Device box.
@@ -766,7 +781,8 @@ fn the_train_tab_previews_each_checkpoint_beside_the_charts() {
     h.state_mut().state.data_folder = Some(common::hdm05());
     // 12 steps, a checkpoint every 4.
     h.state_mut().training.config = Some(common::fixture("tiny_train.toml"));
-    h.state_mut().training.out_dir = Some(tempfile::tempdir().unwrap().keep());
+    let run_dir = tempfile::tempdir().unwrap(); // removed when the test ends
+    h.state_mut().training.out_dir = Some(run_dir.path().to_path_buf());
     h.run_steps(2);
     h.get_by_label("Start").click();
     let mut seen = Vec::new();
