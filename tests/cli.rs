@@ -131,6 +131,7 @@ fn bad_input_exits_non_zero_with_one_line_and_writes_nothing() {
     let glb_nowhere = dir.path().join("no-folder").join("clip.glb");
     let p = |p: &Path| p.to_str().unwrap().to_string();
     let glb_nowhere = p(&glb_nowhere);
+    let under_a_file = format!("{}/clip.bvh", p(&out));
     let (hdm05, tiny) = (p(&common::hdm05()), p(&common::fixture("tiny.bvh")));
     let (model, none_ckpt, none_dir) = (p(&model), p(&none_ckpt), p(&none_dir));
     let (out, out_run, out_eval) = (p(&out), p(&out_run), p(&out_eval));
@@ -226,6 +227,18 @@ fn bad_input_exits_non_zero_with_one_line_and_writes_nothing() {
                 &glb_nowhere,
             ]),
             "no-folder does not exist; nothing written",
+        ),
+        (
+            v(&[
+                "sample",
+                "--model",
+                &model,
+                "--mix",
+                "squat",
+                "--out",
+                &under_a_file,
+            ]),
+            "is not a folder; nothing written",
         ),
         (
             v(&[

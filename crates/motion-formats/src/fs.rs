@@ -25,10 +25,13 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         _ => Path::new("."),
     };
     if !dir.is_dir() {
+        let why = match dir.exists() {
+            true => format!("{} is not a folder", dir.display()),
+            false => format!("the folder {} does not exist", dir.display()),
+        };
         return Err(Error::Invalid(format!(
-            "{}: the folder {} does not exist; nothing written",
-            path.display(),
-            dir.display()
+            "{}: {why}; nothing written",
+            path.display()
         )));
     }
     let name = path
