@@ -147,6 +147,12 @@ fn bad_input_exits_non_zero_with_one_line_and_writes_nothing() {
             extra,
         ])
     };
+    // A squat from the shipped model written to `target`.
+    let sample_to = |target: &str| {
+        v(&[
+            "sample", "--model", &model, "--mix", "squat", "--out", target,
+        ])
+    };
     let eval = |m: &str, extra: &[&str]| {
         owned(&[
             &["eval", "--model", m, "--data", &hdm05, "--out", &out_eval],
@@ -217,29 +223,10 @@ fn bad_input_exits_non_zero_with_one_line_and_writes_nothing() {
             "unknown class `hop`",
         ),
         (
-            v(&[
-                "sample",
-                "--model",
-                &model,
-                "--mix",
-                "squat",
-                "--out",
-                &glb_nowhere,
-            ]),
+            sample_to(&glb_nowhere),
             "no-folder does not exist; nothing written",
         ),
-        (
-            v(&[
-                "sample",
-                "--model",
-                &model,
-                "--mix",
-                "squat",
-                "--out",
-                &under_a_file,
-            ]),
-            "is not a folder; nothing written",
-        ),
+        (sample_to(&under_a_file), "is not a folder; nothing written"),
         (
             v(&[
                 "sample",
