@@ -431,13 +431,13 @@ pub(super) fn score(
         };
         if let Some((real_speed, real_acc)) = reference.per_class[c] {
             for (s, (vs, as_)) in v.means().into_iter().zip(a.means()).enumerate() {
-                if let Some(vs) = vs.filter(|_| real_speed > 0.0) {
-                    speed[s].push(vs / real_speed);
-                    class.speed_ratio.push(vs / real_speed);
+                if let Some(ratio) = vs.filter(|_| real_speed > 0.0).map(|v| v / real_speed) {
+                    speed[s].push(ratio);
+                    class.speed_ratio.push(ratio);
                 }
-                if let Some(as_) = as_.filter(|_| real_acc > 0.0) {
-                    acc[s].push(as_ / real_acc);
-                    class.acceleration_ratio.push(as_ / real_acc);
+                if let Some(ratio) = as_.filter(|_| real_acc > 0.0).map(|a| a / real_acc) {
+                    acc[s].push(ratio);
+                    class.acceleration_ratio.push(ratio);
                 }
             }
         }
