@@ -56,6 +56,7 @@ enum Command {
     },
     /// Generate a clip from a checkpoint.
     Sample {
+        /// A checkpoint (.ckpt), such as assets/hdm05.ckpt.
         #[arg(long)]
         model: PathBuf,
         /// `walk=0.5,wave-right-hand=0.5`, or one class name: the whole clip's
@@ -72,8 +73,9 @@ enum Command {
         /// Frames, at --fps.
         #[arg(long, default_value_t = 180)]
         frames: usize,
-        /// Frames per second of the clip; frames between the model's own (15 fps for
-        /// the shipped models) are decoded from its latent path, never repeated.
+        /// Frames per second of the clip, 1 to 120; frames between the model's own
+        /// (15 fps for the shipped models) are decoded from its latent path, never
+        /// repeated.
         #[arg(long, default_value_t = motion_studio::sample::CLIP_FPS)]
         fps: f32,
         #[arg(long, default_value_t = 0)]

@@ -208,7 +208,28 @@ fn bad_input_exits_non_zero_with_one_line_and_writes_nothing() {
             sample(&model, &["--frames", "5"]),
             "frames must be in 8..=600",
         ),
+        // No frames at all: the frame count is wrong, not the keys.
+        (
+            sample(&model, &["--frames", "0"]),
+            "frames must be in 8..=600, got 0",
+        ),
         (sample(&model, &["--frames", "lots"]), "lots"),
+        (
+            sample(&model, &["--fps", "1000"]),
+            "the frame rate must be in 1..=120 fps, got 1000",
+        ),
+        (
+            v(&[
+                "sample",
+                "--model",
+                &model,
+                "--mix",
+                "squat=-1,sneak=2",
+                "--out",
+                &out,
+            ]),
+            "got squat=-1",
+        ),
         (
             sample(&model, &["--part", "tail:squat"]),
             "unknown body part `tail`",

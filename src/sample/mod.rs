@@ -49,6 +49,9 @@ pub const CLIP_FPS: f32 = 30.0;
 pub const MIN_FRAMES: usize = 8;
 /// Longest clip [`Sampler::sample`] makes.
 pub const MAX_FRAMES: usize = 600;
+/// The frame rates clips are made at: from a frame a second up to motion capture's
+/// 120 (HDM05's own), past which a clip of [`MAX_FRAMES`] lasts only seconds.
+pub const FPS_RANGE: std::ops::RangeInclusive<f32> = 1.0..=120.0;
 
 /// One generated clip.
 #[derive(Debug, Clone, PartialEq)]
@@ -223,9 +226,10 @@ impl Sampler {
                 self.classes().join(", ")
             )));
         }
-        if mix.iter().any(|w| !w.is_finite() || *w < 0.0) {
+        if let Some((i, w)) = (mix.iter().enumerate()).find(|(_, w)| !w.is_finite() || **w < 0.0) {
             return Err(ModelError::Sample(format!(
-                "mix weights must be finite and non-negative, got {mix:?}"
+                "mix weights must be finite and non-negative, got {}={w}",
+                self.classes()[i]
             )));
         }
         let sum: f32 = mix.iter().sum();
@@ -429,11 +433,7 @@ impl Sampler {
         fps: f32,
         seed: u64,
     ) -> Result<SampleOutput, ModelError> {
-        if !(fps.is_finite() && fps > 0.0) {
-            return Err(ModelError::Sample(format!(
-                "the frame rate must be positive, got {fps}"
-            )));
-        }
+        check_fps(fps)?;
         if fps == self.data.fps {
             return self.sample(mix, frames, seed);
         }
@@ -620,8 +620,20 @@ impl Sampler {
     }
 }
 
+/// An error unless `fps` is in [`FPS_RANGE`].
+pub(super) fn check_fps(fps: f32) -> Result<(), ModelError> {
+    if !FPS_RANGE.contains(&fps) {
+        return Err(ModelError::Sample(format!(
+            "the frame rate must be in {}..={} fps, got {fps}",
+            FPS_RANGE.start(),
+            FPS_RANGE.end()
+        )));
+    }
+    Ok(())
+}
+
 /// An error unless a clip of `frames` frames is one the sampler makes.
-fn check_frames(frames: usize) -> Result<(), ModelError> {
+pub(super) fn check_frames(frames: usize) -> Result<(), ModelError> {
     if !(MIN_FRAMES..=MAX_FRAMES).contains(&frames) {
         return Err(ModelError::Sample(format!(
             "frames must be in {MIN_FRAMES}..={MAX_FRAMES}, got {frames}"

@@ -174,11 +174,8 @@ impl Sampler {
         frames: usize,
         fps: f32,
     ) -> Result<Timeline, ModelError> {
-        if !(fps.is_finite() && fps > 0.0) {
-            return Err(ModelError::Sample(format!(
-                "the frame rate must be positive, got {fps}"
-            )));
-        }
+        super::check_fps(fps)?;
+        super::check_frames(frames)?;
         let mut timeline = timeline.clone();
         for key in &mut timeline.keys {
             key.mix = self.normalise_mix(&key.mix)?;

@@ -88,7 +88,7 @@ impl ExportDialog {
                         }
                         ui.end_row();
                         ui.label("Frames per second");
-                        ui.add(egui::DragValue::new(&mut self.fps).range(1.0..=120.0));
+                        ui.add(egui::DragValue::new(&mut self.fps).range(crate::sample::FPS_RANGE));
                         ui.end_row();
                         ui.label("From (s)");
                         ui.add(
