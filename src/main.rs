@@ -68,7 +68,7 @@ enum Command {
         #[arg(long = "at", value_name = "SECONDS:MIX")]
         keys: Vec<String>,
         /// Seconds the class vector takes to move from one key's mixture to the next.
-        #[arg(long, default_value_t = motion_studio::sample::DEFAULT_TRANSITION)]
+        #[arg(long, default_value_t = motion_studio::sample::DEFAULT_TRANSITION, allow_negative_numbers = true)]
         transition: f32,
         /// Frames, at --fps.
         #[arg(long, default_value_t = 180)]
@@ -76,7 +76,7 @@ enum Command {
         /// Frames per second of the clip, 1 to 120; frames between the model's own
         /// (15 fps for the shipped models) are decoded from its latent path, never
         /// repeated.
-        #[arg(long, default_value_t = motion_studio::sample::CLIP_FPS)]
+        #[arg(long, default_value_t = motion_studio::sample::CLIP_FPS, allow_negative_numbers = true)]
         fps: f32,
         #[arg(long, default_value_t = 0)]
         seed: u64,
@@ -88,7 +88,7 @@ enum Command {
         /// The pole of the low-pass the latent path runs through, 0 (none) to under 1
         /// (smoother and slower) [default: the model's own, the `latent_smoothing` it
         /// was saved with].
-        #[arg(long, value_name = "POLE")]
+        #[arg(long, value_name = "POLE", allow_negative_numbers = true)]
         smoothing: Option<f64>,
         /// .json, .bvh, .glb, .npy, .csv, .gif or .png, by the extension.
         #[arg(long)]

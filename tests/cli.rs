@@ -214,6 +214,12 @@ fn bad_input_exits_non_zero_with_one_line_and_writes_nothing() {
             "frames must be in 8..=600, got 0",
         ),
         (sample(&model, &["--frames", "lots"]), "lots"),
+        // A negative number reaches the range check rather than clap's "unexpected
+        // argument".
+        (
+            sample(&model, &["--transition", "-1"]),
+            "the transition must be 0 s or more, got -1",
+        ),
         (
             sample(&model, &["--fps", "1000"]),
             "the frame rate must be in 1..=120 fps, got 1000",
