@@ -6,10 +6,24 @@
 //! ```
 //! Metres, Y up, world space. Further keys (`latent`, `mix`, `seed`, ...) may follow;
 //! they are kept as they are when a clip is read and written again.
+//!
+//! A clip made of joint rotations on a rigid skeleton (a generated clip of a rotation
+//! model, or a BVH or AMC file converted) also carries them under `rig`, so that a
+//! BVH or glTF written from the JSON later is the one written from the clip itself,
+//! with no fit:
+//!
+//! ```text
+//! "rig": {"offsets": [[x, y, z], ...per joint], "root": [[x, y, z], ...per frame],
+//!         "rotations": [[[x, y, z, w], ...per joint], ...per frame],
+//!         "end_sites": [null or [x, y, z], ...per joint]}
+//! ```
+//! Each joint's rest offset from its parent, the root's position and each joint's
+//! rotation relative to its parent (unit quaternions), frame by frame.
 
 use crate::error::{Error, Result};
-use crate::skeleton::Skeleton;
-use glam::Vec3;
+use crate::kinematics::{Motion, forward};
+use crate::skeleton::{Joint, Skeleton};
+use glam::{Quat, Vec3};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -34,6 +48,24 @@ struct ClipJson {
     #[serde(flatten)]
     extra: BTreeMap<String, serde_json::Value>,
 }
+
+/// The `rig` key's contents.
+#[derive(Serialize, Deserialize)]
+struct RigJson {
+    joints: Vec<String>,
+    parents: Vec<i32>,
+    offsets: Vec<[f32; 3]>,
+    root: Vec<[f32; 3]>,
+    rotations: Vec<Vec<[f32; 4]>>,
+    #[serde(default)]
+    end_sites: Vec<Option<[f32; 3]>>,
+}
+
+const RIG_KEY: &str = "rig";
+
+/// How far a rig's joints may lie from the clip's positions for the rig to be the
+/// clip: an edit of the positions by another tool moves them further.
+pub const RIG_TOLERANCE_M: f32 = 1e-3;
 
 impl Clip {
     pub fn new(fps: f32, skeleton: &Skeleton, positions: Vec<Vec3>) -> Self {
@@ -84,6 +116,142 @@ impl Clip {
             return Err(format!("frame {} joint {} is not finite", i / n, i % n));
         }
         Ok(())
+    }
+
+    /// Records the clip's joint rotations under `rig` (see the module doc). The rig
+    /// may have joints the clip leaves out (a shoulder the model folds into the arm);
+    /// it must have all of the clip's, and only its root may translate. Otherwise the
+    /// clip is left as it is, and the error says why.
+    pub fn set_rig(
+        &mut self,
+        skeleton: &Skeleton,
+        motion: &Motion,
+    ) -> std::result::Result<(), String> {
+        let names = skeleton.names();
+        if let Some(missing) = self.joints.iter().find(|j| !names.contains(j)) {
+            return Err(format!("the rig has no joint `{missing}`"));
+        }
+        if motion.joints != skeleton.len() || motion.frames() != self.frames() {
+            return Err("the rig's motion is not the clip's length".into());
+        }
+        let translates = (0..motion.frames()).any(|f| {
+            (motion.frame_translations(f).iter().zip(&skeleton.joints))
+                .skip(1)
+                .any(|(t, j)| t.distance(j.offset) > 1e-6)
+        });
+        if translates {
+            return Err("joints other than the root translate".into());
+        }
+        let frames = 0..motion.frames();
+        let rig = RigJson {
+            joints: names,
+            parents: skeleton.parent_indices(),
+            offsets: (skeleton.joints.iter())
+                .map(|j| j.offset.to_array())
+                .collect(),
+            root: (frames.clone())
+                .map(|f| motion.frame_translations(f)[0].to_array())
+                .collect(),
+            rotations: frames
+                .map(|f| {
+                    (motion.frame_rotations(f).iter())
+                        .map(|q| q.to_array())
+                        .collect()
+                })
+                .collect(),
+            end_sites: (skeleton.joints.iter())
+                .map(|j| j.end_site.map(|e| e.to_array()))
+                .collect(),
+        };
+        let value = serde_json::to_value(rig).expect("a rig always serialises");
+        self.extra.insert(RIG_KEY.into(), value);
+        Ok(())
+    }
+
+    /// The clip's joint rotations, when it carries them under `rig` and they still
+    /// give its positions (within [`RIG_TOLERANCE_M`]); `Ok(None)` without a rig, and
+    /// an error that says what is wrong with one that does not fit.
+    pub fn rig(&self) -> std::result::Result<Option<(Skeleton, Motion)>, String> {
+        let Some(value) = self.extra.get(RIG_KEY) else {
+            return Ok(None);
+        };
+        let bad = |what: String| format!("its `{RIG_KEY}` {what}");
+        let rig: RigJson =
+            serde_json::from_value(value.clone()).map_err(|e| bad(format!("is not a rig: {e}")))?;
+        let (n, frames) = (rig.joints.len(), self.frames());
+        let end_sites_fit = rig.end_sites.is_empty() || rig.end_sites.len() == n;
+        if rig.parents.len() != n || rig.offsets.len() != n || !end_sites_fit {
+            return Err(bad("gives its joints' parents or offsets wrongly".into()));
+        }
+        if let Some((j, _)) = (rig.parents.iter().enumerate())
+            .find(|&(j, &p)| p < -1 || p >= j as i32 || (j == 0) != (p == -1))
+        {
+            return Err(bad(format!(
+                "gives joint {j} a parent that does not come before it"
+            )));
+        }
+        if rig.root.len() != frames || rig.rotations.iter().any(|r| r.len() != n) {
+            return Err(bad("does not have the clip's frames".into()));
+        }
+        let of_clip_joint = (self.joints.iter())
+            .map(|name| rig.joints.iter().position(|j| j == name))
+            .collect::<Option<Vec<usize>>>()
+            .ok_or_else(|| bad("lacks some of the clip's joints".into()))?;
+        let joints = (rig.joints.iter().zip(&rig.parents).enumerate())
+            .map(|(j, (name, &parent))| Joint {
+                name: name.clone(),
+                parent: (parent >= 0).then_some(parent as usize),
+                offset: Vec3::from_array(rig.offsets[j]),
+                end_site: rig
+                    .end_sites
+                    .get(j)
+                    .copied()
+                    .flatten()
+                    .map(Vec3::from_array),
+            })
+            .collect();
+        let skeleton = Skeleton { joints };
+        let mut rotations = Vec::with_capacity(frames * n);
+        let mut translations = Vec::with_capacity(frames * n);
+        for (root, frame) in rig.root.iter().zip(&rig.rotations) {
+            // As written: normalising again would move the last bits of a BVH angle.
+            rotations.extend(frame.iter().map(|q| Quat::from_array(*q)));
+            translations.push(Vec3::from_array(*root));
+            translations.extend(rig.offsets[1..].iter().map(|o| Vec3::from_array(*o)));
+        }
+        if rotations
+            .iter()
+            .any(|q| !(q.length() - 1.0).abs().le(&1e-3))
+        {
+            return Err(bad("has a rotation that is not a unit quaternion".into()));
+        }
+        let motion = Motion {
+            fps: self.fps,
+            joints: n,
+            rotations,
+            translations,
+        };
+        let fk = forward(&skeleton, &motion);
+        let worst = (0..frames * self.joints.len())
+            .map(|i| {
+                let (f, j) = (i / self.joints.len(), i % self.joints.len());
+                (i, fk[f * n + of_clip_joint[j]].distance(self.positions[i]))
+            })
+            .max_by(|a, b| a.1.total_cmp(&b.1));
+        if let Some((i, d)) = worst.filter(|(_, d)| d.is_nan() || *d > RIG_TOLERANCE_M) {
+            let (f, j) = (i / self.joints.len(), i % self.joints.len());
+            return Err(bad(format!(
+                "puts joint {} of frame {f} {:.1} mm from the clip's position",
+                self.joints[j],
+                d * 1e3
+            )));
+        }
+        Ok(Some((skeleton, motion)))
+    }
+
+    /// Drops the `rig` key (see [`Clip::rig`]).
+    pub fn drop_rig(&mut self) {
+        self.extra.remove(RIG_KEY);
     }
 
     pub fn to_json(&self) -> String {
@@ -179,6 +347,63 @@ mod tests {
         assert!(text.starts_with(r#"{"fps":30.0,"joints":["root","head"],"parents":[-1,0],"positions":[[[0.0,1.0,0.0],[0.0,1.7,0.0]]]"#), "{text}");
         let back = Clip::from_json(&text, Path::new("c.json")).unwrap();
         assert_eq!(back, clip);
+    }
+
+    /// The two-joint clip's rig: a head 0.7 m above a root that stands 1 m up, and
+    /// a hand beside the head that the clip's positions leave out.
+    fn two_joint_rig() -> (Skeleton, Motion) {
+        let joint = |name: &str, parent, offset| Joint {
+            name: name.into(),
+            parent,
+            offset,
+            end_site: None,
+        };
+        let skeleton = Skeleton {
+            joints: vec![
+                joint("root", None, Vec3::ZERO),
+                joint("hand", Some(0), Vec3::new(0.3, 0.2, 0.0)),
+                joint("head", Some(0), Vec3::new(0.0, 0.7, 0.0)),
+            ],
+        };
+        let motion = Motion {
+            fps: 30.0,
+            joints: 3,
+            rotations: vec![Quat::IDENTITY; 3],
+            translations: vec![Vec3::Y, Vec3::new(0.3, 0.2, 0.0), Vec3::new(0.0, 0.7, 0.0)],
+        };
+        (skeleton, motion)
+    }
+
+    #[test]
+    fn a_rig_round_trips_and_a_stale_or_broken_one_says_why() {
+        let (skeleton, motion) = two_joint_rig();
+        let mut clip = two_joint_clip();
+        assert_eq!(clip.rig(), Ok(None));
+        clip.set_rig(&skeleton, &motion).unwrap();
+        let back = Clip::from_json(&clip.to_json(), Path::new("c.json")).unwrap();
+        assert_eq!(back.rig(), Ok(Some((skeleton.clone(), motion.clone()))));
+        // The positions moved since: the rig no longer gives them.
+        let mut moved = back.clone();
+        moved.positions[1].y += 0.01;
+        let e = moved.rig().unwrap_err();
+        assert!(e.contains("joint head of frame 0 10.0 mm"), "{e}");
+        // A rig without one of the clip's joints is not recorded.
+        let mut other = skeleton.clone();
+        other.joints[2].name = "neck".into();
+        let mut clip = two_joint_clip();
+        assert_eq!(
+            clip.set_rig(&other, &motion).unwrap_err(),
+            "the rig has no joint `head`"
+        );
+        assert!(!clip.extra.contains_key("rig"));
+        // A hand-made rig whose parents come after their children.
+        let mut broken = back;
+        broken.extra.get_mut("rig").unwrap()["parents"] = serde_json::json!([-1, 2, 0]);
+        let e = broken.rig().unwrap_err();
+        assert!(
+            e.contains("joint 1 a parent that does not come before it"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -311,35 +311,42 @@ fn convert(
     every: Option<usize>,
 ) -> Result<()> {
     // Checked before any reading, so a typo fails at once.
-    let out_format = export::Format::of(output)?;
-    let options = export::ExportOptions {
-        sheet_every: every,
-        ..Default::default()
-    };
-    let frames = if formats::extension(input).as_deref() == Some("json") {
-        // Positions only: BVH output fits rotations to them.
-        let clip = Clip::read(input)?;
-        export::write_clip(output, &clip, &options)?;
-        clip.frames()
+    export::Format::of(output)?;
+    if !matches!(
+        formats::extension(input).as_deref(),
+        Some("json" | "bvh" | "amc")
+    ) {
+        anyhow::bail!(
+            "{}: convert reads .amc, .bvh or clip .json files",
+            input.display()
+        );
+    }
+    let (clip, rig) = if formats::extension(input).as_deref() == Some("json") {
+        let mut clip = Clip::read(input)?;
+        // A clip JSON with its rotations is written from them; one of positions only,
+        // or whose positions were edited since, has rotations fitted to them.
+        let rig = clip.rig().unwrap_or_else(|why| {
+            eprintln!(
+                "note: {}: {why}; rotations are fitted to the positions instead",
+                input.display()
+            );
+            clip.drop_rig();
+            None
+        });
+        (clip, rig)
     } else {
         let loaded = formats::load_motion(input, skeleton)?;
-        if out_format.has_rotations() {
-            // Rotations are known: write them as they are, no fitting.
-            let bytes = match out_format {
-                export::Format::Glb => formats::gltf::write_glb(&loaded.skeleton, &loaded.motion)?,
-                _ => {
-                    let channels = formats::bvh::standard_channels(&loaded.skeleton);
-                    formats::bvh::write(&loaded.skeleton, &channels, &loaded.motion)?.into_bytes()
-                }
-            };
-            motion_studio::fs::write_atomic(output, &bytes)?;
-        } else {
-            let positions = kinematics::forward(&loaded.skeleton, &loaded.motion);
-            let clip = Clip::new(loaded.motion.fps, &loaded.skeleton, positions);
-            export::write_clip(output, &clip, &options)?;
-        }
-        loaded.motion.frames()
+        let positions = kinematics::forward(&loaded.skeleton, &loaded.motion);
+        let clip = Clip::new(loaded.motion.fps, &loaded.skeleton, positions);
+        (clip, Some((loaded.skeleton, loaded.motion)))
     };
+    let options = export::ExportOptions {
+        sheet_every: every,
+        rig,
+        ..Default::default()
+    };
+    export::write_clip(output, &clip, &options)?;
+    let frames = clip.frames();
     eprintln!("wrote {} ({frames} frames)", output.display());
     Ok(())
 }

@@ -83,6 +83,30 @@ fn convert_amc_to_bvh_to_json() {
         channels > 31,
         "a rotation channel per joint and the root's travel"
     );
+
+    // Through clip JSON and back out: the JSON carries the reader's rotations, so the
+    // BVH and glTF written from it are the ones written from the AMC file itself.
+    let via_json = dir.path().join("kick-amc.json");
+    let o = run(&["convert", amc.to_str().unwrap(), via_json.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for ext in ["bvh", "glb"] {
+        let from_json = dir.path().join(format!("from-json.{ext}"));
+        let o = run(&[
+            "convert",
+            via_json.to_str().unwrap(),
+            from_json.to_str().unwrap(),
+        ]);
+        assert!(
+            o.status.success() && !stderr(&o).contains("note:"),
+            "{}",
+            stderr(&o)
+        );
+        let direct = dir.path().join(format!("kick.{ext}"));
+        assert!(
+            std::fs::read(&from_json).unwrap() == std::fs::read(&direct).unwrap(),
+            "{ext} through JSON differs from the direct conversion"
+        );
+    }
 }
 
 #[test]
@@ -410,6 +434,91 @@ fn train_then_sample_a_mix_to_every_format() {
     ]);
     assert!(!o.status.success());
     assert!(stderr(&o).contains("tiny.bvh"), "{}", stderr(&o));
+}
+
+#[test]
+fn a_clip_json_converts_to_the_bvh_and_gltf_sample_writes() {
+    // The shipped Bandai model: its rig has shoulders the model folds into the arms,
+    // joints the clip's positions leave out.
+    let dir = tempfile::tempdir().unwrap();
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bandai2.ckpt");
+    let sample = |ext: &str| {
+        let out = dir.path().join(format!("clip.{ext}"));
+        let o = run(&[
+            "sample",
+            "--model",
+            model.to_str().unwrap(),
+            "--mix",
+            "walk",
+            "--part",
+            "right_arm:wave-right-hand",
+            "--frames",
+            "45",
+            "--seed",
+            "3",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{ext}: {}", stderr(&o));
+    };
+    for ext in ["json", "bvh", "glb"] {
+        sample(ext);
+    }
+    let clip = motion_studio::clip::Clip::read(&dir.path().join("clip.json")).unwrap();
+    assert!(!clip.joints.iter().any(|j| j.starts_with("Shoulder")));
+    // A BVH or glTF converted from the clip JSON later is the one `sample` wrote: the
+    // JSON carries the model's rotations, and nothing is fitted.
+    for ext in ["bvh", "glb"] {
+        let from_json = dir.path().join(format!("from-json.{ext}"));
+        let json = dir.path().join("clip.json");
+        let o = run(&[
+            "convert",
+            json.to_str().unwrap(),
+            from_json.to_str().unwrap(),
+        ]);
+        assert!(
+            o.status.success() && !stderr(&o).contains("note:"),
+            "{}",
+            stderr(&o)
+        );
+        assert!(
+            std::fs::read(&from_json).unwrap()
+                == std::fs::read(dir.path().join(format!("clip.{ext}"))).unwrap(),
+            "{ext} through JSON differs from sample's"
+        );
+    }
+    // Positions moved by another tool since: the rotations no longer give them, so
+    // convert says so and fits rotations to the positions, which are the clip.
+    let mut edited = clip.clone();
+    edited.positions[5].y += 0.05;
+    let edited_json = dir.path().join("edited.json");
+    edited.write(&edited_json).unwrap();
+    let edited_bvh = dir.path().join("edited.bvh");
+    let o = run(&[
+        "convert",
+        edited_json.to_str().unwrap(),
+        edited_bvh.to_str().unwrap(),
+    ]);
+    let e = stderr(&o);
+    assert!(o.status.success(), "{e}");
+    assert!(
+        e.contains("edited.json")
+            && e.contains("50.0 mm from the clip's position")
+            && e.contains("fitted"),
+        "{e}"
+    );
+    assert!(std::fs::metadata(&edited_bvh).unwrap().len() > 1000);
+    // Written on as JSON, it no longer claims rotations that do not give its positions.
+    let rewritten = dir.path().join("rewritten.json");
+    let o = run(&[
+        "convert",
+        edited_json.to_str().unwrap(),
+        rewritten.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rewritten = motion_studio::clip::Clip::read(&rewritten).unwrap();
+    assert_eq!(rewritten.positions, edited.positions);
+    assert!(clip.extra.contains_key("rig") && !rewritten.extra.contains_key("rig"));
 }
 
 #[test]

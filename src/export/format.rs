@@ -1,6 +1,7 @@
 //! The list of export formats, in one place: the command line reads a format from an
 //! output path's extension, and the studio's Export menu lists them by label.
-//! BVH and glTF carry rotations: [`Format::has_rotations`].
+//! BVH and glTF carry rotations, and clip JSON carries them beside its positions
+//! where the clip has them (`crate::clip`).
 
 use std::path::Path;
 
@@ -62,12 +63,6 @@ impl Format {
             Format::Gif => "Animated GIF",
             Format::Png => "PNG contact sheet",
         }
-    }
-
-    /// Whether the format stores joint rotations on a skeleton (rather than
-    /// positions or pictures): a clip read with its rotations is written as they are.
-    pub fn has_rotations(self) -> bool {
-        matches!(self, Format::Bvh | Format::Glb)
     }
 
     /// The format a path's extension names, or an error listing the formats.

@@ -31,8 +31,9 @@ pub struct ExportOptions {
     /// Contact sheet: every k-th frame (default: eight cells).
     pub sheet_every: Option<usize>,
     /// The clip as joint rotations on a rigid skeleton (a rotation model's clip, see
-    /// `Sampler::rig_motion`): BVH and glTF then write these as they are, with no fit,
-    /// and `rest` is not used.
+    /// `Sampler::rig_motion`, or one a clip JSON carries, see `Clip::rig`): BVH and
+    /// glTF then write these as they are, with no fit, and `rest` is not used; clip
+    /// JSON records them.
     pub rig: Option<(Skeleton, Motion)>,
 }
 
@@ -92,7 +93,15 @@ pub fn encode(path: &Path, clip: &Clip, options: &ExportOptions) -> Result<Vec<u
     clip.validate()
         .map_err(|m| Error::Invalid(format!("{}: {m}", path.display())))?;
     Ok(match Format::of(path)? {
-        Format::Json => clip.to_json().into_bytes(),
+        Format::Json => match &options.rig {
+            Some((skeleton, motion)) => {
+                let mut clip = clip.clone();
+                // A rig that cannot be recorded leaves the positions, which are the clip.
+                let _ = clip.set_rig(skeleton, motion);
+                clip.to_json().into_bytes()
+            }
+            None => clip.to_json().into_bytes(),
+        },
         Format::Bvh => match &options.rig {
             Some((skeleton, motion)) => {
                 bvh::write(skeleton, &bvh::standard_channels(skeleton), motion)?.into_bytes()
