@@ -32,6 +32,7 @@ enum Command {
     },
     /// Train a model on a data set folder.
     Train {
+        /// The data set folder (HDM05's ASF/AMC or Bandai's BVH layout; see `data inspect`).
         #[arg(long)]
         data: PathBuf,
         /// Run folder: checkpoint.ckpt, log.jsonl, config.toml.
@@ -43,6 +44,7 @@ enum Command {
         /// Total steps, split between stage 1 and 2 as in the config.
         #[arg(long)]
         steps: Option<usize>,
+        /// The run's random seed [default: the config's].
         #[arg(long)]
         seed: Option<u64>,
         /// Continue from the run folder's checkpoint.
@@ -78,6 +80,7 @@ enum Command {
         /// repeated.
         #[arg(long, default_value_t = motion_studio::sample::CLIP_FPS, allow_negative_numbers = true)]
         fps: f32,
+        /// The clip's seed: the same seed, mix and length give the same clip.
         #[arg(long, default_value_t = 0)]
         seed: u64,
         /// PART:MIX (repeatable): that body part follows its own mixture, in --mix's
@@ -111,11 +114,13 @@ enum Command {
         /// model's run held out, 005 for older checkpoints].
         #[arg(long)]
         test_take: Option<String>,
+        /// The folder the report is written to.
         #[arg(long)]
         out: PathBuf,
         /// At most this many clips per class.
         #[arg(long, default_value_t = 200)]
         samples: usize,
+        /// The seed of the generated clips and of the recognisers' training.
         #[arg(long, default_value_t = 0)]
         seed: u64,
         /// Repeats of the recogniser-based metrics (mean and 95% interval).
@@ -133,7 +138,9 @@ enum Command {
     /// Convert a clip: .amc, .bvh or clip .json in; .json, .bvh, .glb, .npy, .csv, .gif or
     /// .png (contact sheet) out, picked by the extension.
     Convert {
+        /// .amc, .bvh or clip .json.
         input: PathBuf,
+        /// .json, .bvh, .glb, .npy, .csv, .gif or .png.
         output: PathBuf,
         /// The ASF skeleton of an AMC file (found automatically when beside it or in
         /// a skeletons/ folder above it).
@@ -150,6 +157,7 @@ enum DataCommand {
     /// Classes, clips and frames per class, frame rates and joints of a data set
     /// folder or of one clip.
     Inspect {
+        /// A data set folder, or one .bvh or .amc clip.
         path: PathBuf,
         /// Print JSON instead of a table.
         #[arg(long)]
