@@ -352,17 +352,11 @@ mod tests {
     /// The two-joint clip's rig: a head 0.7 m above a root that stands 1 m up, and
     /// a hand beside the head that the clip's positions leave out.
     fn two_joint_rig() -> (Skeleton, Motion) {
-        let joint = |name: &str, parent, offset| Joint {
-            name: name.into(),
-            parent,
-            offset,
-            end_site: None,
-        };
         let skeleton = Skeleton {
             joints: vec![
-                joint("root", None, Vec3::ZERO),
-                joint("hand", Some(0), Vec3::new(0.3, 0.2, 0.0)),
-                joint("head", Some(0), Vec3::new(0.0, 0.7, 0.0)),
+                Joint::new("root", None, Vec3::ZERO),
+                Joint::new("hand", Some(0), Vec3::new(0.3, 0.2, 0.0)),
+                Joint::new("head", Some(0), Vec3::new(0.0, 0.7, 0.0)),
             ],
         };
         let motion = Motion {

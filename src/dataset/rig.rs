@@ -156,11 +156,12 @@ impl Rig {
     /// The rig as a skeleton (root offset zero, no end sites).
     pub fn skeleton(&self) -> Skeleton {
         let joints = (self.names.iter().zip(&self.parents).zip(&self.offsets))
-            .map(|((name, &parent), offset)| Joint {
-                name: name.clone(),
-                parent: (parent >= 0).then_some(parent as usize),
-                offset: Vec3::from_array(*offset),
-                end_site: None,
+            .map(|((name, &parent), offset)| {
+                Joint::new(
+                    name,
+                    (parent >= 0).then_some(parent as usize),
+                    Vec3::from_array(*offset),
+                )
             })
             .collect();
         Skeleton { joints }

@@ -110,19 +110,13 @@ mod tests {
 
     #[test]
     fn offsets_from_positions_gives_back_the_rest_offsets() {
-        let joint = |name: &str, parent: Option<usize>, offset: Vec3| Joint {
-            name: name.into(),
-            parent,
-            offset,
-            end_site: None,
-        };
         let skeleton = Skeleton {
             joints: vec![
-                joint("hips", None, Vec3::new(0.1, 0.9, -0.2)),
-                joint("spine", Some(0), Vec3::new(0.0, 0.25, 0.01)),
-                joint("head", Some(1), Vec3::new(0.0, 0.3, 0.05)),
-                joint("left_leg", Some(0), Vec3::new(0.1, -0.45, 0.0)),
-                joint("right_leg", Some(0), Vec3::new(-0.1, -0.45, 0.0)),
+                Joint::new("hips", None, Vec3::new(0.1, 0.9, -0.2)),
+                Joint::new("spine", Some(0), Vec3::new(0.0, 0.25, 0.01)),
+                Joint::new("head", Some(1), Vec3::new(0.0, 0.3, 0.05)),
+                Joint::new("left_leg", Some(0), Vec3::new(0.1, -0.45, 0.0)),
+                Joint::new("right_leg", Some(0), Vec3::new(-0.1, -0.45, 0.0)),
             ],
         };
         let n = skeleton.len();

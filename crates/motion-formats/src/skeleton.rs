@@ -33,6 +33,18 @@ pub enum Side {
     Centre,
 }
 
+impl Joint {
+    /// A joint with no End Site below it.
+    pub fn new(name: impl Into<String>, parent: Option<usize>, offset: Vec3) -> Self {
+        Joint {
+            name: name.into(),
+            parent,
+            offset,
+            end_site: None,
+        }
+    }
+}
+
 impl Skeleton {
     pub fn len(&self) -> usize {
         self.joints.len()

@@ -264,17 +264,11 @@ fn bandai_clips_export_and_replay_as_forward_kinematics() {
 /// A root with two children: `spine` moves along its bone on the second frame, `leg`
 /// only by rounding noise.
 fn small_clip() -> (Skeleton, Motion) {
-    let joint = |name: &str, parent, offset| Joint {
-        name: name.into(),
-        parent,
-        offset,
-        end_site: None,
-    };
     let skeleton = Skeleton {
         joints: vec![
-            joint("hips", None, Vec3::new(0.0, 1.0, 0.0)),
-            joint("spine", Some(0), Vec3::new(0.0, 0.2, 0.0)),
-            joint("leg", Some(0), Vec3::new(0.1, -0.1, 0.0)),
+            Joint::new("hips", None, Vec3::new(0.0, 1.0, 0.0)),
+            Joint::new("spine", Some(0), Vec3::new(0.0, 0.2, 0.0)),
+            Joint::new("leg", Some(0), Vec3::new(0.1, -0.1, 0.0)),
         ],
     };
     let offsets: Vec<Vec3> = skeleton.joints.iter().map(|j| j.offset).collect();

@@ -256,12 +256,7 @@ impl Hierarchy<'_> {
             return Err(self.err(line, format!("joint `{name}` is defined twice")));
         }
         let parent = self.stack.last().copied().flatten();
-        self.joints.push(Joint {
-            name,
-            parent,
-            offset: Vec3::ZERO,
-            end_site: None,
-        });
+        self.joints.push(Joint::new(name, parent, Vec3::ZERO));
         self.channels.push(Vec::new());
         let j = self.joints.len() - 1;
         if brace_on_line {
