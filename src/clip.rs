@@ -13,12 +13,20 @@
 //! with no fit:
 //!
 //! ```text
-//! "rig": {"offsets": [[x, y, z], ...per joint], "root": [[x, y, z], ...per frame],
-//!         "rotations": [[[x, y, z, w], ...per joint], ...per frame],
-//!         "end_sites": [null or [x, y, z], ...per joint]}
+//! "rig": {"joints": [...], "parents": [...], "offsets": [[x, y, z], ...per joint],
+//!         "end_sites": [null or [x, y, z], ...per joint],
+//!         "root": [[x, y, z], ...per frame],
+//!         "rotations": [[[x, y, z, w], ...per joint], ...per frame]}
 //! ```
-//! Each joint's rest offset from its parent, the root's position and each joint's
-//! rotation relative to its parent (unit quaternions), frame by frame.
+//! The rig's skeleton (it may have joints the positions leave out, a shoulder the
+//! model folds into the arm) with each joint's rest offset from its parent, then the
+//! root's position and each joint's rotation relative to its parent (unit
+//! quaternions), frame by frame.
+//!
+//! A generated clip of positions alone (the paper's position decoder) carries instead
+//! the rest pose its BVH and glTF are fitted on, `"rest": [[x, y, z], ...per joint]`
+//! (each joint's offset from its parent), so that they too come out the same from
+//! the JSON as from the clip.
 
 use crate::error::{Error, Result};
 use crate::kinematics::{Motion, forward};
@@ -62,6 +70,7 @@ struct RigJson {
 }
 
 const RIG_KEY: &str = "rig";
+const REST_KEY: &str = "rest";
 
 /// How far a rig's joints may lie from the clip's positions for the rig to be the
 /// clip: an edit of the positions by another tool moves them further.
@@ -249,6 +258,33 @@ impl Clip {
         Ok(Some((skeleton, motion)))
     }
 
+    /// Records the rest pose a positions-only clip's BVH and glTF are fitted on (see
+    /// the module doc): each joint's offset from its parent.
+    pub fn set_rest(&mut self, rest: &[Vec3]) {
+        let rest: Vec<[f32; 3]> = rest.iter().map(|o| o.to_array()).collect();
+        self.extra.insert(REST_KEY.into(), serde_json::json!(rest));
+    }
+
+    /// The rest pose [`set_rest`](Self::set_rest) recorded, one offset a joint.
+    pub fn rest(&self) -> std::result::Result<Option<Vec<Vec3>>, String> {
+        let Some(value) = self.extra.get(REST_KEY) else {
+            return Ok(None);
+        };
+        let rest: Vec<[f32; 3]> = serde_json::from_value(value.clone())
+            .map_err(|e| format!("its `{REST_KEY}` is not one [x, y, z] a joint: {e}"))?;
+        if rest.len() != self.joints.len() || rest.iter().flatten().any(|v| !v.is_finite()) {
+            return Err(format!(
+                "its `{REST_KEY}` is not one finite [x, y, z] a joint"
+            ));
+        }
+        Ok(Some(rest.into_iter().map(Vec3::from_array).collect()))
+    }
+
+    /// Drops the `rest` key (see [`Clip::rest`]).
+    pub fn drop_rest(&mut self) {
+        self.extra.remove(REST_KEY);
+    }
+
     /// Drops the `rig` key (see [`Clip::rig`]).
     pub fn drop_rig(&mut self) {
         self.extra.remove(RIG_KEY);
@@ -397,6 +433,24 @@ mod tests {
         assert!(
             e.contains("joint 1 a parent that does not come before it"),
             "{e}"
+        );
+    }
+
+    #[test]
+    fn a_rest_pose_round_trips_and_one_of_other_joints_is_refused() {
+        let mut clip = two_joint_clip();
+        assert_eq!(clip.rest(), Ok(None));
+        clip.set_rest(&[Vec3::ZERO, Vec3::new(0.0, 0.7, 0.0)]);
+        let back = Clip::from_json(&clip.to_json(), Path::new("c.json")).unwrap();
+        assert_eq!(
+            back.rest(),
+            Ok(Some(vec![Vec3::ZERO, Vec3::new(0.0, 0.7, 0.0)]))
+        );
+        clip.set_rest(&[Vec3::ZERO]);
+        assert!(
+            clip.rest()
+                .unwrap_err()
+                .contains("one finite [x, y, z] a joint")
         );
     }
 

@@ -329,10 +329,11 @@ fn convert(
             input.display()
         );
     }
-    let (clip, rig) = if formats::extension(input).as_deref() == Some("json") {
+    let (clip, rig, rest) = if formats::extension(input).as_deref() == Some("json") {
         let mut clip = Clip::read(input)?;
         // A clip JSON with its rotations is written from them; one of positions only,
-        // or whose positions were edited since, has rotations fitted to them.
+        // or whose positions were edited since, has rotations fitted to them, on the
+        // rest pose it records (else its first frame).
         let rig = clip.rig().unwrap_or_else(|why| {
             eprintln!(
                 "note: {}: {why}; rotations are fitted to the positions instead",
@@ -341,17 +342,25 @@ fn convert(
             clip.drop_rig();
             None
         });
-        (clip, rig)
+        let rest = clip.rest().unwrap_or_else(|why| {
+            eprintln!(
+                "note: {}: {why}; its first frame is the rest pose instead",
+                input.display()
+            );
+            clip.drop_rest();
+            None
+        });
+        (clip, rig, rest)
     } else {
         let loaded = formats::load_motion(input, skeleton)?;
         let positions = kinematics::forward(&loaded.skeleton, &loaded.motion);
         let clip = Clip::new(loaded.motion.fps, &loaded.skeleton, positions);
-        (clip, Some((loaded.skeleton, loaded.motion)))
+        (clip, Some((loaded.skeleton, loaded.motion)), None)
     };
     let options = export::ExportOptions {
         sheet_every: every,
         rig,
-        ..Default::default()
+        rest,
     };
     export::write_clip(output, &clip, &options)?;
     let frames = clip.frames();

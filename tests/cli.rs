@@ -406,6 +406,23 @@ fn train_then_sample_a_mix_to_every_format() {
     assert_eq!(clip.extra["seed"], 7);
     assert_eq!(clip.extra["mix"]["squat"], 0.5);
     assert_eq!(clip.extra["latent"].as_array().unwrap().len(), 24);
+    // A position model's clip JSON records the rest pose its BVH and glTF are fitted
+    // on, so that they convert from the JSON as `sample` wrote them.
+    for ext in ["bvh", "glb"] {
+        let from_json = dir.path().join(format!("from-json.{ext}"));
+        let json = dir.path().join("clip.json");
+        let o = run(&[
+            "convert",
+            json.to_str().unwrap(),
+            from_json.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert!(
+            std::fs::read(&from_json).unwrap()
+                == std::fs::read(dir.path().join(format!("clip.{ext}"))).unwrap(),
+            "{ext} through JSON differs from sample's"
+        );
+    }
     // The same command gives the same clip.
     let again = dir.path().join("again.json");
     assert!(sample(&again, "squat=0.5,kickLFront=0.5").status.success());

@@ -25,8 +25,8 @@ pub use format::Format;
 #[derive(Debug, Clone, Default)]
 pub struct ExportOptions {
     /// Rest offsets of the BVH skeleton (per joint, from its parent, metres): the
-    /// model's data set gives them for generated clips; without them the clip's
-    /// first frame is the rest pose.
+    /// model's data set gives them for generated clips (clip JSON records them, see
+    /// `Clip::rest`); without them the clip's first frame is the rest pose.
     pub rest: Option<Vec<Vec3>>,
     /// Contact sheet: every k-th frame (default: eight cells).
     pub sheet_every: Option<usize>,
@@ -93,15 +93,18 @@ pub fn encode(path: &Path, clip: &Clip, options: &ExportOptions) -> Result<Vec<u
     clip.validate()
         .map_err(|m| Error::Invalid(format!("{}: {m}", path.display())))?;
     Ok(match Format::of(path)? {
-        Format::Json => match &options.rig {
-            Some((skeleton, motion)) => {
-                let mut clip = clip.clone();
-                // A rig that cannot be recorded leaves the positions, which are the clip.
-                let _ = clip.set_rig(skeleton, motion);
-                clip.to_json().into_bytes()
+        Format::Json => {
+            let mut clip = clip.clone();
+            match (&options.rig, &options.rest) {
+                (Some((skeleton, motion)), _) => {
+                    // A rig that cannot be recorded leaves the positions, which are the clip.
+                    let _ = clip.set_rig(skeleton, motion);
+                }
+                (None, Some(rest)) if rest.len() == clip.joints.len() => clip.set_rest(rest),
+                (None, _) => {}
             }
-            None => clip.to_json().into_bytes(),
-        },
+            clip.to_json().into_bytes()
+        }
         Format::Bvh => match &options.rig {
             Some((skeleton, motion)) => {
                 bvh::write(skeleton, &bvh::standard_channels(skeleton), motion)?.into_bytes()
