@@ -15,13 +15,15 @@
 //! ```text
 //! "rig": {"joints": [...], "parents": [...], "offsets": [[x, y, z], ...per joint],
 //!         "end_sites": [null or [x, y, z], ...per joint],
-//!         "root": [[x, y, z], ...per frame],
+//!         "translations": {"<joint>": [[x, y, z], ...per frame], ...},
 //!         "rotations": [[[x, y, z, w], ...per joint], ...per frame]}
 //! ```
 //! The rig's skeleton (it may have joints the positions leave out, a shoulder the
-//! model folds into the arm) with each joint's rest offset from its parent, then the
-//! root's position and each joint's rotation relative to its parent (unit
-//! quaternions), frame by frame.
+//! model folds into the arm) with each joint's rest offset from its parent; the
+//! translation, frame by frame, of each joint that moves against its parent (the
+//! root, and such joints as Bandai's hips over a placeholder root on the floor; the
+//! others keep their offsets); and each joint's rotation relative to its parent
+//! (unit quaternions), frame by frame.
 //!
 //! A generated clip of positions alone (the paper's position decoder) carries instead
 //! the rest pose its BVH and glTF are fitted on, `"rest": [[x, y, z], ...per joint]`
@@ -63,7 +65,7 @@ struct RigJson {
     joints: Vec<String>,
     parents: Vec<i32>,
     offsets: Vec<[f32; 3]>,
-    root: Vec<[f32; 3]>,
+    translations: BTreeMap<String, Vec<[f32; 3]>>,
     rotations: Vec<Vec<[f32; 4]>>,
     #[serde(default)]
     end_sites: Vec<Option<[f32; 3]>>,
@@ -129,8 +131,8 @@ impl Clip {
 
     /// Records the clip's joint rotations under `rig` (see the module doc). The rig
     /// may have joints the clip leaves out (a shoulder the model folds into the arm);
-    /// it must have all of the clip's, and only its root may translate. Otherwise the
-    /// clip is left as it is, and the error says why.
+    /// it must have all of the clip's, else the clip is left as it is and the error
+    /// says why.
     pub fn set_rig(
         &mut self,
         skeleton: &Skeleton,
@@ -143,23 +145,22 @@ impl Clip {
         if motion.joints != skeleton.len() || motion.frames() != self.frames() {
             return Err("the rig's motion is not the clip's length".into());
         }
-        let translates = (0..motion.frames()).any(|f| {
-            (motion.frame_translations(f).iter().zip(&skeleton.joints))
-                .skip(1)
-                .any(|(t, j)| t.distance(j.offset) > 1e-6)
-        });
-        if translates {
-            return Err("joints other than the root translate".into());
-        }
         let frames = 0..motion.frames();
+        let translating = motion.translating_joints(skeleton);
         let rig = RigJson {
             joints: names,
             parents: skeleton.parent_indices(),
             offsets: (skeleton.joints.iter())
                 .map(|j| j.offset.to_array())
                 .collect(),
-            root: (frames.clone())
-                .map(|f| motion.frame_translations(f)[0].to_array())
+            translations: (skeleton.joints.iter().enumerate())
+                .filter(|&(j, _)| translating[j])
+                .map(|(j, joint)| {
+                    let path = (frames.clone())
+                        .map(|f| motion.frame_translations(f)[j].to_array())
+                        .collect();
+                    (joint.name.clone(), path)
+                })
                 .collect(),
             rotations: frames
                 .map(|f| {
@@ -199,9 +200,19 @@ impl Clip {
                 "gives joint {j} a parent that does not come before it"
             )));
         }
-        if rig.root.len() != frames || rig.rotations.iter().any(|r| r.len() != n) {
+        let short = |path: &Vec<[f32; 3]>| path.len() != frames;
+        if rig.rotations.len() != frames
+            || rig.rotations.iter().any(|r| r.len() != n)
+            || rig.translations.values().any(short)
+        {
             return Err(bad("does not have the clip's frames".into()));
         }
+        if let Some(name) = (rig.translations.keys()).find(|name| !rig.joints.contains(name)) {
+            return Err(bad(format!("translates a joint `{name}` it does not have")));
+        }
+        let paths: Vec<Option<&Vec<[f32; 3]>>> = (rig.joints.iter())
+            .map(|name| rig.translations.get(name))
+            .collect();
         let of_clip_joint = (self.joints.iter())
             .map(|name| rig.joints.iter().position(|j| j == name))
             .collect::<Option<Vec<usize>>>()
@@ -222,16 +233,15 @@ impl Clip {
         let skeleton = Skeleton { joints };
         let mut rotations = Vec::with_capacity(frames * n);
         let mut translations = Vec::with_capacity(frames * n);
-        for (root, frame) in rig.root.iter().zip(&rig.rotations) {
+        for (f, frame) in rig.rotations.iter().enumerate() {
             // As written: normalising again would move the last bits of a BVH angle.
             rotations.extend(frame.iter().map(|q| Quat::from_array(*q)));
-            translations.push(Vec3::from_array(*root));
-            translations.extend(rig.offsets[1..].iter().map(|o| Vec3::from_array(*o)));
+            translations.extend(
+                (paths.iter().zip(&rig.offsets))
+                    .map(|(path, offset)| Vec3::from_array(path.map_or(*offset, |path| path[f]))),
+            );
         }
-        if rotations
-            .iter()
-            .any(|q| !(q.length() - 1.0).abs().le(&1e-3))
-        {
+        if rotations.iter().any(|q| !q.is_normalized()) {
             return Err(bad("has a rotation that is not a unit quaternion".into()));
         }
         let motion = Motion {

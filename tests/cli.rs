@@ -110,6 +110,48 @@ fn convert_amc_to_bvh_to_json() {
 }
 
 #[test]
+fn convert_a_bandai_take_keeps_the_hips_travel_through_bvh_and_json() {
+    // Bandai's BVH files move the hips over a placeholder root on the floor: the hips'
+    // position channels carry the travel, and every file written keeps them.
+    use motion_studio::formats::bvh;
+    use motion_studio::kinematics;
+    let dir = tempfile::tempdir().unwrap();
+    let take = common::bandai2().join("dataset-2_walk_normal_001.bvh");
+    let path = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
+    let convert = |from: &str, to: &str| {
+        let o = run(&["convert", from, to]);
+        assert!(
+            o.status.success() && !stderr(&o).contains("note:"),
+            "{}",
+            stderr(&o)
+        );
+    };
+    convert(take.to_str().unwrap(), &path("walk.bvh"));
+    let read = |p: &Path| bvh::read_file(p, bvh::BvhUnits::Auto).unwrap();
+    let original = read(&take);
+    let written = read(Path::new(&path("walk.bvh")));
+    let (a, b) = (
+        kinematics::forward(&original.skeleton, &original.motion),
+        kinematics::forward(&written.skeleton, &written.motion),
+    );
+    let worst = (a.iter().zip(&b))
+        .map(|(p, q)| p.distance(*q))
+        .fold(0.0, f32::max);
+    assert!(worst < 1e-4, "the written BVH is {worst} m from the take");
+    // Joint 1, the hips, from the first frame to the last.
+    let joints = original.skeleton.len();
+    let travel = (a[a.len() - joints + 1] - a[1]).length();
+    assert!(travel > 1.0, "the take walks ({travel} m)");
+    // Through clip JSON: its rig records the hips' translation too.
+    convert(take.to_str().unwrap(), &path("walk.json"));
+    convert(&path("walk.json"), &path("from-json.bvh"));
+    assert!(
+        std::fs::read(path("from-json.bvh")).unwrap() == std::fs::read(path("walk.bvh")).unwrap(),
+        "BVH through JSON differs from the direct conversion"
+    );
+}
+
+#[test]
 fn bad_input_exits_non_zero_with_one_line_and_writes_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let bad = dir.path().join("bad.bvh");

@@ -107,7 +107,7 @@ pub fn encode(path: &Path, clip: &Clip, options: &ExportOptions) -> Result<Vec<u
         }
         Format::Bvh => match &options.rig {
             Some((skeleton, motion)) => {
-                bvh::write(skeleton, &bvh::standard_channels(skeleton), motion)?.into_bytes()
+                bvh::write(skeleton, &bvh::motion_channels(skeleton, motion), motion)?.into_bytes()
             }
             None => clip_to_bvh(clip, options.rest.as_deref())?.into_bytes(),
         },

@@ -14,7 +14,31 @@ pub struct Motion {
     pub translations: Vec<Vec3>,
 }
 
+/// A joint other than a root counts as translating only where, on some frame, its
+/// translation is further than this from its offset on some axis (metres: one
+/// micrometre, far below any capture's precision; readers that scale offsets and
+/// positions separately leave rounding noise).
+pub const STILL_TRANSLATION_M: f32 = 1e-6;
+
 impl Motion {
+    /// For each joint of `skeleton`, whether the motion moves it against its parent:
+    /// every root, and any other joint whose translation leaves its rest offset on
+    /// some frame (Bandai's hips over the placeholder root on the floor). Writers give
+    /// those joints position channels.
+    pub fn translating_joints(&self, skeleton: &Skeleton) -> Vec<bool> {
+        (skeleton.joints.iter().enumerate())
+            .map(|(j, joint)| {
+                joint.parent.is_none()
+                    || (0..self.frames()).any(|f| {
+                        (self.translations[f * self.joints + j] - joint.offset)
+                            .abs()
+                            .max_element()
+                            > STILL_TRANSLATION_M
+                    })
+            })
+            .collect()
+    }
+
     pub fn frames(&self) -> usize {
         self.rotations.len().checked_div(self.joints).unwrap_or(0)
     }

@@ -8,10 +8,9 @@
 //! - one skin over all those nodes, with inverse bind matrices of that rest pose, so
 //!   importers that build armatures from skins (Blender, Godot) make one;
 //! - one animation: for every joint a `rotation` channel, and a `translation` channel
-//!   for the roots and for any other joint whose translation differs from its offset
-//!   on some frame by more than [`STILL_TRANSLATION_M`] (readers that scale offsets
-//!   and positions separately leave rounding noise, and a channel per joint of it
-//!   would only clutter an importer's keys); LINEAR interpolation, key `f` at
+//!   for the joints that translate (`Motion::translating_joints`: the roots and any
+//!   other joint whose translation leaves its offset; a channel per joint of rounding
+//!   noise would only clutter an importer's keys); LINEAR interpolation, key `f` at
 //!   `f / fps` seconds.
 //!
 //! Units and axes need no conversion: the crate works in metres, Y up, right-handed,
@@ -29,11 +28,6 @@ use glam::{Quat, Vec3};
 use gltf_json as json;
 use json::validation::{Checked::Valid, USize64};
 use std::borrow::Cow;
-
-/// A joint other than a root gets a translation channel only where, on some frame,
-/// its translation is further than this from its offset on some axis (metres: one
-/// micrometre, far below any capture's precision).
-pub const STILL_TRANSLATION_M: f32 = 1e-6;
 
 /// The whole `.glb` must fit the container's u32 length field.
 const GLB_MAX_BYTES: u64 = u32::MAX as u64;
@@ -121,7 +115,8 @@ pub fn write_glb(skeleton: &Skeleton, motion: &Motion) -> Result<Vec<u8>> {
         samplers: Vec::new(),
     };
     let mut values = Vec::with_capacity(frames * 4);
-    for (j, joint) in skeleton.joints.iter().enumerate() {
+    let translating = motion.translating_joints(skeleton);
+    for (j, translates) in translating.into_iter().enumerate() {
         values.clear();
         let mut previous = Quat::IDENTITY;
         for f in 0..frames {
@@ -143,14 +138,7 @@ pub fn write_glb(skeleton: &Skeleton, motion: &Motion) -> Result<Vec<u8>> {
             json::animation::Property::Rotation,
         );
 
-        let animated = joint.parent.is_none()
-            || (0..frames).any(|f| {
-                (motion.translations[f * n + j] - joint.offset)
-                    .abs()
-                    .max_element()
-                    > STILL_TRANSLATION_M
-            });
-        if animated {
+        if translates {
             values.clear();
             for f in 0..frames {
                 values.extend_from_slice(&motion.translations[f * n + j].to_array());

@@ -36,6 +36,28 @@ pub fn standard_channels(skeleton: &Skeleton) -> Vec<Vec<Channel>> {
         .collect()
 }
 
+/// The layout for writing `motion` as it is: [`standard_channels`], with position
+/// channels also on every other joint the motion translates
+/// (`Motion::translating_joints`), which the standard layout would pin to its offset.
+pub fn motion_channels(skeleton: &Skeleton, motion: &Motion) -> Vec<Vec<Channel>> {
+    use Axis::*;
+    let mut channels = standard_channels(skeleton);
+    let translating = motion.translating_joints(skeleton);
+    for ((chans, joint), translates) in channels.iter_mut().zip(&skeleton.joints).zip(translating) {
+        if translates && joint.parent.is_some() {
+            chans.splice(
+                0..0,
+                [
+                    Channel::Position(X),
+                    Channel::Position(Y),
+                    Channel::Position(Z),
+                ],
+            );
+        }
+    }
+    channels
+}
+
 /// Writes a BVH file, Y up, in centimetres, with each joint's channels in the given
 /// order and the frame time `1 / fps`. Euler angles are kept continuous over time.
 ///
