@@ -20,6 +20,25 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// `convert`s the clip JSON `json` to BVH and to glTF beside it, and checks that each
+/// is byte for byte `direct(ext)`, the file written from the clip itself.
+fn assert_converts_as_written(json: &Path, direct: impl Fn(&str) -> std::path::PathBuf) {
+    for ext in ["bvh", "glb"] {
+        let out = json.with_file_name(format!("from-json.{ext}"));
+        let o = run(&["convert", json.to_str().unwrap(), out.to_str().unwrap()]);
+        assert!(
+            o.status.success() && !stderr(&o).contains("note:"),
+            "{}",
+            stderr(&o)
+        );
+        assert!(
+            std::fs::read(&out).unwrap() == std::fs::read(direct(ext)).unwrap(),
+            "{ext} through {} differs from the file written directly",
+            json.display()
+        );
+    }
+}
+
 #[test]
 fn inspect_counts_the_classes_of_both_data_sets() {
     let o = run(&[
@@ -89,24 +108,7 @@ fn convert_amc_to_bvh_to_json() {
     let via_json = dir.path().join("kick-amc.json");
     let o = run(&["convert", amc.to_str().unwrap(), via_json.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
-    for ext in ["bvh", "glb"] {
-        let from_json = dir.path().join(format!("from-json.{ext}"));
-        let o = run(&[
-            "convert",
-            via_json.to_str().unwrap(),
-            from_json.to_str().unwrap(),
-        ]);
-        assert!(
-            o.status.success() && !stderr(&o).contains("note:"),
-            "{}",
-            stderr(&o)
-        );
-        let direct = dir.path().join(format!("kick.{ext}"));
-        assert!(
-            std::fs::read(&from_json).unwrap() == std::fs::read(&direct).unwrap(),
-            "{ext} through JSON differs from the direct conversion"
-        );
-    }
+    assert_converts_as_written(&via_json, |ext| dir.path().join(format!("kick.{ext}")));
 }
 
 #[test]
@@ -144,11 +146,10 @@ fn convert_a_bandai_take_keeps_the_hips_travel_through_bvh_and_json() {
     assert!(travel > 1.0, "the take walks ({travel} m)");
     // Through clip JSON: its rig records the hips' translation too.
     convert(take.to_str().unwrap(), &path("walk.json"));
-    convert(&path("walk.json"), &path("from-json.bvh"));
-    assert!(
-        std::fs::read(path("from-json.bvh")).unwrap() == std::fs::read(path("walk.bvh")).unwrap(),
-        "BVH through JSON differs from the direct conversion"
-    );
+    convert(take.to_str().unwrap(), &path("walk.glb"));
+    assert_converts_as_written(Path::new(&path("walk.json")), |ext| {
+        dir.path().join(format!("walk.{ext}"))
+    });
 }
 
 #[test]
@@ -450,21 +451,9 @@ fn train_then_sample_a_mix_to_every_format() {
     assert_eq!(clip.extra["latent"].as_array().unwrap().len(), 24);
     // A position model's clip JSON records the rest pose its BVH and glTF are fitted
     // on, so that they convert from the JSON as `sample` wrote them.
-    for ext in ["bvh", "glb"] {
-        let from_json = dir.path().join(format!("from-json.{ext}"));
-        let json = dir.path().join("clip.json");
-        let o = run(&[
-            "convert",
-            json.to_str().unwrap(),
-            from_json.to_str().unwrap(),
-        ]);
-        assert!(o.status.success(), "{}", stderr(&o));
-        assert!(
-            std::fs::read(&from_json).unwrap()
-                == std::fs::read(dir.path().join(format!("clip.{ext}"))).unwrap(),
-            "{ext} through JSON differs from sample's"
-        );
-    }
+    assert_converts_as_written(&dir.path().join("clip.json"), |ext| {
+        dir.path().join(format!("clip.{ext}"))
+    });
     // The same command gives the same clip.
     let again = dir.path().join("again.json");
     assert!(sample(&again, "squat=0.5,kickLFront=0.5").status.success());
@@ -527,25 +516,9 @@ fn a_clip_json_converts_to_the_bvh_and_gltf_sample_writes() {
     assert!(!clip.joints.iter().any(|j| j.starts_with("Shoulder")));
     // A BVH or glTF converted from the clip JSON later is the one `sample` wrote: the
     // JSON carries the model's rotations, and nothing is fitted.
-    for ext in ["bvh", "glb"] {
-        let from_json = dir.path().join(format!("from-json.{ext}"));
-        let json = dir.path().join("clip.json");
-        let o = run(&[
-            "convert",
-            json.to_str().unwrap(),
-            from_json.to_str().unwrap(),
-        ]);
-        assert!(
-            o.status.success() && !stderr(&o).contains("note:"),
-            "{}",
-            stderr(&o)
-        );
-        assert!(
-            std::fs::read(&from_json).unwrap()
-                == std::fs::read(dir.path().join(format!("clip.{ext}"))).unwrap(),
-            "{ext} through JSON differs from sample's"
-        );
-    }
+    assert_converts_as_written(&dir.path().join("clip.json"), |ext| {
+        dir.path().join(format!("clip.{ext}"))
+    });
     // Positions moved by another tool since: the rotations no longer give them, so
     // convert says so and fits rotations to the positions, which are the clip.
     let mut edited = clip.clone();
