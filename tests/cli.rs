@@ -188,6 +188,10 @@ fn bad_input_exits_non_zero_with_one_line_and_writes_nothing() {
     let folder = inputs.path().to_str().unwrap();
     let bad_toml = inputs.path().join("bad.toml");
     std::fs::write(&bad_toml, "[train]\nwindow = = 16\n").unwrap();
+    // Well-formed, but a schedule that cannot run: refused before stage 1, not after.
+    let one_frame = inputs.path().join("one-frame.toml");
+    std::fs::write(&one_frame, "[train]\nwindow = 1\n").unwrap();
+    let one_frame = one_frame.to_str().unwrap();
     let empty = inputs.path().join("empty");
     std::fs::create_dir(&empty).unwrap();
     let none_ckpt = inputs.path().join("none.ckpt");
@@ -245,6 +249,10 @@ fn bad_input_exits_non_zero_with_one_line_and_writes_nothing() {
         (
             train(&[&hdm05, "--out", &out_run, "--config", &bad_toml]),
             "bad.toml:2:",
+        ),
+        (
+            train(&[&hdm05, "--out", &out_run, "--config", one_frame]),
+            "one-frame.toml: window must be 2 frames or more",
         ),
         (
             train(&[&hdm05, "--out", &out_run, "--steps", "many"]),

@@ -447,9 +447,77 @@ pub struct TrainConfig {
     pub checkpoint_every: usize,
 }
 
+impl TrainConfig {
+    /// Checks the schedule can run, before any of it does: a window of one frame, an
+    /// empty batch or a negative weight would otherwise fail (or train nothing) only
+    /// when its stage came, after minutes of the other.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.window < 2 {
+            return Err(format!(
+                "window must be 2 frames or more (stage 2 and C read motion), got {}",
+                self.window
+            ));
+        }
+        for (name, size) in [
+            ("stage1_batch", self.stage1_batch),
+            ("stage2_batch", self.stage2_batch),
+            ("critic_steps", self.critic_steps),
+            ("g_steps", self.g_steps),
+        ] {
+            if size == 0 {
+                return Err(format!("{name} must be 1 or more"));
+            }
+        }
+        for (name, rate) in [("stage1_lr", self.stage1_lr), ("stage2_lr", self.stage2_lr)] {
+            if !(rate.is_finite() && rate > 0.0) {
+                return Err(format!("{name} must be positive, got {rate}"));
+            }
+        }
+        for (name, beta) in [
+            ("beta1", self.beta1 as f64),
+            ("beta2", self.beta2 as f64),
+            ("generator_ema", self.generator_ema),
+        ] {
+            if !(0.0..1.0).contains(&beta) {
+                return Err(format!("{name} must be in [0, 1), got {beta}"));
+            }
+        }
+        let weights = [
+            ("gp_lambda", self.gp_lambda),
+            ("rotation_norm_weight", self.rotation_norm_weight),
+            ("decoder_gain_weight", self.decoder_gain_weight),
+            ("pose_smooth_weight", self.pose_smooth_weight),
+            ("pose_accel_weight", self.pose_accel_weight),
+            ("latent_smooth_weight", self.latent_smooth_weight),
+            ("latent_box_weight", self.latent_box_weight),
+            ("cycle_weight", self.cycle_weight),
+            ("mix_weight", self.mix_weight),
+            ("kl_weight", self.kl_weight),
+        ];
+        for (name, weight) in weights {
+            if !(weight.is_finite() && weight >= 0.0) {
+                return Err(format!("{name} must be 0 or more, got {weight}"));
+            }
+        }
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_schedule_that_cannot_run_is_refused_by_name() {
+        assert_eq!(TrainConfig::new().validate(), Ok(()));
+        let refused = |config: TrainConfig| config.validate().unwrap_err();
+        assert!(refused(TrainConfig::new().with_window(1)).starts_with("window must be"));
+        assert!(refused(TrainConfig::new().with_stage2_batch(0)).starts_with("stage2_batch"));
+        assert!(refused(TrainConfig::new().with_stage2_lr(0.0)).starts_with("stage2_lr"));
+        assert!(refused(TrainConfig::new().with_beta2(1.0)).starts_with("beta2"));
+        let e = refused(TrainConfig::new().with_cycle_weight(-1.0));
+        assert_eq!(e, "cycle_weight must be 0 or more, got -1");
+    }
 
     #[test]
     fn an_lstm_warmup_needs_a_latent_path_and_stays_under_its_bound() {

@@ -151,6 +151,10 @@ pub fn run(
     if let Some(seed) = request.seed {
         config.train.seed = seed;
     }
+    config.train.validate().map_err(|e| match &request.config {
+        Some(p) => format!("{}: {e}", p.display()),
+        None => format!("configuration: {e}"),
+    })?;
     // An unavailable device stops the run before anything is read or written.
     let device_set = (request.device.clone())
         .or_else(|| config.device.clone())
