@@ -33,6 +33,7 @@ use std::collections::BTreeMap;
 
 /// The `rig` key's contents.
 #[derive(Serialize, Deserialize)]
+#[serde(expecting = "an object of joints, parents, offsets, translations and rotations")]
 struct RigJson {
     joints: Vec<String>,
     parents: Vec<i32>,
@@ -123,11 +124,14 @@ impl Clip {
             )));
         }
         let short = |path: &Vec<[f32; 3]>| path.len() != frames;
-        if rig.rotations.len() != frames
-            || rig.rotations.iter().any(|r| r.len() != n)
-            || rig.translations.values().any(short)
-        {
-            return Err(bad("does not have the clip's frames".into()));
+        if rig.rotations.len() != frames || rig.translations.values().any(short) {
+            return Err(bad(format!("does not have the clip's {frames} frames")));
+        }
+        if let Some(f) = rig.rotations.iter().position(|r| r.len() != n) {
+            return Err(bad(format!(
+                "has {} rotations on frame {f} for its {n} joints",
+                rig.rotations[f].len()
+            )));
         }
         if let Some(name) = (rig.translations.keys()).find(|name| !rig.joints.contains(name)) {
             return Err(bad(format!("translates a joint `{name}` it does not have")));
@@ -270,6 +274,14 @@ mod tests {
             "the rig has no joint `head`"
         );
         assert!(!clip.extra.contains_key("rig"));
+        // A hand-made rig that lost a joint's rotation on a frame.
+        let mut short = back.clone();
+        short.extra.get_mut("rig").unwrap()["rotations"][0] = serde_json::json!([[0, 0, 0, 1]]);
+        let e = short.rig().unwrap_err();
+        assert!(
+            e.contains("has 1 rotations on frame 0 for its 3 joints"),
+            "{e}"
+        );
         // A hand-made rig whose parents come after their children.
         let mut broken = back;
         broken.extra.get_mut("rig").unwrap()["parents"] = serde_json::json!([-1, 2, 0]);
