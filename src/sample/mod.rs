@@ -49,8 +49,9 @@ pub const CLIP_FPS: f32 = 30.0;
 pub const MIN_FRAMES: usize = 8;
 /// Longest clip [`Sampler::sample`] makes.
 pub const MAX_FRAMES: usize = 600;
-/// The frame rates clips are made at: from a frame a second up to motion capture's
-/// 120 (HDM05's own), past which a clip of [`MAX_FRAMES`] lasts only seconds.
+/// The frame rates clips are made at (and the model's own, whatever it is): from a
+/// frame a second up to motion capture's 120 (HDM05's own), past which a clip of
+/// [`MAX_FRAMES`] lasts only seconds.
 pub const FPS_RANGE: std::ops::RangeInclusive<f32> = 1.0..=120.0;
 
 /// One generated clip.
@@ -433,7 +434,7 @@ impl Sampler {
         fps: f32,
         seed: u64,
     ) -> Result<SampleOutput, ModelError> {
-        check_fps(fps)?;
+        check_fps(fps, self.data.fps)?;
         if fps == self.data.fps {
             return self.sample(mix, frames, seed);
         }
@@ -620,9 +621,10 @@ impl Sampler {
     }
 }
 
-/// An error unless `fps` is in [`FPS_RANGE`].
-pub(super) fn check_fps(fps: f32) -> Result<(), ModelError> {
-    if !FPS_RANGE.contains(&fps) {
+/// An error unless `fps` is in [`FPS_RANGE`] or is `model_fps`, the model's own rate
+/// (whatever rate it was trained at).
+pub(super) fn check_fps(fps: f32, model_fps: f32) -> Result<(), ModelError> {
+    if !(FPS_RANGE.contains(&fps) || fps == model_fps) {
         return Err(ModelError::Sample(format!(
             "the frame rate must be in {}..={} fps, got {fps}",
             FPS_RANGE.start(),

@@ -174,7 +174,7 @@ impl Sampler {
         frames: usize,
         fps: f32,
     ) -> Result<Timeline, ModelError> {
-        super::check_fps(fps)?;
+        super::check_fps(fps, self.data.fps)?;
         super::check_frames(frames)?;
         let mut timeline = timeline.clone();
         for key in &mut timeline.keys {
