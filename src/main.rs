@@ -320,16 +320,15 @@ fn convert(
 ) -> Result<()> {
     // Checked before any reading, so a typo fails at once.
     export::Format::of(output)?;
-    if !matches!(
-        formats::extension(input).as_deref(),
-        Some("json" | "bvh" | "amc")
-    ) {
-        anyhow::bail!(
+    let json = match formats::extension(input).as_deref() {
+        Some("json") => true,
+        Some("bvh" | "amc") => false,
+        _ => anyhow::bail!(
             "{}: convert reads .amc, .bvh or clip .json files",
             input.display()
-        );
-    }
-    let (clip, rig, rest) = if formats::extension(input).as_deref() == Some("json") {
+        ),
+    };
+    let (clip, rig, rest) = if json {
         let mut clip = Clip::read(input)?;
         // A clip JSON with its rotations is written from them; one of positions only,
         // or whose positions were edited since, has rotations fitted to them, on the

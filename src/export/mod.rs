@@ -71,20 +71,7 @@ fn fitted(clip: &Clip, rest: Option<&[Vec3]>) -> Result<(Skeleton, Motion, Vec<b
 /// The BVH text of a clip, rotations fitted to its positions.
 pub fn clip_to_bvh(clip: &Clip, rest: Option<&[Vec3]>) -> Result<String> {
     let (skeleton, motion, translating) = fitted(clip, rest)?;
-    let mut channels = bvh::standard_channels(&skeleton);
-    for (j, chans) in channels.iter_mut().enumerate() {
-        if translating[j] {
-            use crate::rotation::Axis::*;
-            chans.splice(
-                0..0,
-                [
-                    bvh::Channel::Position(X),
-                    bvh::Channel::Position(Y),
-                    bvh::Channel::Position(Z),
-                ],
-            );
-        }
-    }
+    let channels = bvh::channels_translating(&skeleton, &translating);
     bvh::write(&skeleton, &channels, &motion)
 }
 

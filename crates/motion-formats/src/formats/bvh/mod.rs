@@ -19,7 +19,7 @@ mod read;
 mod write;
 
 pub use read::{FRAME_TIME_RANGE, MAX_LENGTH, parse, read_file};
-pub use write::{depth_first, motion_channels, standard_channels, write};
+pub use write::{channels_translating, depth_first, motion_channels, standard_channels, write};
 
 use crate::kinematics::Motion;
 use crate::rotation::Axis;

@@ -36,26 +36,29 @@ pub fn standard_channels(skeleton: &Skeleton) -> Vec<Vec<Channel>> {
         .collect()
 }
 
-/// The layout for writing `motion` as it is: [`standard_channels`], with position
-/// channels also on every other joint the motion translates
-/// (`Motion::translating_joints`), which the standard layout would pin to its offset.
-pub fn motion_channels(skeleton: &Skeleton, motion: &Motion) -> Vec<Vec<Channel>> {
+/// [`standard_channels`], with position channels also on every other joint marked
+/// in `translating`, which the standard layout would pin to its offset.
+pub fn channels_translating(skeleton: &Skeleton, translating: &[bool]) -> Vec<Vec<Channel>> {
     use Axis::*;
     let mut channels = standard_channels(skeleton);
-    let translating = motion.translating_joints(skeleton);
-    for ((chans, joint), translates) in channels.iter_mut().zip(&skeleton.joints).zip(translating) {
+    for ((chans, joint), &translates) in channels.iter_mut().zip(&skeleton.joints).zip(translating)
+    {
         if translates && joint.parent.is_some() {
-            chans.splice(
-                0..0,
-                [
-                    Channel::Position(X),
-                    Channel::Position(Y),
-                    Channel::Position(Z),
-                ],
-            );
+            let positions = [
+                Channel::Position(X),
+                Channel::Position(Y),
+                Channel::Position(Z),
+            ];
+            chans.splice(0..0, positions);
         }
     }
     channels
+}
+
+/// The layout for writing `motion` as it is: position channels on every joint it
+/// translates (`Motion::translating_joints`), see [`channels_translating`].
+pub fn motion_channels(skeleton: &Skeleton, motion: &Motion) -> Vec<Vec<Channel>> {
+    channels_translating(skeleton, &motion.translating_joints(skeleton))
 }
 
 /// Writes a BVH file, Y up, in centimetres, with each joint's channels in the given
