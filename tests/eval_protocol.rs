@@ -145,7 +145,7 @@ fn eval_writes_report_json_md_and_plots_with_the_real_floor() {
     // Composition: scored for the rotation model, absent for the position models.
     assert!(a["composition"].is_null());
     let composition = &json["models"]["rotations"]["composition"];
-    for part in ["legs", "arms", "arms_attached"] {
+    for part in ["legs", "arms", "arms_attached", "arms_from_shoulders"] {
         for key in ["pure", "composed", "soft_mix"] {
             let v = composition[part][key].as_f64().unwrap();
             assert!((0.0..=1.0).contains(&v), "{part}.{key} = {v}");

@@ -1,13 +1,17 @@
 //! Composed clips, scored by recognisers of body parts: for every ordered pair of
 //! classes (A, B), clips whose legs follow A and whose arms follow B
 //! (`Sampler::sample_parts`). A legs recogniser (the recogniser's network on the
-//! legs' joints alone, the root's height and travel with them) and two arms
-//! recognisers (both arms' joints: relative to the root, as every feature is, and
-//! relative to the joint each arm hangs from in the body's own facing, so that where
-//! the torso carries the shoulders and which way the body faces do not count), each
-//! trained on real train clips, read them; each
-//! accuracy is compared with the same recogniser's on pure generated clips of the
-//! class, and with the paper's soft 50/50 mix of A and B.
+//! legs' joints alone, the root's height and travel with them) and three arms
+//! recognisers read them, each trained on real train clips. The arms' joints are read
+//! relative to the root, as every feature is; relative to the chest joint they hang
+//! from in the positions; and, below each arm's shoulder, relative to that shoulder.
+//! The last two are turned to the body's own facing, so which way it faces does not
+//! count. Only the shoulder reading leaves out where the torso carries the arms: the
+//! joint sets drop the clavicles (HDM05's) or shoulder girdles (Bandai's), so the chest
+//! joint sits 13-14 cm below the point the arms hang from, and the chest's pitch in A
+//! moves every arm joint read from it. Each accuracy is compared with the same
+//! recogniser's on pure generated clips of the class, and with the paper's soft 50/50
+//! mix of A and B.
 
 use super::long::{LongReference, frame_accelerations};
 use super::recogniser::{Recogniser, RecogniserConfig};
@@ -180,11 +184,26 @@ fn attachments_of(parents: &[i32], joints: &[usize]) -> Vec<usize> {
         .collect()
 }
 
+/// For each of `joints`, the first joint of its part's chain: its furthest ancestor
+/// still among them (a shoulder, for an arm's joints).
+fn chain_starts_of(parents: &[i32], joints: &[usize]) -> Vec<usize> {
+    (joints.iter())
+        .map(|&j| {
+            let mut a = j;
+            while parents[a] >= 0 && joints.contains(&(parents[a] as usize)) {
+                a = parents[a] as usize;
+            }
+            a
+        })
+        .collect()
+}
+
 /// The part recognisers, trained once per evaluation.
 pub(super) struct PartRecognisers {
     legs: PartRecogniser,
     arms: PartRecogniser,
     arms_attached: PartRecogniser,
+    arms_from_shoulders: PartRecogniser,
 }
 
 impl PartRecognisers {
@@ -196,14 +215,33 @@ impl PartRecognisers {
             return None;
         }
         let info = &set.info;
+        let hips = crate::skeleton::hips(&info.joint_names, &info.joint_parents);
         let attached = Origin::Attachment {
             of: attachments_of(&info.joint_parents, &arms),
-            hips: crate::skeleton::hips(&info.joint_names, &info.joint_parents),
+            hips,
+        };
+        // Every arm joint below a shoulder, from that shoulder (whose own columns would
+        // read zero).
+        let starts = chain_starts_of(&info.joint_parents, &arms);
+        let (below, shoulders): (Vec<usize>, Vec<usize>) = (arms.iter().zip(&starts))
+            .filter(|(j, start)| j != start)
+            .map(|(&j, &start)| (j, start))
+            .unzip();
+        if below.is_empty() {
+            return None;
+        }
+        let from_shoulders = Origin::Attachment {
+            of: shoulders,
+            hips,
+        };
+        let train = |joints: &[usize], origin| {
+            PartRecogniser::train(set, columns_of(joints), origin, config)
         };
         Some(PartRecognisers {
-            legs: PartRecogniser::train(set, columns_of(&legs), Origin::Root, config)?,
-            arms: PartRecogniser::train(set, columns_of(&arms), Origin::Root, config)?,
-            arms_attached: PartRecogniser::train(set, columns_of(&arms), attached, config)?,
+            legs: train(&legs, Origin::Root)?,
+            arms: train(&arms, Origin::Root)?,
+            arms_attached: train(&arms, attached)?,
+            arms_from_shoulders: train(&below, from_shoulders)?,
         })
     }
 }
@@ -237,6 +275,7 @@ pub(super) fn score(
         (&recognisers.legs, false),
         (&recognisers.arms, true),
         (&recognisers.arms_attached, true),
+        (&recognisers.arms_from_shoulders, true),
     ];
     let accuracy = |r: &PartRecogniser, clips: &[f32], class: usize| {
         let predicted = r.predict(clips, frames, dim, classes, norm);
@@ -299,6 +338,7 @@ pub(super) fn score(
         legs: part(0),
         arms: part(1),
         arms_attached: part(2),
+        arms_from_shoulders: part(3),
     }))
 }
 
@@ -511,6 +551,37 @@ mod tests {
         );
         // An arm of three joints under the chest (1), itself under the root.
         assert_eq!(attachments_of(&[-1, 0, 1, 2, 3], &[2, 3, 4]), [1, 1, 1]);
+        // The same arm, hanging the same way, on a chest pitched forward a quarter
+        // (the shoulder, 0.14 above the chest and 0.2 to its side, now ahead of it):
+        // read from the shoulder, the hand has not moved; read from the chest, it has.
+        let arm = |shoulder: [f32; 3]| {
+            let hand = [shoulder[0], shoulder[1] - 0.4, shoulder[2] + 0.1];
+            [[1.0, 0.1, 0.0], [0.0, 0.5, 0.0], shoulder, hand].concat()
+        };
+        let (upright, pitched) = (arm([0.2, 0.64, 0.0]), arm([0.2, 0.5, 0.14]));
+        let identity = |n: usize| Normalisation {
+            mean: vec![0.0; n],
+            std: vec![1.0; n],
+        };
+        let read = |frame: &[f32], of: usize| {
+            let origin = Origin::Attachment {
+                of: vec![of],
+                hips: None,
+            };
+            cut(frame, 12, &columns_of(&[3]), &origin, &identity(12))
+        };
+        let moved = |of: usize| {
+            let (a, b) = (read(&upright, of), read(&pitched, of));
+            a.iter()
+                .zip(&b)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f32::max)
+        };
+        assert!(moved(2) < 1e-6, "from the shoulder: {}", moved(2));
+        assert!(moved(1) > 0.1, "from the chest: {}", moved(1));
+        // Two arms on the chest: each joint's chain starts at its own shoulder.
+        let parents = [-1, 0, 1, 2, 1, 4];
+        assert_eq!(chain_starts_of(&parents, &[2, 3, 4, 5]), [2, 2, 4, 4]);
         // From the root, the columns are the features as they are.
         let from_root = cut(&normalised, dim, &columns, &Origin::Root, &norm);
         assert_eq!(from_root, normalised[6..12].to_vec());

@@ -183,10 +183,15 @@ pub struct CompositionScores {
     /// The arms recogniser (arm joints relative to the root, as every feature is),
     /// reading B.
     pub arms: PartScores,
-    /// The arms recogniser on arm joints relative to the joint each arm hangs from
-    /// (the chest) and turned to the hips' facing, so neither the torso's pose nor
-    /// the body's heading moves them, reading B.
+    /// The arms recogniser on arm joints relative to the chest joint they hang from
+    /// and turned to the hips' facing, so the body's heading does not move them,
+    /// reading B. The chest's pitch still does: the joint sets drop the clavicles, so
+    /// the chest joint sits below the point the arms hang from.
     pub arms_attached: PartScores,
+    /// The arms recogniser on each arm's joints below its shoulder, relative to the
+    /// shoulder and turned to the hips' facing: the arms' own motion, wherever the
+    /// torso carries them, reading B.
+    pub arms_from_shoulders: PartScores,
 }
 
 /// What one part recogniser reads, mean over classes or pairs.
@@ -513,17 +518,21 @@ impl Report {
              follow B (`sample --part`), read by a legs recogniser (for A) and by arms \
              recognisers (for B), each trained on real train clips of its joints alone: \
              the arms' joints relative to the root as every feature is (where the torso \
-             of A carries the shoulders counts), and relative to the chest they hang from, \
-             turned to the way the hips face (the arms' own motion). Beside them, the same recognisers on pure generated \
-             clips of the class and on the soft 50/50 mix of A and B. Ratio: composed over \
-             pure, mean over pairs ({} clips a pair, {} pure clips a class).\n",
+             of A carries the shoulders counts); relative to the chest joint they hang \
+             from, turned to the way the hips face (the chest's pitch in A still moves \
+             them: the joint set has no clavicles, so the chest joint sits below the \
+             point the arms hang from); and each arm's joints below its shoulder \
+             relative to that shoulder, turned the same way (the arms' own motion). \
+             Beside them, the same recognisers on pure generated clips of the class and \
+             on the soft 50/50 mix of A and B. Ratio: composed over pure, mean over \
+             pairs ({} clips a pair, {} pure clips a class).\n",
             rows[0].1.clips_per_pair, rows[0].1.pure_clips_per_class,
         );
         let _ = writeln!(
             s,
-            "| | legs: pure / composed / 50-50 mix | ratio | arms from the root: pure / composed / 50-50 mix | ratio | arms from the chest: pure / composed / 50-50 mix | ratio |"
+            "| | legs: pure / composed / 50-50 mix | ratio | arms from the root: pure / composed / 50-50 mix | ratio | arms from the chest: pure / composed / 50-50 mix | ratio | arms from the shoulders: pure / composed / 50-50 mix | ratio |"
         );
-        let _ = writeln!(s, "|---|---|---|---|---|---|---|");
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
         let cell = |p: &PartScores| {
             format!(
                 "{:.2} / {:.2} / {:.2} | {:.2}",
@@ -533,10 +542,11 @@ impl Report {
         for (name, c) in rows {
             let _ = writeln!(
                 s,
-                "| {name} | {} | {} | {} |",
+                "| {name} | {} | {} | {} | {} |",
                 cell(&c.legs),
                 cell(&c.arms),
-                cell(&c.arms_attached)
+                cell(&c.arms_attached),
+                cell(&c.arms_from_shoulders)
             );
         }
     }
