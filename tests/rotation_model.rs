@@ -129,14 +129,23 @@ fn body_parts_take_their_rotations_from_their_own_mixture() {
     let rotations = |o: &motion_studio::sample::SampleOutput| o.rotations.clone().unwrap();
     let (m, w, v) = (rotations(&mixed), rotations(&walking), rotations(&waving));
     let arm = |j: usize| of_joint[j] == BodyPart::RightArm;
-    let shoulder = (0..rig.len()).find(|&j| arm(j)).expect("a right arm");
-    assert!(!arm(rig.parents[shoulder] as usize) && of_joint.contains(&BodyPart::Legs));
+    // The arm hangs from a girdle (Bandai's `Shoulder_R`) on the walking chest, and
+    // turns to the body's heading at the shoulder below it, the upper arm.
+    let girdle = (0..rig.len()).find(|&j| arm(j)).expect("a right arm");
+    assert!(!arm(rig.parents[girdle] as usize) && of_joint.contains(&BodyPart::Legs));
+    let shoulder = (0..rig.len())
+        .find(|&j| rig.parents[j] == girdle as i32)
+        .expect("an upper arm");
+    assert_eq!(
+        (rig.names[girdle].as_str(), rig.names[shoulder].as_str()),
+        ("Shoulder_R", "UpperArm_R")
+    );
     let n = rig.len();
     let (mut rot, mut pos) = (vec![glam::Mat3::IDENTITY; n], vec![glam::Vec3::ZERO; n]);
     let mut arm_of = |frame: &[f32]| {
         rig.pose(frame, &mut rot, &mut pos);
         (0..n)
-            .filter(|&j| arm(j))
+            .filter(|&j| arm(j) && j != girdle)
             .map(|j| pos[j] - pos[shoulder])
             .collect::<Vec<_>>()
     };
@@ -156,8 +165,9 @@ fn body_parts_take_their_rotations_from_their_own_mixture() {
                 );
             }
         }
-        // The arm moves as in the waving clip, relative to the way the body faces: the
-        // same heights above the shoulder, the same reach over the ground.
+        // Below the shoulder, the arm moves as in the waving clip, relative to the way
+        // the body faces: the same heights above the shoulder, the same reach over the
+        // ground.
         for (mixed, waving) in arm_of(&m).into_iter().zip(arm_of(&v)) {
             let ground = |v: glam::Vec3| v.x.hypot(v.z);
             assert!(

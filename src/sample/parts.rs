@@ -7,13 +7,17 @@
 //! result is put together by forward kinematics on the rig, so bones stay rigid and
 //! the joints where parts meet (a shoulder on the chest) stay attached.
 //!
-//! A part's first joint below the root (a clavicle, the lowest spine joint; the legs'
-//! first joint is the root itself, which brings the heading) is the exception: it
-//! keeps its own clip's orientation relative to the body's heading, not relative to
-//! its parent, as game engines' "mesh-space" layered blends do. Copied locally, an arm
-//! that waves above the head on an upright torso would point forward when the body's
-//! clip bends over or sways its chest; this way the arm moves as it does in its own
-//! clip, turned to face where the body faces.
+//! A part's first joint below the root (the lowest spine joint, an arm's upper arm;
+//! the legs' first joint is the root itself, which brings the heading) is the
+//! exception: it keeps its own clip's orientation relative to the body's heading, not
+//! relative to its parent, as game engines' "mesh-space" layered blends do. Copied
+//! locally, an arm that waves above the head on an upright torso would point forward
+//! when the body's clip bends over or sways its chest; this way the arm moves as it
+//! does in its own clip, turned to face where the body faces. An arm's shoulder girdle
+//! (a clavicle, Bandai's `Shoulder_*`) sits on the chest, so it keeps its rotation
+//! relative to the chest and the turn is taken at the shoulder, the ball joint below
+//! it: held in the world's axes, the girdle stuck out of a chest that leant or lay,
+//! and shrugged to and fro on a walking one.
 
 use std::ops::Range;
 use std::sync::Arc;
@@ -107,15 +111,10 @@ impl Sampler {
                 source[j] = Some(k);
             }
         }
+        let turned = turned_joints(rig, &source);
         // Of the part clips' world rotations, `compose_frame` reads the root's (the
-        // heading) and each part's first joint's; those and their ancestors are made.
-        let mut needed: Vec<bool> = (0..rig.len())
-            .map(|j| match (j, source[j]) {
-                (0, _) => true,
-                (_, Some(k)) => source[rig.parents[j] as usize] != Some(k),
-                _ => false,
-            })
-            .collect();
+        // heading) and the turned joints'; those and their ancestors are made.
+        let mut needed: Vec<bool> = (0..rig.len()).map(|j| j == 0 || turned[j]).collect();
         for j in (1..rig.len()).rev() {
             if needed[j] {
                 needed[rig.parents[j] as usize] = true;
@@ -159,7 +158,11 @@ impl Sampler {
                         rig.world_rotations(&clip[f..f + dim], world, &needed);
                     }
                     let frame_of = |k: usize| &clips[k][f..f + dim];
-                    compose_frame(rig, &facing, ours, &source, &theirs, frame_of, &mut world);
+                    let sources = Sources {
+                        of_joint: &source,
+                        turned: &turned,
+                    };
+                    compose_frame(rig, &facing, ours, &sources, &theirs, frame_of, &mut world);
                     // `world` is every joint's world rotation now: the pose's.
                     rig.positions(ours, &world, &mut pos);
                     rig.write_position_features(ours, &pos, positions);
@@ -245,23 +248,71 @@ fn rotations_of(clip: &SampleOutput) -> &[f32] {
     clip.rotations.as_deref().expect("a rotation model's clip")
 }
 
+/// Where each joint of a part mix takes its rotation from.
+struct Sources<'a> {
+    /// The part clip of each joint, or the body's (`None`).
+    of_joint: &'a [Option<usize>],
+    /// The joints that take their clip's world rotation, turned to the body's heading
+    /// ([`turned_joints`]).
+    turned: &'a [bool],
+}
+
+/// The joints of a part mix that keep their own clip's orientation relative to the
+/// body's heading: each part's first joint, or for a shoulder girdle (a first joint
+/// named as a clavicle or shoulder whose one child in the part is an upper arm) that
+/// child.
+fn turned_joints(rig: &Rig, source: &[Option<usize>]) -> Vec<bool> {
+    let mut turned = vec![false; rig.len()];
+    for j in 1..rig.len() {
+        if source[j].is_none() || source[rig.parents[j] as usize] == source[j] {
+            continue;
+        }
+        let children: Vec<usize> = (j + 1..rig.len())
+            .filter(|&c| rig.parents[c] as usize == j && source[c] == source[j])
+            .collect();
+        match children[..] {
+            [arm] if is_girdle(&rig.names[j]) && is_upper_arm(&rig.names[arm]) => {
+                turned[arm] = true
+            }
+            _ => turned[j] = true,
+        }
+    }
+    turned
+}
+
+/// A shoulder girdle's name: `lclavicle`, `Shoulder_L`, `LeftShoulder`, `l_collar`.
+fn is_girdle(name: &str) -> bool {
+    let lower = name.to_ascii_lowercase();
+    ["clavicle", "collar", "shoulder"]
+        .iter()
+        .any(|w| lower.contains(w))
+}
+
+/// An upper arm's name: `lhumerus`, `UpperArm_L`, `LeftArm` (not a forearm's).
+fn is_upper_arm(name: &str) -> bool {
+    let lower = name.to_ascii_lowercase();
+    lower.contains("humerus")
+        || (lower.contains("arm") && !lower.contains("fore") && !lower.contains("lower"))
+}
+
 /// One frame of a part mix, in place over the body's rotation features `ours`: each
-/// joint whose `source` names a part clip takes that clip's local rotation (`frame_of`
-/// its features, `theirs` its joints' world rotations), except a part's first joint,
-/// which takes its clip's world rotation turned from that clip's heading to the body's
-/// (`facing`, the rig's). The root follows its own source like any joint, with its
-/// height and travel. `world` (one a rig joint) is scratch for the result's world
+/// joint whose source names a part clip takes that clip's local rotation (`frame_of`
+/// its features, `theirs` its joints' world rotations), except the turned joints,
+/// which take their clip's world rotation turned from that clip's heading to the
+/// body's (`facing`, the rig's). The root follows its own source like any joint, with
+/// its height and travel. `world` (one a rig joint) is scratch for the result's world
 /// rotations.
 fn compose_frame<'a>(
     rig: &Rig,
     facing: &Facing,
     ours: &mut [f32],
-    source: &[Option<usize>],
+    sources: &Sources,
     theirs: &[Vec<Mat3>],
     frame_of: impl Fn(usize) -> &'a [f32],
     world: &mut [Mat3],
 ) {
     let block = |j: usize| ROOT_VALUES + 6 * j..ROOT_VALUES + 6 * j + 6;
+    let source = sources.of_joint;
     if let Some(k) = source[0] {
         ours[..ROOT_VALUES].copy_from_slice(&frame_of(k)[..ROOT_VALUES]);
         ours[block(0)].copy_from_slice(&frame_of(k)[block(0)]);
@@ -275,7 +326,7 @@ fn compose_frame<'a>(
     for j in 1..rig.len() {
         let p = rig.parents[j] as usize;
         if let Some(k) = source[j] {
-            if source[p] == Some(k) {
+            if !sources.turned[j] {
                 ours[block(j)].copy_from_slice(&frame_of(k)[block(j)]);
             } else {
                 let turn = Mat3::from_quat(body_heading * facing.heading(theirs[k][0]).inverse());
@@ -351,6 +402,54 @@ mod tests {
             vec![0..r + 6, r + 12..r + 24, r + 30..r + 36]
         );
         assert_eq!(joint_columns(&[true]), vec![0..r + 6]);
+    }
+
+    #[test]
+    fn an_arm_turns_at_its_shoulder_below_its_girdle_and_other_parts_at_their_first_joint() {
+        let rig = |names: &[&str], parents: &[i32]| Rig {
+            names: names.iter().map(|n| n.to_string()).collect(),
+            parents: parents.to_vec(),
+            offsets: vec![[0.0; 3]; names.len()],
+            subset: (0..names.len()).collect(),
+        };
+        // HDM05's and Bandai's arms hang from a girdle; the right arm follows clip 0,
+        // the torso clip 1, the rest the body.
+        let hdm05 = rig(
+            &[
+                "root",
+                "lowerback",
+                "thorax",
+                "rclavicle",
+                "rhumerus",
+                "rradius",
+            ],
+            &[-1, 0, 1, 2, 3, 4],
+        );
+        let source = [None, Some(1), Some(1), Some(0), Some(0), Some(0)];
+        let turned = [false, true, false, false, true, false];
+        assert_eq!(turned_joints(&hdm05, &source), turned);
+        let bandai = rig(
+            &[
+                "Hips",
+                "Spine",
+                "Chest",
+                "Shoulder_R",
+                "UpperArm_R",
+                "LowerArm_R",
+            ],
+            &[-1, 0, 1, 2, 3, 4],
+        );
+        assert_eq!(turned_joints(&bandai, &source), turned);
+        // An arm with no girdle turns at its first joint, a shoulder named so or not.
+        for first in ["RightShoulder", "RightArm"] {
+            let bare = rig(&["Hips", "Chest", first, "RightForeArm"], &[-1, 0, 1, 2]);
+            let source = [None, None, Some(0), Some(0)];
+            assert_eq!(
+                turned_joints(&bare, &source),
+                [false, false, true, false],
+                "{first}"
+            );
+        }
     }
 
     /// HDM05's root axes: X from the right hip to the left, Y up, Z forward.
