@@ -332,10 +332,17 @@ fn convert(
         let mut clip = Clip::read(input)?;
         // A clip JSON with its rotations is written from them; one of positions only,
         // or whose positions were edited since, has rotations fitted to them, on the
-        // rest pose it records (else its first frame).
+        // rest pose it records (its rig's, for an edited one; else its first frame).
+        let mut rig_rest = None;
         let rig = clip.rig().unwrap_or_else(|why| {
+            rig_rest = clip.rig_rest();
+            let on = if rig_rest.is_some() {
+                ", on the rig's rest pose"
+            } else {
+                ""
+            };
             eprintln!(
-                "note: {}: {why}; rotations are fitted to the positions instead",
+                "note: {}: {why}; rotations are fitted to the positions instead{on}",
                 input.display()
             );
             clip.drop_rig();
@@ -349,6 +356,7 @@ fn convert(
             clip.drop_rest();
             None
         });
+        let rest = rest.or(rig_rest);
         (clip, rig, rest)
     } else {
         let loaded = formats::load_motion(input, skeleton)?;

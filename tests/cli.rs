@@ -547,7 +547,25 @@ fn a_clip_json_converts_to_the_bvh_and_gltf_sample_writes() {
             && e.contains("fitted"),
         "{e}"
     );
-    assert!(std::fs::metadata(&edited_bvh).unwrap().len() > 1000);
+    // Fitted on the rig's rest pose: the BVH keeps the skeleton `sample` wrote, with
+    // the shoulders the clip leaves out folded into the upper arms' offsets.
+    assert!(e.contains("on the rig's rest pose"), "{e}");
+    let rest = |p: &Path| {
+        use motion_studio::formats::bvh;
+        let skeleton = bvh::read_file(p, bvh::BvhUnits::Auto).unwrap().skeleton;
+        let mut at: Vec<(String, glam::Vec3)> = Vec::new();
+        for j in &skeleton.joints {
+            let base = j.parent.map_or(glam::Vec3::ZERO, |p| at[p].1);
+            at.push((j.name.clone(), base + j.offset));
+        }
+        at
+    };
+    let (fitted, sampled) = (rest(&edited_bvh), rest(&dir.path().join("clip.bvh")));
+    assert_eq!(fitted.len(), clip.joints.len());
+    for (name, p) in &fitted {
+        let (_, q) = sampled.iter().find(|(n, _)| n == name).unwrap();
+        assert!(p.distance(*q) < 1e-5, "{name}: {p} at rest, `sample`'s {q}");
+    }
     // Written on as JSON, it no longer claims rotations that do not give its positions.
     let rewritten = dir.path().join("rewritten.json");
     let o = run(&[
@@ -559,6 +577,10 @@ fn a_clip_json_converts_to_the_bvh_and_gltf_sample_writes() {
     let rewritten = motion_studio::clip::Clip::read(&rewritten).unwrap();
     assert_eq!(rewritten.positions, edited.positions);
     assert!(clip.extra.contains_key("rig") && !rewritten.extra.contains_key("rig"));
+    assert!(
+        rewritten.extra.contains_key("rest"),
+        "the rig's rest pose is kept"
+    );
 }
 
 #[test]

@@ -194,6 +194,44 @@ impl Clip {
         Ok(Some((skeleton, motion)))
     }
 
+    /// The rest pose of the clip's `rig`, as one offset a clip joint from its parent
+    /// (with the rig's joints between them, such as a shoulder the clip leaves out,
+    /// folded in), whatever its rotations say; `None` without a rig whose joints,
+    /// parents and offsets hold the clip's. A clip whose positions were edited since
+    /// is fitted on it, so that its BVH and glTF keep the rig's skeleton.
+    pub fn rig_rest(&self) -> Option<Vec<Vec3>> {
+        let rig: RigJson = serde_json::from_value(self.extra.get(RIG_KEY)?.clone()).ok()?;
+        let n = rig.joints.len();
+        let ordered =
+            (rig.parents.iter().enumerate()).all(|(j, &p)| p < j as i32 && (j == 0) == (p == -1));
+        if rig.parents.len() != n || rig.offsets.len() != n || !ordered {
+            return None;
+        }
+        let of_clip_joint = (self.joints.iter())
+            .map(|name| rig.joints.iter().position(|j| j == name))
+            .collect::<Option<Vec<usize>>>()?;
+        // Each rig joint where the rest pose (no joint turned) puts it.
+        let mut at = vec![Vec3::ZERO; n];
+        for j in 1..n {
+            at[j] = at[rig.parents[j] as usize] + Vec3::from_array(rig.offsets[j]);
+        }
+        let is_ancestor = |a: usize, mut j: usize| {
+            while j != a && rig.parents[j] >= 0 {
+                j = rig.parents[j] as usize;
+            }
+            j == a
+        };
+        (self.parents.iter().enumerate())
+            .map(|(j, &p)| match p {
+                p if p < 0 => Some(Vec3::ZERO),
+                p => {
+                    let (rj, rp) = (of_clip_joint[j], *of_clip_joint.get(p as usize)?);
+                    (rp != rj && is_ancestor(rp, rj)).then(|| at[rj] - at[rp])
+                }
+            })
+            .collect()
+    }
+
     /// Records the rest pose a positions-only clip's BVH and glTF are fitted on (see
     /// the module doc): each joint's offset from its parent.
     pub fn set_rest(&mut self, rest: &[Vec3]) {
@@ -253,6 +291,39 @@ mod tests {
     }
 
     #[test]
+    fn a_rigs_rest_pose_folds_the_joints_the_clip_leaves_out_into_its_offsets() {
+        // A neck between the root and the head, which the clip leaves out.
+        let skeleton = Skeleton {
+            joints: vec![
+                Joint::new("root", None, Vec3::ZERO),
+                Joint::new("neck", Some(0), Vec3::new(0.0, 0.4, 0.1)),
+                Joint::new("head", Some(1), Vec3::new(0.0, 0.3, -0.1)),
+            ],
+        };
+        let motion = Motion {
+            fps: 30.0,
+            joints: 3,
+            rotations: vec![Quat::IDENTITY; 3],
+            translations: vec![Vec3::Y, Vec3::new(0.0, 0.4, 0.1), Vec3::new(0.0, 0.3, -0.1)],
+        };
+        let mut clip = two_joint_clip();
+        clip.set_rig(&skeleton, &motion).unwrap();
+        let rest = clip.rig_rest().unwrap();
+        assert_eq!(rest[0], Vec3::ZERO);
+        assert!(
+            rest[1].distance(Vec3::new(0.0, 0.7, 0.0)) < 1e-6,
+            "{rest:?}"
+        );
+        // A clip whose head hangs from a joint the rig puts beside it has no rest pose
+        // from the rig.
+        let mut crossed = clip.clone();
+        crossed.joints = vec!["neck".into(), "head".into()];
+        crossed.extra.get_mut("rig").unwrap()["parents"] = serde_json::json!([-1, 0, 0]);
+        assert_eq!(crossed.rig_rest(), None);
+        assert_eq!(two_joint_clip().rig_rest(), None);
+    }
+
+    #[test]
     fn a_rig_round_trips_and_a_stale_or_broken_one_says_why() {
         let (skeleton, motion) = two_joint_rig();
         let mut clip = two_joint_clip();
@@ -265,6 +336,11 @@ mod tests {
         moved.positions[1].y += 0.01;
         let e = moved.rig().unwrap_err();
         assert!(e.contains("joint head of frame 0 10.0 mm"), "{e}");
+        // Its rest pose is still the rig's, for the rotations to be fitted on.
+        assert_eq!(
+            moved.rig_rest(),
+            Some(vec![Vec3::ZERO, Vec3::new(0.0, 0.7, 0.0)])
+        );
         // A rig without one of the clip's joints is not recorded.
         let mut other = skeleton.clone();
         other.joints[2].name = "neck".into();
