@@ -12,7 +12,9 @@
 //! `cargo bench --bench model`; `MODEL_BENCH_PAPER=1` adds the authors' BiLSTM and
 //! head sizes (256 per direction, 1024) for comparison with the defaults;
 //! `MODEL_BENCH_DEVICES=cpu,wgpu` (any `train --device` names) adds the iteration on
-//! each of those devices at batch 32 and at batch 512, which fills a GPU.
+//! each of those devices at batch 32 and at batch 512, which fills a GPU;
+//! `MODEL_BENCH_DEVICES_ONLY=1` runs those alone, on the HDM05-shaped set, for a
+//! machine with neither the data sets nor the shipped models (`scripts/gpu-check.sh`).
 //! `benches/reference/run.sh` runs this beside the PyTorch reference (BENCHMARKS.md).
 
 use std::hint::black_box;
@@ -119,9 +121,16 @@ fn benches(c: &mut Criterion) {
     motion_studio::device::keep_freed_memory();
     let data = hdm05_shaped_set();
     let model = ModelConfig::new(CLASSES, DIM);
-    stage2(c, "stage2_iteration_b32_t32", model.clone(), &data);
-    stage2_shipped(c);
-    if std::env::var_os("MODEL_BENCH_PAPER").is_some() {
+    let devices_only = std::env::var_os("MODEL_BENCH_DEVICES_ONLY").is_some();
+    if devices_only {
+        for (name, description) in motion_studio::device::available() {
+            eprintln!("device {name}: {description}");
+        }
+    } else {
+        stage2(c, "stage2_iteration_b32_t32", model.clone(), &data);
+        stage2_shipped(c);
+    }
+    if std::env::var_os("MODEL_BENCH_PAPER").is_some() && !devices_only {
         let paper = model
             .clone()
             .with_sequence_hidden(256)
@@ -149,8 +158,10 @@ fn benches(c: &mut Criterion) {
         }
     }
 
-    sampling(c);
-    lstm_layers(c);
+    if !devices_only {
+        sampling(c);
+        lstm_layers(c);
+    }
 }
 
 /// One LSTM layer forward and backward over a batch of 32 sequences of 31 steps, at
