@@ -192,6 +192,9 @@ fn bad_input_exits_non_zero_with_one_line_and_writes_nothing() {
     let one_frame = inputs.path().join("one-frame.toml");
     std::fs::write(&one_frame, "[train]\nwindow = 1\n").unwrap();
     let one_frame = one_frame.to_str().unwrap();
+    let no_steps = inputs.path().join("no-steps.toml");
+    std::fs::write(&no_steps, "[train]\nstage1_steps = 0\nstage2_steps = 0\n").unwrap();
+    let no_steps = no_steps.to_str().unwrap();
     let empty = inputs.path().join("empty");
     std::fs::create_dir(&empty).unwrap();
     let none_ckpt = inputs.path().join("none.ckpt");
@@ -257,6 +260,15 @@ fn bad_input_exits_non_zero_with_one_line_and_writes_nothing() {
         (
             train(&[&hdm05, "--out", &out_run, "--steps", "many"]),
             "many",
+        ),
+        // Nothing to train: an untrained model is not written as if it were one.
+        (
+            train(&[&hdm05, "--out", &out_run, "--steps", "0"]),
+            "0 training steps",
+        ),
+        (
+            train(&[&hdm05, "--out", &out_run, "--config", no_steps]),
+            "no-steps.toml: stage1_steps and stage2_steps are both 0",
         ),
         // An unavailable device: nothing starts, and the line lists what there is.
         (

@@ -452,6 +452,13 @@ impl TrainConfig {
     /// empty batch or a negative weight would otherwise fail (or train nothing) only
     /// when its stage came, after minutes of the other.
     pub fn validate(&self) -> Result<(), String> {
+        if self.stage1_steps == 0 && self.stage2_steps == 0 {
+            return Err(
+                "stage1_steps and stage2_steps are both 0: nothing would train, and the \
+                 checkpoint would be an untrained model"
+                    .into(),
+            );
+        }
         if self.window < 2 {
             return Err(format!(
                 "window must be 2 frames or more (stage 2 and C read motion), got {}",
@@ -517,6 +524,10 @@ mod tests {
         assert!(refused(TrainConfig::new().with_beta2(1.0)).starts_with("beta2"));
         let e = refused(TrainConfig::new().with_cycle_weight(-1.0));
         assert_eq!(e, "cycle_weight must be 0 or more, got -1");
+        // Either stage alone may run, but not neither.
+        let stage1_only = TrainConfig::new().with_stage2_steps(0);
+        assert_eq!(stage1_only.clone().validate(), Ok(()));
+        assert!(refused(stage1_only.with_stage1_steps(0)).contains("both 0"));
     }
 
     #[test]

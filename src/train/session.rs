@@ -163,6 +163,13 @@ pub fn run(
     // The run folder's config.toml says where it ran.
     config.device = Some(device_set.clone());
     if let Some(total) = request.steps {
+        if total == 0 {
+            return Err(
+                "0 training steps: nothing would train (leave the step count out for the \
+                 config's)"
+                    .into(),
+            );
+        }
         let (s1, s2) = split_steps(total, config.train.stage1_steps, config.train.stage2_steps);
         config.train.stage1_steps = s1;
         config.train.stage2_steps = s2;
