@@ -116,9 +116,7 @@ impl Clip {
         if rig.parents.len() != n || rig.offsets.len() != n || !end_sites_fit {
             return Err(bad("gives its joints' parents or offsets wrongly".into()));
         }
-        if let Some((j, _)) = (rig.parents.iter().enumerate())
-            .find(|&(j, &p)| p < -1 || p >= j as i32 || (j == 0) != (p == -1))
-        {
+        if let Some(j) = parent_out_of_order(&rig.parents) {
             return Err(bad(format!(
                 "gives joint {j} a parent that does not come before it"
             )));
@@ -202,9 +200,9 @@ impl Clip {
     pub fn rig_rest(&self) -> Option<Vec<Vec3>> {
         let rig: RigJson = serde_json::from_value(self.extra.get(RIG_KEY)?.clone()).ok()?;
         let n = rig.joints.len();
-        let ordered =
-            (rig.parents.iter().enumerate()).all(|(j, &p)| p < j as i32 && (j == 0) == (p == -1));
-        if rig.parents.len() != n || rig.offsets.len() != n || !ordered {
+        let finite = rig.offsets.iter().flatten().all(|v| v.is_finite());
+        let ordered = parent_out_of_order(&rig.parents).is_none();
+        if rig.parents.len() != n || rig.offsets.len() != n || !ordered || !finite {
             return None;
         }
         let of_clip_joint = (self.joints.iter())
@@ -265,6 +263,12 @@ impl Clip {
     }
 }
 
+/// The first joint whose parent does not come before it (the root's is -1), if any.
+fn parent_out_of_order(parents: &[i32]) -> Option<usize> {
+    (parents.iter().enumerate())
+        .position(|(j, &p)| p < -1 || p >= j as i32 || (j == 0) != (p == -1))
+}
+
 #[cfg(test)]
 mod tests {
     use super::super::tests::two_joint_clip;
@@ -320,6 +324,9 @@ mod tests {
         crossed.joints = vec!["neck".into(), "head".into()];
         crossed.extra.get_mut("rig").unwrap()["parents"] = serde_json::json!([-1, 0, 0]);
         assert_eq!(crossed.rig_rest(), None);
+        let mut broken = clip.clone();
+        broken.extra.get_mut("rig").unwrap()["offsets"][1] = serde_json::json!([0.0, 1e39, 0.0]);
+        assert_eq!(broken.rig_rest(), None, "an offset past f32's range");
         assert_eq!(two_joint_clip().rig_rest(), None);
     }
 
