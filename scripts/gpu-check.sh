@@ -7,6 +7,10 @@
 #                                  # .gpu/, and the Vulkan loader's package into .gl/
 #   scripts/gpu-check.sh run       # there: the device tool's command, carry .gpu and .gl
 #
+# `prepare` builds in $CARGO_TARGET_DIR (else target/): about 15 minutes cold, one or
+# two where the release dependencies are built already. Its package fetch needs the
+# package registries; a machine whose driver comes with the loader needs no .gl/.
+#
 # The device tool sends at most 64 MiB, and the tracked tree is about 80 MB, 75 of them
 # the checkpoints in assets/, which this check does not read: move assets/ out of the
 # tree for the call (`mv assets /var/tmp/assets-aside`, then back). The bench runs on
