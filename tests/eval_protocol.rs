@@ -154,6 +154,23 @@ fn eval_writes_report_json_md_and_plots_with_the_real_floor() {
             composition[part]["ratio"].as_f64().unwrap() >= 0.0,
             "{part}"
         );
+        // Class by class, the overall figures their mean.
+        let classes = json["classes"].as_array().unwrap().len();
+        for key in ["pure", "composed"] {
+            let by_class: Vec<f64> = (composition[part][format!("{key}_by_class")])
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_f64().unwrap())
+                .collect();
+            assert_eq!(by_class.len(), classes, "{part}.{key}_by_class");
+            let mean = by_class.iter().sum::<f64>() / classes as f64;
+            let overall = composition[part][key].as_f64().unwrap();
+            assert!(
+                (mean - overall).abs() < 1e-9,
+                "{part}.{key}: {mean} vs {overall}"
+            );
+        }
     }
     // Long clips: 10 seconds at the rate clips are played and exported at, every
     // second scored.

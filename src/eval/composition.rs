@@ -296,6 +296,8 @@ pub(super) fn score(
     let mut composed = vec![Vec::new(); readers.len()];
     let mut soft = vec![Vec::new(); readers.len()];
     let mut ratio = vec![Vec::new(); readers.len()];
+    // Each reader's composed accuracies, by the class it reads.
+    let mut composed_of = vec![vec![Vec::new(); classes]; readers.len()];
     for a in 0..classes {
         for b in (0..classes).filter(|&b| b != a) {
             let (mut composed_clips, mut soft_clips) = (Vec::new(), Vec::new());
@@ -318,6 +320,7 @@ pub(super) fn score(
                 let class = if reads_b { b } else { a };
                 let read = accuracy(r, &composed_clips, class);
                 composed[k].push(read);
+                composed_of[k][class].push(read);
                 soft[k].push(accuracy(r, &soft_clips, class));
                 if pure[k][class] > 0.0 {
                     ratio[k].push(read / pure[k][class]);
@@ -331,6 +334,8 @@ pub(super) fn score(
         composed: mean(&composed[k]),
         soft_mix: mean(&soft[k]),
         ratio: mean(&ratio[k]),
+        pure_by_class: pure[k].clone(),
+        composed_by_class: composed_of[k].iter().map(|v| mean(v)).collect(),
     };
     Ok(Some(CompositionScores {
         clips_per_pair: CLIPS,

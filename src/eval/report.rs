@@ -205,6 +205,10 @@ pub struct PartScores {
     pub soft_mix: f64,
     /// Composed accuracy over the pure accuracy of the class, averaged over pairs.
     pub ratio: f64,
+    /// `pure` class by class, in the report's class order.
+    pub pure_by_class: Vec<f64>,
+    /// `composed` class by class: the mean over the pairs whose part follows the class.
+    pub composed_by_class: Vec<f64>,
 }
 
 /// `report.json`.
@@ -539,7 +543,7 @@ impl Report {
                 p.pure, p.composed, p.soft_mix, p.ratio
             )
         };
-        for (name, c) in rows {
+        for &(name, c) in &rows {
             let _ = writeln!(
                 s,
                 "| {name} | {} | {} | {} | {} |",
@@ -548,6 +552,35 @@ impl Report {
                 cell(&c.arms_attached),
                 cell(&c.arms_from_shoulders)
             );
+        }
+        self.composition_class_table(s, rows[0]);
+    }
+
+    /// The first model's composition class by class.
+    fn composition_class_table(&self, s: &mut String, (name, c): (&String, &CompositionScores)) {
+        let _ = writeln!(
+            s,
+            "\n### {name}, class by class\n\n\
+             Each recogniser's accuracy on pure clips of the class, and on composed \
+             clips whose part (the legs, or the arms) follows the class, the mean over \
+             the classes the rest of the body follows.\n"
+        );
+        let _ = writeln!(
+            s,
+            "| class | legs: pure / composed | arms from the root | arms from the chest | arms from the shoulders |"
+        );
+        let _ = writeln!(s, "|---|---|---|---|---|");
+        let parts = [&c.legs, &c.arms, &c.arms_attached, &c.arms_from_shoulders];
+        for (k, class) in self.classes.iter().enumerate() {
+            let cells: Vec<String> = (parts.iter())
+                .map(
+                    |p| match (p.pure_by_class.get(k), p.composed_by_class.get(k)) {
+                        (Some(pure), Some(composed)) => format!("{pure:.2} / {composed:.2}"),
+                        _ => "-".into(),
+                    },
+                )
+                .collect();
+            let _ = writeln!(s, "| {class} | {} |", cells.join(" | "));
         }
     }
 
