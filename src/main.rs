@@ -333,21 +333,23 @@ fn convert(
         // A clip JSON with its rotations is written from them; one of positions only,
         // or whose positions were edited since, has rotations fitted to them, on the
         // rest pose it records (its rig's, for an edited one; else its first frame).
-        let mut rig_rest = None;
-        let rig = clip.rig().unwrap_or_else(|why| {
-            rig_rest = clip.rig_rest();
-            let on = if rig_rest.is_some() {
-                ", on the rig's rest pose"
-            } else {
-                ""
-            };
-            eprintln!(
-                "note: {}: {why}; rotations are fitted to the positions instead{on}",
-                input.display()
-            );
-            clip.drop_rig();
-            None
-        });
+        let (rig, rig_rest) = match clip.rig() {
+            Ok(rig) => (rig, None),
+            Err(why) => {
+                let rest = clip.rig_rest();
+                let on = if rest.is_some() {
+                    ", on the rig's rest pose"
+                } else {
+                    ""
+                };
+                eprintln!(
+                    "note: {}: {why}; rotations are fitted to the positions instead{on}",
+                    input.display()
+                );
+                clip.drop_rig();
+                (None, rest)
+            }
+        };
         let rest = clip.rest().unwrap_or_else(|why| {
             eprintln!(
                 "note: {}: {why}; its first frame is the rest pose instead",

@@ -25,7 +25,7 @@
 //! the JSON as from the clip.
 
 use super::Clip;
-use crate::kinematics::{Motion, forward};
+use crate::kinematics::{Motion, forward, offsets_from_positions};
 use crate::skeleton::{Joint, Skeleton};
 use glam::{Quat, Vec3};
 use serde::{Deserialize, Serialize};
@@ -137,9 +137,7 @@ impl Clip {
         let paths: Vec<Option<&Vec<[f32; 3]>>> = (rig.joints.iter())
             .map(|name| rig.translations.get(name))
             .collect();
-        let of_clip_joint = (self.joints.iter())
-            .map(|name| rig.joints.iter().position(|j| j == name))
-            .collect::<Option<Vec<usize>>>()
+        let of_clip_joint = (self.rig_joints_of(&rig))
             .ok_or_else(|| bad("lacks some of the clip's joints".into()))?;
         let joints = (rig.joints.iter().zip(&rig.parents).enumerate())
             .map(|(j, (name, &parent))| Joint {
@@ -205,9 +203,7 @@ impl Clip {
         if rig.parents.len() != n || rig.offsets.len() != n || !ordered || !finite {
             return None;
         }
-        let of_clip_joint = (self.joints.iter())
-            .map(|name| rig.joints.iter().position(|j| j == name))
-            .collect::<Option<Vec<usize>>>()?;
+        let of_clip_joint = self.rig_joints_of(&rig)?;
         // Each rig joint where the rest pose (no joint turned) puts it.
         let mut at = vec![Vec3::ZERO; n];
         for j in 1..n {
@@ -219,14 +215,22 @@ impl Clip {
             }
             j == a
         };
-        (self.parents.iter().enumerate())
-            .map(|(j, &p)| match p {
-                p if p < 0 => Some(Vec3::ZERO),
-                p => {
-                    let (rj, rp) = (of_clip_joint[j], *of_clip_joint.get(p as usize)?);
-                    (rp != rj && is_ancestor(rp, rj)).then(|| at[rj] - at[rp])
-                }
-            })
+        // Each clip joint's parent must be one of its ancestors in the rig.
+        let holds = (self.parents.iter().enumerate()).all(|(j, &p)| {
+            let Some(&rp) = usize::try_from(p).ok().and_then(|p| of_clip_joint.get(p)) else {
+                return p < 0;
+            };
+            rp != of_clip_joint[j] && is_ancestor(rp, of_clip_joint[j])
+        });
+        let rest: Vec<Vec3> = of_clip_joint.iter().map(|&r| at[r]).collect();
+        holds.then(|| offsets_from_positions(&self.parents, &rest))
+    }
+
+    /// The rig's index of each of the clip's joints, found by name; `None` when the rig
+    /// lacks one.
+    fn rig_joints_of(&self, rig: &RigJson) -> Option<Vec<usize>> {
+        (self.joints.iter())
+            .map(|name| rig.joints.iter().position(|j| j == name))
             .collect()
     }
 

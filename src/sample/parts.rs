@@ -141,6 +141,10 @@ impl Sampler {
         // Frames are put together and posed independently: a share of them a core.
         let position_dim = rig.position_dim();
         let facing = Facing::of(rig);
+        let sources = Sources {
+            of_joint: &source,
+            turned: &turned,
+        };
         let mut features = vec![0.0; frames * position_dim];
         let share = frames.div_ceil(rayon::current_num_threads()).max(1);
         (rotations.par_chunks_mut(share * dim))
@@ -158,10 +162,6 @@ impl Sampler {
                         rig.world_rotations(&clip[f..f + dim], world, &needed);
                     }
                     let frame_of = |k: usize| &clips[k][f..f + dim];
-                    let sources = Sources {
-                        of_joint: &source,
-                        turned: &turned,
-                    };
                     compose_frame(rig, &facing, ours, &sources, &theirs, frame_of, &mut world);
                     // `world` is every joint's world rotation now: the pose's.
                     rig.positions(ours, &world, &mut pos);
