@@ -93,6 +93,10 @@ enum Command {
         /// was saved with].
         #[arg(long, value_name = "POLE", allow_negative_numbers = true)]
         smoothing: Option<f64>,
+        /// Write the clip in place: the root's travel over the ground taken away, its
+        /// height and turns kept (a walk that walks on the spot, as game engines loop it).
+        #[arg(long)]
+        in_place: bool,
         /// .json, .bvh, .glb, .npy, .csv, .gif or .png, by the extension.
         #[arg(long)]
         out: PathBuf,
@@ -149,6 +153,10 @@ enum Command {
         /// Contact sheet (.png): show every k-th frame (default: eight cells).
         #[arg(long)]
         every: Option<usize>,
+        /// Write the clip in place: the root's travel over the ground taken away, its
+        /// height and turns kept.
+        #[arg(long)]
+        in_place: bool,
     },
 }
 
@@ -235,6 +243,7 @@ fn run(cli: Cli) -> Result<()> {
             seed,
             parts,
             smoothing,
+            in_place,
             out,
         } => {
             let request = SampleArgs {
@@ -244,7 +253,7 @@ fn run(cli: Cli) -> Result<()> {
                 parts,
                 smoothing,
             };
-            sample(&model, &request, frames, fps, seed, &out)?
+            sample(&model, &request, frames, fps, seed, &out, in_place)?
         }
         Command::Eval {
             model,
@@ -293,7 +302,8 @@ fn run(cli: Cli) -> Result<()> {
             output,
             skeleton,
             every,
-        } => convert(&input, &output, skeleton.as_deref(), every)?,
+            in_place,
+        } => convert(&input, &output, skeleton.as_deref(), every, in_place)?,
     }
     Ok(())
 }
@@ -317,6 +327,7 @@ fn convert(
     output: &Path,
     skeleton: Option<&Path>,
     every: Option<usize>,
+    in_place: bool,
 ) -> Result<()> {
     // Checked before any reading, so a typo fails at once.
     export::Format::of(output)?;
@@ -370,6 +381,7 @@ fn convert(
         sheet_every: every,
         rig,
         rest,
+        in_place,
     };
     export::write_clip(output, &clip, &options)?;
     let frames = clip.frames();
@@ -520,6 +532,7 @@ fn sample(
     fps: f32,
     seed: u64,
     out: &Path,
+    in_place: bool,
 ) -> Result<()> {
     export::Format::of(out)?;
     let mut sampler = Sampler::from_checkpoint(model)?;
@@ -533,6 +546,7 @@ fn sample(
     let options = export::ExportOptions {
         rest: sampler.rest_offsets(),
         rig: sampler.rig_motion(&generated),
+        in_place,
         ..Default::default()
     };
     export::write_clip(out, &clip, &options)?;

@@ -505,6 +505,90 @@ fn train_then_sample_a_mix_to_every_format() {
 }
 
 #[test]
+fn a_walk_in_place_walks_on_the_spot_in_every_file() {
+    // A real Bandai walk (the hips travel over a placeholder root on the floor) and a
+    // generated HDM05 one, each written in place as JSON, BVH and glTF: the BVH and
+    // glTF, read back on their own, put every joint where the JSON does, and the
+    // root stays over its first frame while it keeps its height.
+    use motion_studio::clip::Clip;
+    use motion_studio::formats::bvh;
+    let dir = tempfile::tempdir().unwrap();
+    let take = common::bandai2().join("dataset-2_walk_normal_001.bvh");
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/hdm05.ckpt");
+    let hdm05_walk = ["--model", model.to_str().unwrap(), "--mix", "jogLeftCircle"];
+    for (name, travelled) in [("bandai", take.to_str().unwrap()), ("hdm05", "sampled")] {
+        let out = |ext: &str| dir.path().join(format!("{name}.{ext}"));
+        let write = |ext: &str, in_place: bool| {
+            let target = match in_place {
+                true => out(ext),
+                false => out(&format!("travel.{ext}")),
+            };
+            let target = target.to_str().unwrap();
+            let mut args: Vec<&str> = match name {
+                "bandai" => vec!["convert", travelled, target],
+                _ => [
+                    &["sample"][..],
+                    &hdm05_walk,
+                    &["--frames", "90", "--out", target],
+                ]
+                .concat(),
+            };
+            if in_place {
+                args.push("--in-place");
+            }
+            let o = run(&args);
+            assert!(
+                o.status.success() && !stderr(&o).contains("note:"),
+                "{}",
+                stderr(&o)
+            );
+        };
+        for ext in ["json", "bvh", "glb"] {
+            write(ext, true);
+        }
+        write("json", false);
+        let (placed, moving) = (
+            Clip::read(&out("json")).unwrap(),
+            Clip::read(&out("travel.json")).unwrap(),
+        );
+        let (frames, n) = (placed.frames(), placed.joints.len());
+        let travel = moving.ground_travel(frames - 1).length();
+        assert!(travel > 0.5, "{name}: the clip travels {travel} m");
+        let walker = moving.travelling_joint();
+        for f in 0..frames {
+            let (root, start) = (placed.frame(f)[walker], placed.frame(0)[walker]);
+            let drift = glam::Vec2::new(root.x - start.x, root.z - start.z).length();
+            assert!(
+                drift < 1e-5,
+                "{name}: frame {f}'s root is {drift} m from its start"
+            );
+            let height = moving.frame(f)[walker].y;
+            assert!((root.y - height).abs() < 1e-6, "{name}: the height is kept");
+        }
+        // Every joint, matched by name, within a millimetre of the JSON's.
+        let read = bvh::read_file(&out("bvh"), bvh::BvhUnits::Auto).unwrap();
+        let bvh_positions = motion_studio::kinematics::forward(&read.skeleton, &read.motion);
+        let glb = std::fs::read(out("glb")).unwrap();
+        let (glb_positions, glb_names) = (common::replay_glb(&glb), common::glb_node_names(&glb));
+        let files = [
+            ("bvh", bvh_positions, read.skeleton.names()),
+            ("glb", glb_positions, glb_names),
+        ];
+        for (ext, positions, names) in files {
+            let m = names.len();
+            assert_eq!(positions.len(), frames * m, "{name}.{ext}: its frames");
+            for (j, joint) in placed.joints.iter().enumerate() {
+                let k = names.iter().position(|x| x == joint).unwrap();
+                for f in 0..frames {
+                    let d = positions[f * m + k].distance(placed.positions[f * n + j]);
+                    assert!(d < 1e-3, "{name}.{ext}: {joint} on frame {f} is {d} m off");
+                }
+            }
+        }
+    }
+}
+
+#[test]
 fn a_clip_json_converts_to_the_bvh_and_gltf_sample_writes() {
     // The shipped Bandai model: its rig has shoulders the model folds into the arms,
     // joints the clip's positions leave out.

@@ -877,6 +877,39 @@ fn the_export_dialog_writes_the_chosen_range_at_the_chosen_rate() {
 }
 
 #[test]
+fn in_place_in_the_player_is_in_place_in_the_exported_file() {
+    let mut h = harness();
+    h.get_by_label("In place").click();
+    h.run_steps(2);
+    assert!(h.state().state.player.in_place);
+    // The Export dialog opens as the player shows the clip.
+    h.get_by_label("Export...").click();
+    h.run_steps(2);
+    assert!(h.state().export_dialog.open && h.state().export_dialog.in_place);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("on-the-spot.json");
+    h.state_mut().export_current(&path);
+    h.run_steps(1);
+    assert!(h.state().error.is_none(), "{:?}", h.state().error);
+    let written = motion_studio::clip::Clip::read(&path).unwrap();
+    let g = h.state().current.as_ref().unwrap();
+    let (clip, player) = (&g.clip, &h.state().state.player);
+    assert!(
+        clip.ground_travel(clip.frames() - 1).length() > 0.1,
+        "the clip travels"
+    );
+    for f in 0..clip.frames() {
+        for (drawn, file) in clip.frame(f).iter().zip(written.frame(f)) {
+            let shown = *drawn + player.shift(clip, f);
+            assert!(
+                shown.distance(*file) < 1e-6,
+                "frame {f}: {shown} drawn, {file} written"
+            );
+        }
+    }
+}
+
+#[test]
 fn other_seeds_stand_beside_the_clip_and_export_one_file_each() {
     use motion_studio::studio::player::Beside;
     let mut h = harness();

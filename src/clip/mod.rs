@@ -8,8 +8,10 @@
 //! they are kept as they are when a clip is read and written again.
 //!
 //! A clip made of joint rotations, or fitted on a rest pose, records them beside its
-//! positions (`rig.rs`).
+//! positions (`rig.rs`); a clip may be made in place, its travel taken away
+//! (`in_place.rs`).
 
+mod in_place;
 mod rig;
 
 pub use rig::RIG_TOLERANCE_M;

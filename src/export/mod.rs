@@ -35,6 +35,9 @@ pub struct ExportOptions {
     /// glTF then write these as they are, with no fit, and `rest` is not used; clip
     /// JSON records them.
     pub rig: Option<(Skeleton, Motion)>,
+    /// Write the clip in place, its root's travel over the ground taken away (and
+    /// the rig's with it: see `Clip::in_place`).
+    pub in_place: bool,
 }
 
 /// A clip's skeleton and joint rotations fitted to its positions (on `rest`, else its
@@ -79,10 +82,19 @@ pub fn clip_to_bvh(clip: &Clip, rest: Option<&[Vec3]>) -> Result<String> {
 pub fn encode(path: &Path, clip: &Clip, options: &ExportOptions) -> Result<Vec<u8>> {
     clip.validate()
         .map_err(|m| Error::Invalid(format!("{}: {m}", path.display())))?;
-    Ok(match Format::of(path)? {
+    let format = Format::of(path)?;
+    let placed;
+    let (clip, rig) = match options.in_place {
+        true => {
+            placed = clip.in_place(options.rig.as_ref());
+            (&placed.0, &placed.1)
+        }
+        false => (clip, &options.rig),
+    };
+    Ok(match format {
         Format::Json => {
             let mut clip = clip.clone();
-            match (&options.rig, &options.rest) {
+            match (rig, &options.rest) {
                 (Some((skeleton, motion)), _) => {
                     // A rig that cannot be recorded leaves the positions, which are the clip.
                     let _ = clip.set_rig(skeleton, motion);
@@ -92,13 +104,13 @@ pub fn encode(path: &Path, clip: &Clip, options: &ExportOptions) -> Result<Vec<u
             }
             clip.to_json().into_bytes()
         }
-        Format::Bvh => match &options.rig {
+        Format::Bvh => match rig {
             Some((skeleton, motion)) => {
                 bvh::write(skeleton, &bvh::motion_channels(skeleton, motion), motion)?.into_bytes()
             }
             None => clip_to_bvh(clip, options.rest.as_deref())?.into_bytes(),
         },
-        Format::Glb => match &options.rig {
+        Format::Glb => match rig {
             Some((skeleton, motion)) => gltf::write_glb(skeleton, motion)?,
             None => {
                 let (skeleton, motion, _) = fitted(clip, options.rest.as_deref())?;

@@ -132,7 +132,8 @@ impl StudioApp {
         }
     }
 
-    /// Writes the whole current clip to `path` as it plays: a notice when written,
+    /// Writes the whole current clip to `path` as it plays (in place when the player
+    /// shows it so): a notice when written,
     /// else a visible error; nothing else changes.
     pub fn export_current(&mut self, path: &Path) {
         let Some(g) = &self.current else { return };
@@ -141,6 +142,7 @@ impl StudioApp {
             fps: g.clip.fps,
             from: 0.0,
             to: g.clip.frames() as f32 / g.clip.fps,
+            in_place: self.state.player.in_place,
         };
         self.export(&request);
     }
@@ -180,6 +182,7 @@ impl StudioApp {
             let options = crate::export::ExportOptions {
                 rest: model.rest_offsets(),
                 rig,
+                in_place: request.in_place,
                 ..Default::default()
             };
             match export_menu::write(path, &clip, &options) {
@@ -434,8 +437,8 @@ impl StudioApp {
                 if ui.button("Export...").clicked()
                     && let Some(g) = &self.current
                 {
-                    self.export_dialog
-                        .show_for(g.clip.frames() as f32 / g.clip.fps);
+                    let duration = g.clip.frames() as f32 / g.clip.fps;
+                    (self.export_dialog).show_for(duration, self.state.player.in_place);
                 }
             }
         });

@@ -1,4 +1,5 @@
-//! The Export dialog: format, frame rate, time range and file in one small window.
+//! The Export dialog: format, frame rate, time range, in place or not, and file in one
+//! small window.
 //! What happens with its request (regenerating at another rate, cutting the range,
 //! writing) is the app's `export`; writing itself is `export_menu::write`'s.
 
@@ -18,6 +19,8 @@ pub struct ExportRequest {
     /// Seconds into the clip, from and to (inclusive of the frame at `to`).
     pub from: f32,
     pub to: f32,
+    /// The root's travel over the ground taken away (`Clip::in_place`).
+    pub in_place: bool,
 }
 
 /// The dialog's state, kept while it is open.
@@ -28,6 +31,7 @@ pub struct ExportDialog {
     pub fps: f32,
     pub from: f32,
     pub to: f32,
+    pub in_place: bool,
     pub path_text: String,
 }
 
@@ -39,17 +43,20 @@ impl Default for ExportDialog {
             fps: crate::sample::CLIP_FPS,
             from: 0.0,
             to: 0.0,
+            in_place: false,
             path_text: format!("clip.{}", Format::ALL[0].extension()),
         }
     }
 }
 
 impl ExportDialog {
-    /// Opens the dialog on the whole clip of `duration` seconds.
-    pub fn show_for(&mut self, duration: f32) {
+    /// Opens the dialog on the whole clip of `duration` seconds, in place when the
+    /// player shows it so (`in_place`): the file starts as the clip looks.
+    pub fn show_for(&mut self, duration: f32, in_place: bool) {
         self.open = true;
         self.from = 0.0;
         self.to = duration;
+        self.in_place = in_place;
     }
 
     /// Draws the dialog when open; returns the request when Export is pressed (the
@@ -104,6 +111,10 @@ impl ExportDialog {
                                 .speed(0.05),
                         );
                         ui.end_row();
+                        ui.label("In place");
+                        ui.checkbox(&mut self.in_place, "")
+                            .on_hover_text("Take the root's travel over the ground away");
+                        ui.end_row();
                         let label = ui.label("File");
                         let kind = PathKind::Save {
                             extension: self.format.extension(),
@@ -129,6 +140,7 @@ impl ExportDialog {
                         fps: self.fps,
                         from: self.from,
                         to: self.to,
+                        in_place: self.in_place,
                     }));
                 }
             });

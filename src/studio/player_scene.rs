@@ -56,13 +56,12 @@ pub fn limb_ends(clip: &Clip) -> (Vec<usize>, Vec<usize>) {
 
 impl Player {
     /// Where frame `f`'s pose is drawn: as recorded, or with the root's travel since
-    /// the first frame taken away (in place).
+    /// the first frame taken away (in place, as `Clip::in_place` writes it).
     pub fn shift(&self, clip: &Clip, f: usize) -> Vec3 {
-        if !self.in_place || clip.frames() == 0 {
-            return Vec3::ZERO;
+        match self.in_place {
+            true => -clip.ground_travel(f),
+            false => Vec3::ZERO,
         }
-        let (first, now) = (clip.frame(0)[0], clip.frame(f)[0]);
-        Vec3::new(first.x - now.x, 0.0, first.z - now.z)
     }
 
     /// Frame `f`'s joint positions as drawn.
