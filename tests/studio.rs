@@ -858,6 +858,8 @@ fn the_export_dialog_writes_the_chosen_range_at_the_chosen_rate() {
     let clip = motion_studio::clip::Clip::read(&path).unwrap();
     assert_eq!(clip.fps, 15.0);
     assert_eq!(clip.frames(), 16, "1 s to 2 s at 15 fps, both ends");
+    let latent = clip.extra["latent"].as_array().unwrap();
+    assert_eq!(latent.len(), 16, "the latent path is cut with the clip");
     // A position model's clip: the JSON records the rest pose its BVH is fitted on.
     let rest = clip.rest().unwrap().expect("the model's rest pose");
     assert_eq!(rest.len(), clip.joints.len());

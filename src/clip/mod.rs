@@ -8,9 +8,10 @@
 //! they are kept as they are when a clip is read and written again.
 //!
 //! A clip made of joint rotations, or fitted on a rest pose, records them beside its
-//! positions (`rig.rs`); a clip may be made in place, its travel taken away
-//! (`in_place.rs`).
+//! positions (`rig.rs`); a clip may be cut to a range of frames (`cut.rs`) and made
+//! in place, its travel taken away (`in_place.rs`).
 
+mod cut;
 mod in_place;
 mod rig;
 

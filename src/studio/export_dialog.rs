@@ -157,20 +157,8 @@ pub fn cut(
     from: f32,
     to: f32,
 ) -> (Clip, Option<(Skeleton, Motion)>) {
-    let frames = clip.frames();
-    let first = ((from * clip.fps).round() as usize).min(frames.saturating_sub(1));
-    let last = ((to * clip.fps).round() as usize).clamp(first, frames.saturating_sub(1));
-    let joints = clip.joints.len();
-    let mut out = clip.clone();
-    out.positions = clip.positions[first * joints..(last + 1) * joints].to_vec();
-    let rig = rig.map(|(skeleton, motion)| {
-        let n = motion.joints;
-        let mut cut = motion.clone();
-        cut.rotations = motion.rotations[first * n..(last + 1) * n].to_vec();
-        cut.translations = motion.translations[first * n..(last + 1) * n].to_vec();
-        (skeleton.clone(), cut)
-    });
-    (out, rig)
+    let frame = |seconds: f32| (seconds * clip.fps).round() as usize;
+    clip.cut(rig, frame(from), frame(to))
 }
 
 /// The file of the clip named `name` beside the one exported to `path`: the name,
