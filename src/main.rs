@@ -97,6 +97,11 @@ enum Command {
         /// height and turns kept (a walk that walks on the spot, as game engines loop it).
         #[arg(long)]
         in_place: bool,
+        /// Write the clip's best loop: the stretch of at least half of it whose end
+        /// flows best into its start, its last quarter second blended into the frames
+        /// before that start (a model of joint rotations).
+        #[arg(long = "loop")]
+        looped: bool,
         /// .json, .bvh, .glb, .npy, .csv, .gif or .png, by the extension.
         #[arg(long)]
         out: PathBuf,
@@ -157,6 +162,10 @@ enum Command {
         /// height and turns kept.
         #[arg(long)]
         in_place: bool,
+        /// Write the clip's best loop, as `sample --loop` does (a clip with joint
+        /// rotations: a BVH or AMC file, or a clip JSON that records them).
+        #[arg(long = "loop")]
+        looped: bool,
     },
 }
 
@@ -244,6 +253,7 @@ fn run(cli: Cli) -> Result<()> {
             parts,
             smoothing,
             in_place,
+            looped,
             out,
         } => {
             let request = SampleArgs {
@@ -253,7 +263,8 @@ fn run(cli: Cli) -> Result<()> {
                 parts,
                 smoothing,
             };
-            sample(&model, &request, frames, fps, seed, &out, in_place)?
+            let written = Written { in_place, looped };
+            sample(&model, &request, frames, fps, seed, &out, written)?
         }
         Command::Eval {
             model,
@@ -303,7 +314,11 @@ fn run(cli: Cli) -> Result<()> {
             skeleton,
             every,
             in_place,
-        } => convert(&input, &output, skeleton.as_deref(), every, in_place)?,
+            looped,
+        } => {
+            let written = Written { in_place, looped };
+            convert(&input, &output, skeleton.as_deref(), every, written)?
+        }
     }
     Ok(())
 }
@@ -322,12 +337,19 @@ fn check_studio_args(model: Option<&Path>, screenshot: Option<&Path>) -> Result<
     Ok(())
 }
 
+/// How `sample` and `convert` write the clip: `--in-place`, `--loop`.
+#[derive(Clone, Copy)]
+struct Written {
+    in_place: bool,
+    looped: bool,
+}
+
 fn convert(
     input: &Path,
     output: &Path,
     skeleton: Option<&Path>,
     every: Option<usize>,
-    in_place: bool,
+    written: Written,
 ) -> Result<()> {
     // Checked before any reading, so a typo fails at once.
     export::Format::of(output)?;
@@ -381,11 +403,12 @@ fn convert(
         sheet_every: every,
         rig,
         rest,
-        in_place,
+        in_place: written.in_place,
+        looped: written.looped,
     };
-    export::write_clip(output, &clip, &options)?;
-    let frames = clip.frames();
-    eprintln!("wrote {} ({frames} frames)", output.display());
+    let frames = export::write_clip(output, &clip, &options)?;
+    let what = if written.looped { "a loop of " } else { "" };
+    eprintln!("wrote {} ({what}{frames} frames)", output.display());
     Ok(())
 }
 
@@ -532,7 +555,7 @@ fn sample(
     fps: f32,
     seed: u64,
     out: &Path,
-    in_place: bool,
+    written: Written,
 ) -> Result<()> {
     export::Format::of(out)?;
     let mut sampler = Sampler::from_checkpoint(model)?;
@@ -546,13 +569,15 @@ fn sample(
     let options = export::ExportOptions {
         rest: sampler.rest_offsets(),
         rig: sampler.rig_motion(&generated),
-        in_place,
+        in_place: written.in_place,
+        looped: written.looped,
         ..Default::default()
     };
-    export::write_clip(out, &clip, &options)?;
-    eprintln!(
-        "wrote {} ({frames} frames at {fps} fps, seed {seed})",
-        out.display()
-    );
+    let written_frames = export::write_clip(out, &clip, &options)?;
+    let what = match written.looped {
+        true => format!("a loop of {written_frames} of its {frames} frames"),
+        false => format!("{frames} frames"),
+    };
+    eprintln!("wrote {} ({what} at {fps} fps, seed {seed})", out.display());
     Ok(())
 }

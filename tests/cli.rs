@@ -207,7 +207,10 @@ fn bad_input_exits_non_zero_with_one_line_and_writes_nothing() {
     let glb_nowhere = p(&glb_nowhere);
     let under_a_file = format!("{}/clip.bvh", p(&out));
     let (hdm05, tiny) = (p(&common::hdm05()), p(&common::fixture("tiny.bvh")));
+    let positions =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/baselines/hdm05-positions.ckpt");
     let (model, none_ckpt, none_dir) = (p(&model), p(&none_ckpt), p(&none_dir));
+    let positions = p(&positions);
     let (out, out_run, out_eval) = (p(&out), p(&out_run), p(&out_eval));
     let (bad, bad_toml, empty, shot) = (p(&bad), p(&bad_toml), p(&empty), p(&shot));
     let owned = |parts: &[&[&str]]| -> Vec<String> {
@@ -368,6 +371,20 @@ fn bad_input_exits_non_zero_with_one_line_and_writes_nothing() {
         (v(&["convert", folder, &out]), folder),
         (v(&["convert", &tiny, "x.txt"]), "x.txt"),
         (v(&["convert", &tiny, &out, "--every", "often"]), "often"),
+        // A loop needs joint rotations, and a clip long enough to blend.
+        (
+            v(&[
+                "sample", "--model", &positions, "--mix", "squat", "--loop", "--out", &out,
+            ]),
+            "a loop is made from the clip's joint rotations",
+        ),
+        (
+            v(&[
+                "sample", "--model", &model, "--mix", "squat", "--frames", "8", "--loop", "--out",
+                &out,
+            ]),
+            "8 frames are too few to loop",
+        ),
     ];
     let covered: std::collections::BTreeSet<&str> =
         cases.iter().map(|(a, _)| a[0].as_str()).collect();
@@ -511,7 +528,6 @@ fn a_walk_in_place_walks_on_the_spot_in_every_file() {
     // glTF, read back on their own, put every joint where the JSON does, and the
     // root stays over its first frame while it keeps its height.
     use motion_studio::clip::Clip;
-    use motion_studio::formats::bvh;
     let dir = tempfile::tempdir().unwrap();
     let take = common::bandai2().join("dataset-2_walk_normal_001.bvh");
     let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/hdm05.ckpt");
@@ -551,7 +567,7 @@ fn a_walk_in_place_walks_on_the_spot_in_every_file() {
             Clip::read(&out("json")).unwrap(),
             Clip::read(&out("travel.json")).unwrap(),
         );
-        let (frames, n) = (placed.frames(), placed.joints.len());
+        let frames = placed.frames();
         let travel = moving.ground_travel(frames - 1).length();
         assert!(travel > 0.5, "{name}: the clip travels {travel} m");
         let walker = moving.travelling_joint();
@@ -565,26 +581,154 @@ fn a_walk_in_place_walks_on_the_spot_in_every_file() {
             let height = moving.frame(f)[walker].y;
             assert!((root.y - height).abs() < 1e-6, "{name}: the height is kept");
         }
-        // Every joint, matched by name, within a millimetre of the JSON's.
-        let read = bvh::read_file(&out("bvh"), bvh::BvhUnits::Auto).unwrap();
-        let bvh_positions = motion_studio::kinematics::forward(&read.skeleton, &read.motion);
-        let glb = std::fs::read(out("glb")).unwrap();
-        let (glb_positions, glb_names) = (common::replay_glb(&glb), common::glb_node_names(&glb));
-        let files = [
-            ("bvh", bvh_positions, read.skeleton.names()),
-            ("glb", glb_positions, glb_names),
-        ];
-        for (ext, positions, names) in files {
-            let m = names.len();
-            assert_eq!(positions.len(), frames * m, "{name}.{ext}: its frames");
-            for (j, joint) in placed.joints.iter().enumerate() {
-                let k = names.iter().position(|x| x == joint).unwrap();
-                for f in 0..frames {
-                    let d = positions[f * m + k].distance(placed.positions[f * n + j]);
-                    assert!(d < 1e-3, "{name}.{ext}: {joint} on frame {f} is {d} m off");
-                }
+        assert_files_replay(&placed, &out("bvh"), &out("glb"));
+    }
+}
+
+/// The BVH and the glTF at `bvh` and `glb`, read back on their own, put every joint of
+/// `clip` (matched by name) within a millimetre of where it is, on every frame.
+fn assert_files_replay(clip: &motion_studio::clip::Clip, bvh: &Path, glb: &Path) {
+    use motion_studio::formats::bvh;
+    let read = bvh::read_file(bvh, bvh::BvhUnits::Auto).unwrap();
+    let bvh_positions = motion_studio::kinematics::forward(&read.skeleton, &read.motion);
+    let bytes = std::fs::read(glb).unwrap();
+    let files = [
+        (bvh, bvh_positions, read.skeleton.names()),
+        (
+            glb,
+            common::replay_glb(&bytes),
+            common::glb_node_names(&bytes),
+        ),
+    ];
+    let (frames, n) = (clip.frames(), clip.joints.len());
+    for (file, positions, names) in files {
+        let m = names.len();
+        assert_eq!(
+            positions.len(),
+            frames * m,
+            "{}: its frames",
+            file.display()
+        );
+        for (j, joint) in clip.joints.iter().enumerate() {
+            let k = names.iter().position(|x| x == joint).unwrap();
+            for f in 0..frames {
+                let d = positions[f * m + k].distance(clip.positions[f * n + j]);
+                assert!(
+                    d < 1e-3,
+                    "{}: {joint} on frame {f} is {d} m off",
+                    file.display()
+                );
             }
         }
+    }
+}
+
+/// The largest acceleration (metres a frame squared) of any joint `clip`'s travelling
+/// joint carries, relative to it, on each frame of the clip played on a loop: frame
+/// f's from frames f - 1, f, f + 1, the last two wrapping round to the first.
+fn looped_accelerations(clip: &motion_studio::clip::Clip) -> Vec<f32> {
+    let root = clip.travelling_joint();
+    let carried = |j: usize| {
+        let mut k = j as i32;
+        while k > root as i32 {
+            k = clip.parents[k as usize];
+        }
+        k == root as i32
+    };
+    let frames = clip.frames();
+    let pose = |f: usize| -> Vec<glam::Vec3> {
+        let frame = clip.frame(f % frames);
+        (0..frame.len())
+            .filter(|&j| carried(j))
+            .map(|j| frame[j] - frame[root])
+            .collect()
+    };
+    (1..=frames)
+        .map(|f| {
+            let (a, b, c) = (pose(f - 1), pose(f), pose(f + 1));
+            (0..a.len())
+                .map(|j| (a[j] - 2.0 * b[j] + c[j]).length())
+                .fold(0.0, f32::max)
+        })
+        .collect()
+}
+
+#[test]
+fn a_loop_has_no_seam_and_every_file_is_the_loop() {
+    // A real Bandai walk and a generated one, written as their best loops: at least
+    // half of each, and played on a loop, the frames round the seam accelerate no
+    // more than the loop's 90th percentile frame (the clip wrapped whole does: the
+    // check can fail). Their BVH and glTF are the loop's JSON.
+    use motion_studio::clip::Clip;
+    let dir = tempfile::tempdir().unwrap();
+    let take = common::bandai2().join("dataset-2_walk_normal_001.bvh");
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bandai2.ckpt");
+    let walk = [
+        "--model",
+        model.to_str().unwrap(),
+        "--mix",
+        "walk",
+        "--seed",
+        "1",
+    ];
+    for name in ["real", "generated"] {
+        let out = |ext: &str| dir.path().join(format!("{name}.{ext}"));
+        let write = |target: &Path, looped: bool| {
+            let target = target.to_str().unwrap();
+            let mut args: Vec<&str> = match name {
+                "real" => vec!["convert", take.to_str().unwrap(), target],
+                _ => [
+                    &["sample"][..],
+                    &walk,
+                    &["--frames", "150", "--out", target],
+                ]
+                .concat(),
+            };
+            if looped {
+                args.push("--loop");
+            }
+            let o = run(&args);
+            assert!(
+                o.status.success() && !stderr(&o).contains("note:"),
+                "{}",
+                stderr(&o)
+            );
+            stderr(&o)
+        };
+        let said = write(&out("json"), true);
+        assert!(said.contains("a loop of"), "{said}");
+        write(&out("bvh"), true);
+        write(&out("glb"), true);
+        write(&out("whole.json"), false);
+        let (looped, whole) = (
+            Clip::read(&out("json")).unwrap(),
+            Clip::read(&out("whole.json")).unwrap(),
+        );
+        assert!(
+            2 * looped.frames() >= whole.frames(),
+            "{name}: {} frames",
+            looped.frames()
+        );
+        assert_eq!(looped.extra["loop"]["frames"], looped.frames());
+        let p90 = |a: &[f32]| {
+            let mut inner = a[..a.len() - 2].to_vec();
+            inner.sort_by(f32::total_cmp);
+            inner[inner.len() * 9 / 10]
+        };
+        let seam = |a: &[f32]| a[a.len() - 2..].iter().copied().fold(0.0, f32::max);
+        let a = looped_accelerations(&looped);
+        assert!(
+            seam(&a) <= p90(&a),
+            "{name}: seam {} against {}",
+            seam(&a),
+            p90(&a)
+        );
+        let a = looped_accelerations(&whole);
+        assert!(
+            seam(&a) > p90(&a),
+            "{name}: the clip as it was loops already"
+        );
+        assert_files_replay(&looped, &out("bvh"), &out("glb"));
     }
 }
 

@@ -912,6 +912,42 @@ fn in_place_in_the_player_is_in_place_in_the_exported_file() {
 }
 
 #[test]
+fn the_export_dialog_writes_a_loop_or_says_why_it_cannot() {
+    use motion_studio::studio::export_dialog::ExportRequest;
+    let dir = tempfile::tempdir().unwrap();
+    let request = |h: &Harness<'static, StudioApp>, name: &str| {
+        let clip = &h.state().current.as_ref().unwrap().clip;
+        ExportRequest {
+            path: dir.path().join(name),
+            fps: clip.fps,
+            from: 0.0,
+            to: clip.frames() as f32 / clip.fps,
+            in_place: false,
+            looped: true,
+        }
+    };
+    // A model of joint rotations: the loop is written, and the notice says so.
+    let mut h = harness_on(tiny_rotation_model());
+    let wanted = request(&h, "loop.json");
+    h.state_mut().export(&wanted);
+    h.run_steps(1);
+    assert!(h.state().error.is_none(), "{:?}", h.state().error);
+    let notice = h.state().notice.clone().unwrap_or_default();
+    assert!(notice.contains("a loop of"), "{notice}");
+    let written = motion_studio::clip::Clip::read(&wanted.path).unwrap();
+    let shown = h.state().current.as_ref().unwrap().clip.frames();
+    assert!(2 * written.frames() >= shown && written.frames() < shown);
+    // A model of positions has no rotations to blend: a visible error, nothing written.
+    let mut h = harness();
+    let refused = request(&h, "positions.json");
+    h.state_mut().export(&refused);
+    h.run_steps(1);
+    let error = h.state().error.clone().unwrap_or_default();
+    assert!(error.contains("joint rotations"), "{error}");
+    assert!(!refused.path.exists());
+}
+
+#[test]
 fn other_seeds_stand_beside_the_clip_and_export_one_file_each() {
     use motion_studio::studio::player::Beside;
     let mut h = harness();

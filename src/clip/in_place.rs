@@ -38,7 +38,16 @@ impl Clip {
         self.ground_travel_of(self.travelling_joint(), f)
     }
 
-    fn ground_travel_of(&self, joint: usize, f: usize) -> Vec3 {
+    /// For each joint, whether it is `joint` or below it.
+    pub(super) fn carried_by(&self, joint: usize) -> Vec<bool> {
+        let mut carried = vec![false; self.joints.len()];
+        for (j, &parent) in self.parents.iter().enumerate() {
+            carried[j] = j == joint || (parent >= 0 && carried[parent as usize]);
+        }
+        carried
+    }
+
+    pub(super) fn ground_travel_of(&self, joint: usize, f: usize) -> Vec3 {
         if self.frames() == 0 {
             return Vec3::ZERO;
         }
@@ -53,12 +62,9 @@ impl Clip {
         let travel: Vec<Vec3> = (0..self.frames())
             .map(|f| self.ground_travel_of(joint, f))
             .collect();
-        // The travelling joint and the joints below it; a placeholder root above it
-        // stays on the floor, as it does in the rig.
-        let mut carried = vec![false; n];
-        for (j, &parent) in self.parents.iter().enumerate() {
-            carried[j] = j == joint || (parent >= 0 && carried[parent as usize]);
-        }
+        // A placeholder root above the travelling joint stays on the floor, as it
+        // does in the rig.
+        let carried = self.carried_by(joint);
         let mut clip = self.clone();
         for (frame, t) in clip.positions.chunks_mut(n.max(1)).zip(&travel) {
             for (p, _) in frame.iter_mut().zip(&carried).filter(|(_, c)| **c) {
@@ -114,7 +120,7 @@ fn rig_in_place(skeleton: &Skeleton, motion: &Motion, root: &str, travel: &[Vec3
 }
 
 /// The joint [`rig_in_place`] moves; `None` when the rig has no joint named `root`.
-fn carrier(skeleton: &Skeleton, motion: &Motion, root: &str) -> Option<usize> {
+pub(super) fn carrier(skeleton: &Skeleton, motion: &Motion, root: &str) -> Option<usize> {
     let n = motion.joints;
     let moves = |j: usize| {
         let first = motion.translations[j];

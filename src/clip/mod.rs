@@ -8,11 +8,12 @@
 //! they are kept as they are when a clip is read and written again.
 //!
 //! A clip made of joint rotations, or fitted on a rest pose, records them beside its
-//! positions (`rig.rs`); a clip may be cut to a range of frames (`cut.rs`) and made
-//! in place, its travel taken away (`in_place.rs`).
+//! positions (`rig.rs`); a clip may be cut to a range of frames (`cut.rs`), made
+//! in place, its travel taken away (`in_place.rs`), and made to loop (`looping.rs`).
 
 mod cut;
 mod in_place;
+mod looping;
 mod rig;
 
 pub use rig::RIG_TOLERANCE_M;

@@ -38,6 +38,9 @@ pub struct ExportOptions {
     /// Write the clip in place, its root's travel over the ground taken away (and
     /// the rig's with it: see `Clip::in_place`).
     pub in_place: bool,
+    /// Write the clip's best loop, its end blended into its start (`Clip::looped`;
+    /// before `in_place`, when both are asked for).
+    pub looped: bool,
 }
 
 /// A clip's skeleton and joint rotations fitted to its positions (on `rest`, else its
@@ -78,19 +81,47 @@ pub fn clip_to_bvh(clip: &Clip, rest: Option<&[Vec3]>) -> Result<String> {
     bvh::write(&skeleton, &channels, &motion)
 }
 
+/// The clip as it is to be written: its best loop and in place, where `options` ask.
+fn shaped(
+    path: &Path,
+    clip: &Clip,
+    options: &ExportOptions,
+) -> Result<(Clip, Option<(Skeleton, Motion)>)> {
+    let (clip, rig) = match options.looped {
+        true => {
+            let (clip, rig) = (clip.looped(options.rig.as_ref()))
+                .map_err(|e| Error::Invalid(format!("{}: {e}", path.display())))?;
+            (clip, Some(rig))
+        }
+        false => (clip.clone(), options.rig.clone()),
+    };
+    Ok(match options.in_place {
+        true => clip.in_place(rig.as_ref()),
+        false => (clip, rig),
+    })
+}
+
 /// Encodes a clip in the format its path's extension names.
 pub fn encode(path: &Path, clip: &Clip, options: &ExportOptions) -> Result<Vec<u8>> {
+    Ok(encoded(path, clip, options)?.0)
+}
+
+/// The file's bytes, and the frames of the clip they hold.
+fn encoded(path: &Path, clip: &Clip, options: &ExportOptions) -> Result<(Vec<u8>, usize)> {
     clip.validate()
         .map_err(|m| Error::Invalid(format!("{}: {m}", path.display())))?;
     let format = Format::of(path)?;
-    let placed;
-    let (clip, rig) = match options.in_place {
-        true => {
-            placed = clip.in_place(options.rig.as_ref());
-            (&placed.0, &placed.1)
-        }
-        false => (clip, &options.rig),
-    };
+    let (clip, rig) = shaped(path, clip, options)?;
+    let bytes = encode_shaped(format, &clip, rig.as_ref(), options)?;
+    Ok((bytes, clip.frames()))
+}
+
+fn encode_shaped(
+    format: Format,
+    clip: &Clip,
+    rig: Option<&(Skeleton, Motion)>,
+    options: &ExportOptions,
+) -> Result<Vec<u8>> {
     Ok(match format {
         Format::Json => {
             let mut clip = clip.clone();
@@ -129,8 +160,10 @@ pub fn encode(path: &Path, clip: &Clip, options: &ExportOptions) -> Result<Vec<u
     })
 }
 
-/// Writes a clip in the format its extension names, atomically.
-pub fn write_clip(path: &Path, clip: &Clip, options: &ExportOptions) -> Result<()> {
-    let bytes = encode(path, clip, options)?;
-    write_atomic(path, &bytes)
+/// Writes a clip in the format its extension names, atomically; the frames written
+/// (a loop's, when `options` ask for one).
+pub fn write_clip(path: &Path, clip: &Clip, options: &ExportOptions) -> Result<usize> {
+    let (bytes, frames) = encoded(path, clip, options)?;
+    write_atomic(path, &bytes)?;
+    Ok(frames)
 }

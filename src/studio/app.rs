@@ -143,6 +143,7 @@ impl StudioApp {
             from: 0.0,
             to: g.clip.frames() as f32 / g.clip.fps,
             in_place: self.state.player.in_place,
+            looped: false,
         };
         self.export(&request);
     }
@@ -183,6 +184,7 @@ impl StudioApp {
                 rest: model.rest_offsets(),
                 rig,
                 in_place: request.in_place,
+                looped: request.looped,
                 ..Default::default()
             };
             match export_menu::write(path, &clip, &options) {

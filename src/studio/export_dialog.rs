@@ -1,5 +1,5 @@
-//! The Export dialog: format, frame rate, time range, in place or not, and file in one
-//! small window.
+//! The Export dialog: format, frame rate, time range, in place or not, a loop or not,
+//! and file in one small window.
 //! What happens with its request (regenerating at another rate, cutting the range,
 //! writing) is the app's `export`; writing itself is `export_menu::write`'s.
 
@@ -21,6 +21,8 @@ pub struct ExportRequest {
     pub to: f32,
     /// The root's travel over the ground taken away (`Clip::in_place`).
     pub in_place: bool,
+    /// The range's best loop (`Clip::looped`).
+    pub looped: bool,
 }
 
 /// The dialog's state, kept while it is open.
@@ -32,6 +34,7 @@ pub struct ExportDialog {
     pub from: f32,
     pub to: f32,
     pub in_place: bool,
+    pub looped: bool,
     pub path_text: String,
 }
 
@@ -44,6 +47,7 @@ impl Default for ExportDialog {
             from: 0.0,
             to: 0.0,
             in_place: false,
+            looped: false,
             path_text: format!("clip.{}", Format::ALL[0].extension()),
         }
     }
@@ -115,6 +119,12 @@ impl ExportDialog {
                         ui.checkbox(&mut self.in_place, "")
                             .on_hover_text("Take the root's travel over the ground away");
                         ui.end_row();
+                        ui.label("Loop");
+                        ui.checkbox(&mut self.looped, "").on_hover_text(
+                            "The stretch of at least half the range whose end flows best \
+                             into its start, its end blended into it (a model of joint rotations)",
+                        );
+                        ui.end_row();
                         let label = ui.label("File");
                         let kind = PathKind::Save {
                             extension: self.format.extension(),
@@ -141,6 +151,7 @@ impl ExportDialog {
                         from: self.from,
                         to: self.to,
                         in_place: self.in_place,
+                        looped: self.looped,
                     }));
                 }
             });
