@@ -42,10 +42,16 @@ impl Clip {
         let frames = self.frames();
         let blend = ((BLEND_SECONDS * self.fps).round() as usize).max(1);
         let shortest = frames.div_ceil(2).max(2);
-        if motion.frames() != frames || frames < blend + shortest + 2 {
+        if motion.frames() != frames {
             return Err(format!(
-                "{frames} frames are too few to loop: a loop is at least half the clip, \
-                 after {blend} frames to blend its end into"
+                "its joint rotations have {} frames, the clip {frames}",
+                motion.frames()
+            ));
+        }
+        if frames < blend + shortest + 2 {
+            return Err(format!(
+                "{frames} frames are too few to loop: a loop takes at least half the clip, \
+                 and {blend} frames before it to blend its end into"
             ));
         }
         let (first, length) = self.best_loop(blend, shortest);
