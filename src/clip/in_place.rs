@@ -234,7 +234,7 @@ mod tests {
     }
 
     #[test]
-    fn a_rig_without_the_clips_root_is_left_as_it_is() {
+    fn the_carrier_is_the_highest_joint_above_the_root_that_moves() {
         let (skeleton, motion) = walking_rig(4);
         assert_eq!(carrier(&skeleton, &motion, "hips"), Some(1));
         assert_eq!(carrier(&skeleton, &motion, "knee"), Some(1));

@@ -3,12 +3,12 @@
 //! second blended into the frames that lead into that start, so that played over and
 //! over it has no seam.
 //!
-//! Where a stretch flows best is judged on the poses of the joints the travelling joint
-//! carries, relative to it (in the world's axes, so a loop keeps its heading), their
-//! velocities and the root's velocity over the ground. The blend works on the clip's joint rotations (slerp) and
-//! translations, the root's travel blended as steps, not places, so the clip still
-//! goes where it went; forward kinematics then gives its positions, so its BVH and
-//! glTF are it.
+//! Where a stretch flows best is judged on the poses of the joints the travelling
+//! joint carries, relative to it (in the world's axes, so a loop keeps its heading),
+//! their velocities and the root's velocity over the ground. The blend works on the
+//! clip's joint rotations (slerp) and translations, the root's travel blended as
+//! steps, not places, so the clip still goes where it went; forward kinematics then
+//! gives its positions, so its BVH and glTF are it.
 
 use super::Clip;
 use super::in_place::carrier;
@@ -25,6 +25,9 @@ const VELOCITY_SECONDS: f32 = 0.1;
 /// The JSON key a looped clip records where it came from under.
 const LOOP_KEY: &str = "loop";
 
+const NO_ROTATIONS: &str = "a loop is made from the clip's joint rotations, and this clip \
+    has positions only (a rotation model's clip or a BVH or AMC file has them)";
+
 impl Clip {
     /// The clip's best loop, and its rig cut and blended alike; an error that says why
     /// for a clip without joint rotations (`rig`) or too short to loop.
@@ -33,11 +36,7 @@ impl Clip {
         rig: Option<&(Skeleton, Motion)>,
     ) -> Result<(Clip, (Skeleton, Motion)), String> {
         let Some((skeleton, motion)) = rig else {
-            return Err(
-                "a loop is made from the clip's joint rotations, and this clip has \
-                        positions only (a rotation model's clip or a BVH or AMC file has them)"
-                    .into(),
-            );
+            return Err(NO_ROTATIONS.into());
         };
         let frames = self.frames();
         let blend = ((BLEND_SECONDS * self.fps).round() as usize).max(1);
