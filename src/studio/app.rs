@@ -133,8 +133,8 @@ impl StudioApp {
     }
 
     /// Writes the whole current clip to `path` as it plays (in place when the player
-    /// shows it so): a notice when written,
-    /// else a visible error; nothing else changes.
+    /// shows it so): a notice when written, else a visible error; nothing else
+    /// changes.
     pub fn export_current(&mut self, path: &Path) {
         let Some(g) = &self.current else { return };
         let request = ExportRequest {
@@ -440,7 +440,8 @@ impl StudioApp {
                     && let Some(g) = &self.current
                 {
                     let duration = g.clip.frames() as f32 / g.clip.fps;
-                    (self.export_dialog).show_for(duration, self.state.player.in_place);
+                    self.export_dialog
+                        .show_for(duration, self.state.player.in_place);
                 }
             }
         });
