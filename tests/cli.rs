@@ -532,32 +532,18 @@ fn a_walk_in_place_walks_on_the_spot_in_every_file() {
     let take = common::bandai2().join("dataset-2_walk_normal_001.bvh");
     let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/hdm05.ckpt");
     let hdm05_walk = ["--model", model.to_str().unwrap(), "--mix", "jogLeftCircle"];
-    for (name, travelled) in [("bandai", take.to_str().unwrap()), ("hdm05", "sampled")] {
+    let sources = [
+        ("bandai", Source::File(take.to_str().unwrap())),
+        ("hdm05", Source::Model(&hdm05_walk, "90")),
+    ];
+    for (name, source) in &sources {
         let out = |ext: &str| dir.path().join(format!("{name}.{ext}"));
         let write = |ext: &str, in_place: bool| {
             let target = match in_place {
                 true => out(ext),
                 false => out(&format!("travel.{ext}")),
             };
-            let target = target.to_str().unwrap();
-            let mut args: Vec<&str> = match name {
-                "bandai" => vec!["convert", travelled, target],
-                _ => [
-                    &["sample"][..],
-                    &hdm05_walk,
-                    &["--frames", "90", "--out", target],
-                ]
-                .concat(),
-            };
-            if in_place {
-                args.push("--in-place");
-            }
-            let o = run(&args);
-            assert!(
-                o.status.success() && !stderr(&o).contains("note:"),
-                "{}",
-                stderr(&o)
-            );
+            write_walk(source, &target, in_place.then_some("--in-place"));
         };
         for ext in ["json", "bvh", "glb"] {
             write(ext, true);
@@ -583,6 +569,36 @@ fn a_walk_in_place_walks_on_the_spot_in_every_file() {
         }
         assert_files_replay(&placed, &out("bvh"), &out("glb"));
     }
+}
+
+/// Where [`write_walk`] takes a clip from: a real file (`convert FILE`), or a model's
+/// arguments to `sample` and the frames to make.
+enum Source<'a> {
+    File(&'a str),
+    Model(&'a [&'a str], &'a str),
+}
+
+/// Writes `target` from `source`, with `flag` (`--in-place`, `--loop`) when given;
+/// asserts it succeeds with no note, and returns what it said.
+fn write_walk(source: &Source, target: &Path, flag: Option<&str>) -> String {
+    let target = target.to_str().unwrap();
+    let mut args: Vec<&str> = match source {
+        Source::File(file) => vec!["convert", file, target],
+        Source::Model(model, frames) => [
+            &["sample"][..],
+            model,
+            &["--frames", frames, "--out", target],
+        ]
+        .concat(),
+    };
+    args.extend(flag);
+    let o = run(&args);
+    assert!(
+        o.status.success() && !stderr(&o).contains("note:"),
+        "{}",
+        stderr(&o)
+    );
+    stderr(&o)
 }
 
 /// The BVH and the glTF at `bvh` and `glb`, read back on their own, put every joint of
@@ -671,30 +687,14 @@ fn a_loop_has_no_seam_and_every_file_is_the_loop() {
         "--seed",
         "1",
     ];
-    for name in ["real", "generated"] {
+    let sources = [
+        ("real", Source::File(take.to_str().unwrap())),
+        ("generated", Source::Model(&walk, "150")),
+    ];
+    for (name, source) in &sources {
         let out = |ext: &str| dir.path().join(format!("{name}.{ext}"));
-        let write = |target: &Path, looped: bool| {
-            let target = target.to_str().unwrap();
-            let mut args: Vec<&str> = match name {
-                "real" => vec!["convert", take.to_str().unwrap(), target],
-                _ => [
-                    &["sample"][..],
-                    &walk,
-                    &["--frames", "150", "--out", target],
-                ]
-                .concat(),
-            };
-            if looped {
-                args.push("--loop");
-            }
-            let o = run(&args);
-            assert!(
-                o.status.success() && !stderr(&o).contains("note:"),
-                "{}",
-                stderr(&o)
-            );
-            stderr(&o)
-        };
+        let write =
+            |target: &Path, looped: bool| write_walk(source, target, looped.then_some("--loop"));
         let said = write(&out("json"), true);
         assert!(said.contains("a loop of"), "{said}");
         write(&out("bvh"), true);
